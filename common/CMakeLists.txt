@@ -1,0 +1,16 @@
+add_library(embody_common
+  math.cpp
+  skeleton.cpp
+  gltf_loader.cpp
+  vrm_humanoid.cpp
+)
+target_include_directories(embody_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(embody_common
+  PUBLIC glm::glm
+  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+
+add_executable(embody-avatar
+  avatar_tool/main.cpp
+  avatar_tool/inspect_command.cpp
+)
+target_link_libraries(embody-avatar PRIVATE embody_common nlohmann_json::nlohmann_json)

@@ -1,0 +1,31 @@
+// embody-avatar: inspect, classify and evaluate avatars from the command line.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "commands.hpp"
+
+namespace {
+
+void usage() {
+  std::fputs(
+      "usage: embody-avatar COMMAND [options] FILE...\n"
+      "commands:\n"
+      "  inspect [--json] FILE...   node tree with joint flags, rest world positions, height\n",
+      stderr);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+    usage();
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  embody::tool::Args args(argv + 2, argv + argc);
+  if (command == "inspect") return embody::tool::inspect_command(args);
+  std::fprintf(stderr, "embody-avatar: unknown command '%s'\n", command.c_str());
+  usage();
+  return 2;
+}

@@ -1,0 +1,1 @@
+# protocol library (issue 5)

@@ -1,0 +1,1 @@
+# embody-server (issue 5)

@@ -1,0 +1,14 @@
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+include(GoogleTest)
+
+# Shared test helpers: where the corpus lives, temporary folders.
+add_library(embody_test_support INTERFACE)
+target_include_directories(embody_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_compile_definitions(embody_test_support INTERFACE
+  EMBODY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  EMBODY_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+add_subdirectory(common)
+add_subdirectory(protocol)
+add_subdirectory(server)

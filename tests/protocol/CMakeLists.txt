@@ -1,0 +1,1 @@
+# protocol tests (issue 5)
