@@ -3,6 +3,7 @@ add_library(embody_common
   skeleton.cpp
   gltf_loader.cpp
   vrm_humanoid.cpp
+  humanoid.cpp
 )
 target_include_directories(embody_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_common

@@ -1,0 +1,58 @@
+// Humanoid slots (VRM-style names, canonical order) and the map from slots to an avatar's nodes.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "math.hpp"
+
+namespace embody {
+
+// The 21 body slots in the canonical wire order, then the first bone of each finger.
+enum class Slot : uint8_t {
+  hips, spine, chest, neck, head,
+  leftShoulder, leftUpperArm, leftLowerArm, leftHand,
+  rightShoulder, rightUpperArm, rightLowerArm, rightHand,
+  leftUpperLeg, leftLowerLeg, leftFoot, leftToes,
+  rightUpperLeg, rightLowerLeg, rightFoot, rightToes,
+  leftThumb, leftIndex, leftMiddle, leftRing, leftLittle,
+  rightThumb, rightIndex, rightMiddle, rightRing, rightLittle,
+};
+
+inline constexpr size_t kBodySlotCount = 21;
+inline constexpr size_t kSlotCount = 31;
+
+std::string_view slot_name(Slot s);
+std::optional<Slot> slot_from_name(std::string_view name);
+inline constexpr size_t index(Slot s) { return static_cast<size_t>(s); }
+inline constexpr Slot slot_at(size_t i) { return static_cast<Slot>(i); }
+
+// Required for a humanoid (DESIGN.md): hips, spine, head, both arms and hands, both legs and feet.
+bool is_required(Slot s);
+// The same slot on the other side (leftHand <-> rightHand); the slot itself for centre slots.
+Slot mirror(Slot s);
+
+// What the classifier found, once per avatar file.
+struct HumanoidMap {
+  bool humanoid = false;
+  std::string reason;                        // why it is not a humanoid (names what is missing)
+  std::string strategy;                      // "seed" or "full"
+  std::array<int, kSlotCount> nodes;         // glTF node index per slot, -1 absent
+  vec3 forward{0, 0, 1};                     // the avatar's facing in world space (rest pose)
+  vec3 up{0, 1, 0};                          // hips -> head in world space
+  bool names_mirrored = false;               // names say "left" on the anatomical right
+  std::string pose;                          // "T", "A" or "other" (rest-pose arms and legs)
+  std::vector<std::string> warnings;
+
+  HumanoidMap() { nodes.fill(-1); }
+  int node(Slot s) const { return nodes[index(s)]; }
+  bool has(Slot s) const { return nodes[index(s)] >= 0; }
+  // The present body slots (not fingers) in canonical order: what a snapshot carries.
+  std::vector<Slot> body_slots() const;
+};
+
+}  // namespace embody
