@@ -1,12 +1,18 @@
 // Full-body IK from a headset and two controllers. One IkRig per avatar (built once, read-only,
 // shared by every user of that avatar); one IkState per user; solve() runs per user per tick and
 // must not allocate.
+//
+// Tracker conventions (room space: metres, +Y up, floor at y = 0, glTF handedness):
+// - head: the headset at the eyes; identity rotation looks toward -Z with +Y up (WebXR viewer).
+// - left/right: the controller at the wrist joint; its -Z axis points along the fingers of an
+//   open hand, its +Y axis toward the thumb (IkRig::hand_frame gives the rest hand in that frame).
 #pragma once
 
 #include <array>
 #include <cstdint>
 
 #include "humanoid.hpp"
+#include "ik_rig.hpp"
 #include "math.hpp"
 #include "skeleton.hpp"
 
@@ -29,6 +35,10 @@ struct Calibration {
   float arm_span = 0.0f;                     // 0: unknown
 };
 
+// Eye height over standing height (adult anthropometric mean): the avatar is scaled so that its
+// eyes sit at height * kEyeHeightRatio.
+inline constexpr float kEyeHeightRatio = 0.936f;
+
 enum class Solver { full, baseline };
 
 // What one solve produces: enough to fill a snapshot entry.
@@ -39,5 +49,52 @@ struct IkOutput {
   quat root_rotation{1.0f, 0.0f, 0.0f, 0.0f};
   float scale = 1.0f;                        // uniform avatar scale (calibration)
 };
+
+// Per-user solver memory: fixed size, no heap. A default-constructed state (or reset()) makes
+// the next solve recalibrate and start from a standing pose under the headset.
+struct IkState {
+  bool initialised = false;
+  float scale = 1.0f;
+  float calibrated_height = 0.0f;
+  float time = 0.0f;                          // seconds since reset
+  float body_yaw = 0.0f;                      // radians about +Y; 0 faces -Z
+  TrackedPose head;                           // last accepted headset pose (held when lost)
+  struct Hand {
+    bool ever_valid = false;
+    float lost_for = 0.0f;                    // seconds since the controller went missing
+    vec3 held_position{0.0f};                 // body-relative (yaw removed, from the head)
+    quat held_rotation{1, 0, 0, 0};           // body-relative
+    vec3 pole{0.0f};                          // smoothed elbow direction, room space
+  };
+  std::array<Hand, 2> hands{};
+  struct Foot {
+    vec3 planted{0.0f};                       // ankle on the floor, room space
+    float planted_yaw = 0.0f;
+    vec3 from{0.0f}, to{0.0f};
+    float from_yaw = 0.0f, to_yaw = 0.0f;
+    float step_t = 1.0f;                      // 0..1 while stepping, 1 when planted
+  };
+  std::array<Foot, 2> feet{};
+  int last_step = 1;                          // the foot that stepped last
+  vec3 last_hips{0.0f};                       // hips position last tick (room)
+  vec3 hips_velocity{0.0f};                   // smoothed, room space
+
+  void reset() { *this = IkState{}; }
+};
+
+// Solves one tick. Never allocates, never throws; with an invalid rig it writes the rest pose.
+// A pose with valid == false is treated as lost: the head holds its last pose, a hand holds and
+// then relaxes to the side. dt in seconds (clamped to a sane range).
+void solve(const IkRig& rig, Solver solver, const Calibration& calibration,
+           const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
+
+// The headset / controller pose a tracker rigidly attached to this rig would report, given the
+// posed world pose (room space) of the head or hand node. Used by evaluation and tests.
+// `node_rotation` is the proper-rotation part of that node's world transform, placement included,
+// and `root_rotation` the placement's rotation.
+TrackedPose headset_from_head(const IkRig& rig, const vec3& head_position, const quat& node_rotation,
+                              const quat& root_rotation, float scale);
+TrackedPose controller_from_hand(const IkRig& rig, int side, const vec3& hand_position,
+                                 const quat& node_rotation, const quat& root_rotation);
 
 }  // namespace embody
