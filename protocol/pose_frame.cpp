@@ -1,0 +1,117 @@
+#include "pose_frame.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "byte_io.hpp"
+
+namespace embody::protocol {
+namespace {
+
+// Byte offsets (PROTOCOL.md "Pose frame").
+constexpr size_t kHeadOffset = 8;
+constexpr size_t kPoseStride = 28;  // 3 x f32 position + 4 x f32 rotation
+constexpr size_t kButtonsOffset = kHeadOffset + 3 * kPoseStride;  // 92
+static_assert(kButtonsOffset + 4 == kPoseFrameSize);
+
+void put_pose(uint8_t* p, const TrackedPose& t) {
+  le::put_f32(p + 0, t.position.x);
+  le::put_f32(p + 4, t.position.y);
+  le::put_f32(p + 8, t.position.z);
+  le::put_f32(p + 12, t.rotation.x);
+  le::put_f32(p + 16, t.rotation.y);
+  le::put_f32(p + 20, t.rotation.z);
+  le::put_f32(p + 24, t.rotation.w);
+}
+
+TrackedPose get_pose(const uint8_t* p) {
+  return {{le::get_f32(p + 0), le::get_f32(p + 4), le::get_f32(p + 8)},
+          {le::get_f32(p + 12), le::get_f32(p + 16), le::get_f32(p + 20), le::get_f32(p + 24)}};
+}
+
+// Checks one valid tracked pose and normalises its rotation. Returns false with `why` set.
+bool check_pose(TrackedPose& t, const PoseLimits& limits, const char*& why) {
+  const Vec3& p = t.position;
+  if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+    why = "position: not finite";
+    return false;
+  }
+  Quat& q = t.rotation;
+  if (!std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z) || !std::isfinite(q.w)) {
+    why = "rotation: not finite";
+    return false;
+  }
+  const double r2 = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
+  if (r2 > double(limits.max_radius) * limits.max_radius) {
+    why = "position: farther from the room origin than the limit";
+    return false;
+  }
+  const double n = std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z + double(q.w) * q.w);
+  if (std::fabs(n - 1.0) > limits.quat_norm_tolerance) {
+    why = "rotation: not a unit quaternion";
+    return false;
+  }
+  q = {float(q.x / n), float(q.y / n), float(q.z / n), float(q.w / n)};
+  return true;
+}
+
+}  // namespace
+
+void encode_pose(const PoseFrame& pose, std::span<uint8_t, kPoseFrameSize> out) {
+  uint8_t* p = out.data();
+  le::put_u8(p + 0, static_cast<uint8_t>(FrameKind::pose));
+  le::put_u8(p + 1, pose.flags);
+  le::put_u16(p + 2, pose.seq);
+  le::put_u32(p + 4, pose.client_time_ms);
+  put_pose(p + kHeadOffset, pose.head);
+  put_pose(p + kHeadOffset + kPoseStride, pose.left);
+  put_pose(p + kHeadOffset + 2 * kPoseStride, pose.right);
+  le::put_u8(p + kButtonsOffset + 0, pose.buttons.left_grip);
+  le::put_u8(p + kButtonsOffset + 1, pose.buttons.left_trigger);
+  le::put_u8(p + kButtonsOffset + 2, pose.buttons.right_grip);
+  le::put_u8(p + kButtonsOffset + 3, pose.buttons.right_trigger);
+}
+
+std::array<uint8_t, kPoseFrameSize> encode_pose(const PoseFrame& pose) {
+  std::array<uint8_t, kPoseFrameSize> out{};
+  encode_pose(pose, std::span<uint8_t, kPoseFrameSize>(out));
+  return out;
+}
+
+Result<PoseFrame> decode_pose(std::span<const uint8_t> frame, const PoseLimits& limits) {
+  if (frame.size() != kPoseFrameSize)
+    return make_error(protocol_error::bad_frame_size,
+                      "pose: " + std::to_string(frame.size()) + " bytes, expected 96");
+  const uint8_t* p = frame.data();
+  if (p[0] != static_cast<uint8_t>(FrameKind::pose))
+    return make_error(protocol_error::bad_frame_kind,
+                      "pose.kind: " + std::to_string(p[0]) + ", expected 1");
+  PoseFrame out;
+  out.flags = le::get_u8(p + 1);
+  if (out.flags & ~pose_flags_known)
+    return make_error(protocol_error::pose_invalid, "pose.flags: reserved bits set");
+  out.seq = le::get_u16(p + 2);
+  out.client_time_ms = le::get_u32(p + 4);
+
+  struct Slot {
+    const char* name;
+    uint8_t bit;
+    TrackedPose* pose;
+  };
+  const Slot slots[3] = {{"head", pose_head_valid, &out.head},
+                         {"left", pose_left_valid, &out.left},
+                         {"right", pose_right_valid, &out.right}};
+  for (size_t i = 0; i < 3; ++i) {
+    if (!(out.flags & slots[i].bit)) continue;  // stays origin + identity
+    *slots[i].pose = get_pose(p + kHeadOffset + i * kPoseStride);
+    const char* why = nullptr;
+    if (!check_pose(*slots[i].pose, limits, why))
+      return make_error(protocol_error::pose_invalid,
+                        std::string("pose.") + slots[i].name + "." + why);
+  }
+  out.buttons = {le::get_u8(p + kButtonsOffset + 0), le::get_u8(p + kButtonsOffset + 1),
+                 le::get_u8(p + kButtonsOffset + 2), le::get_u8(p + kButtonsOffset + 3)};
+  return out;
+}
+
+}  // namespace embody::protocol

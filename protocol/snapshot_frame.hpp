@@ -1,0 +1,94 @@
+// Snapshot frame, server to client (kind 2, little-endian): an 8-byte header, then one entry per
+// avatar in the room of 44 + 4 * bone_count bytes. Layout in PROTOCOL.md "Snapshot frame".
+//
+// The server encodes one snapshot per room per tick on its hot path, so SnapshotWriter writes into
+// a buffer the caller owns and sized once (snapshot_capacity): begin / add / finish never allocate.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "protocol_error.hpp"
+#include "wire_types.hpp"
+
+namespace embody::protocol {
+
+inline constexpr size_t kSnapshotHeaderSize = 8;
+inline constexpr size_t kSnapshotEntryFixedSize = 44;  // every field of an entry but the bones
+inline constexpr size_t kMaxSnapshotBones = 21;        // the body slots (common/humanoid.hpp)
+inline constexpr size_t kMaxSnapshotAvatars = 65535;   // avatar_count is a u16
+
+constexpr size_t snapshot_entry_size(size_t bone_count) {
+  return kSnapshotEntryFixedSize + 4 * bone_count;
+}
+// Bytes a snapshot of `avatars` entries needs at most: size the writer's buffer with this.
+constexpr size_t snapshot_capacity(size_t avatars, size_t bones = kMaxSnapshotBones) {
+  return kSnapshotHeaderSize + avatars * snapshot_entry_size(bones);
+}
+
+enum SnapshotEntryFlags : uint8_t {
+  entry_head_tracked = 1u << 0,   // the last solved pose frame had a valid head
+  entry_left_tracked = 1u << 1,   // ... left controller
+  entry_right_tracked = 1u << 2,  // ... right controller
+  entry_flags_known = 0x07,       // bits 3-7 reserved, zero in v1
+};
+
+struct SnapshotEntry {
+  uint32_t id = 0;                 // the server-assigned user id (welcome.id, peer.id)
+  uint16_t ack_seq = 0;            // seq of the last pose frame solved for this user
+  uint8_t flags = 0;               // SnapshotEntryFlags
+  Vec3 root_position;              // avatar placement in the room, metres
+  Quat root_rotation;              // packed on the wire (smallest-three)
+  float scale = 1.0f;              // uniform avatar scale
+  Vec3 hips_translation;           // the hips node's local translation
+  uint8_t bone_count = 0;          // <= kMaxSnapshotBones
+  std::array<Quat, kMaxSnapshotBones> bones;  // [0, bone_count): local rotations of the avatar's
+                                              // present body slots in canonical order (packed)
+  Buttons buttons;
+};
+
+struct Snapshot {
+  uint32_t tick = 0;
+  std::vector<SnapshotEntry> entries;
+};
+
+class SnapshotWriter {
+ public:
+  SnapshotWriter() = default;
+  explicit SnapshotWriter(std::span<uint8_t> buffer) : buffer_(buffer) {}
+
+  // Points the writer at another buffer (and forgets any snapshot in progress).
+  void reset(std::span<uint8_t> buffer);
+
+  // Starts a snapshot of exactly `count` entries. Error (internal): count > 65535, or the buffer
+  // cannot hold the header.
+  Result<void> begin(uint32_t tick, size_t count);
+  // Appends one entry; rotations are packed with pack_quat. Error (internal): not begun, more
+  // entries than begin's count, bone_count > 21, or the buffer is full. Floats are written as
+  // given: the caller hands in solved, finite values.
+  Result<void> add(const SnapshotEntry& entry);
+  // Ends the snapshot and returns the encoded bytes (a view into the caller's buffer, valid until
+  // the next begin). Error (internal): fewer entries than begin's count, or not begun.
+  Result<std::span<const uint8_t>> finish();
+
+  size_t size() const { return used_; }
+
+ private:
+  std::span<uint8_t> buffer_;
+  size_t used_ = 0;
+  size_t expected_ = 0;
+  size_t added_ = 0;
+  bool open_ = false;
+};
+
+// Validates and decodes a whole snapshot. Errors: bad_frame_kind (first byte != 2),
+// bad_frame_size (shorter or longer than its entries say), bad_field (reserved byte not zero,
+// bone_count > 21), each message naming the place ("snapshot.entries[3].bone_count: ...").
+Result<Snapshot> decode_snapshot(std::span<const uint8_t> frame);
+// The same, reusing `out`'s storage (no allocation once its vector has grown to the room size).
+Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out);
+
+}  // namespace embody::protocol
