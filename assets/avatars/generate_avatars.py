@@ -237,12 +237,14 @@ def build_body(cfg):
                 lengths = (lengths[0] + lengths[1], lengths[2])
             p = add(wrist, P(root[0] * sx, root[1], root[2]))
             par = side + '_hand'
+            curl = 5.0 if f == 'thumb' else 7.0     # a relaxed hand: each segment bends a little
             for i, seg in enumerate(lengths):
                 key = '%s_%s%d' % (side, f, i + 1)
                 joint(key, par, p)
                 arm_keys.append(key)
                 par = key
                 p = add(p, mul(d, seg * k))
+                d = normalize(mat_vec(rot_axis(cross(d, (0.0, -1.0, 0.0)), curl), d))
             joint('%s_%s_end' % (side, f), par, p)
             arm_keys.append('%s_%s_end' % (side, f))
         if cfg['arm_down'] != 0.0:
