@@ -6,6 +6,8 @@ Python 3 standard library only. The output is deterministic (same bytes on every
     python3 assets/avatars/generate_avatars.py [--out DIR] [--labels DIR]
 
 --out defaults to this script's folder (assets/avatars/), --labels to tests/data/avatar_labels/.
+Besides the .glb files it writes avatars.json into --out: the display name and licence of each
+avatar, which the server's avatar catalog reads.
 
 Every avatar is the same kind of body (a mannequin of capsules: pelvis, waist, chest, neck,
 head with eyes and nose, clavicles, upper arms, forearms, palms, five fingers, thighs, shins,
@@ -495,19 +497,19 @@ for _side, _word in (('L', 'left'), ('R', 'right')):
 
 
 AVATARS = [
-    dict(stem='embody_mixamo_t', height=1.75, arm_down=0.0, spine1=True, neck=True, clavicle=True,
+    dict(stem='embody_mixamo_t', title='Embody Blue (Mixamo rig, T-pose)', height=1.75, arm_down=0.0, spine1=True, neck=True, clavicle=True,
          finger_segments=3, shoulder_width=1.0, hip_width=1.0, chest_width=1.0, naming=mixamo_name,
          rotations='identity', wrapper=None, node_order='children_first',
          colors=dict(body=(0.16, 0.38, 0.72), skin=(0.93, 0.76, 0.62), dark=(0.10, 0.10, 0.12)),
          notes='Embody default avatar (generated): Mixamo names, T-pose, metres, identity rest '
                'rotations, nodes listed children first; chest = Spine2 (neck and clavicles hang from it).'),
-    dict(stem='embody_blender_a', height=1.65, arm_down=45.0, spine1=False, neck=True, clavicle=True,
+    dict(stem='embody_blender_a', title='Embody Red (Blender rig, A-pose, centimetres)', height=1.65, arm_down=45.0, spine1=False, neck=True, clavicle=True,
          finger_segments=3, shoulder_width=0.93, hip_width=1.08, chest_width=0.95, naming=rigify_name,
          rotations='bone_y', wrapper=('Armature', IDENTITY, 0.01), node_order='parents_first',
          colors=dict(body=(0.78, 0.30, 0.20), skin=(0.80, 0.60, 0.47), dark=(0.13, 0.10, 0.10)),
          notes='Embody default avatar (generated): Blender/Rigify .L/.R names, A-pose (arms 45 deg '
                'down), centimetres under Armature (scale 0.01), bone Y axes along the bones.'),
-    dict(stem='embody_compact_zup', height=1.58, arm_down=30.0, spine1=False, neck=False, clavicle=False,
+    dict(stem='embody_compact_zup', title='Embody Green (compact rig, Z-up source)', height=1.58, arm_down=30.0, spine1=False, neck=False, clavicle=False,
          finger_segments=2, shoulder_width=1.02, hip_width=1.05, chest_width=1.05, head_scale=1.12,
          naming=compact_name, rotations='identity',
          wrapper=('Root', rot_axis((1.0, 0.0, 0.0), -90.0), 1.0), node_order='parents_first',
@@ -730,6 +732,9 @@ def make_avatar(cfg):
     return glb, (json.dumps(label, indent=2) + '\n').encode('utf-8')
 
 
+LICENSE = 'CC0-1.0'
+
+
 def main(argv):
     here = os.path.dirname(os.path.abspath(__file__))
     out = here
@@ -746,13 +751,18 @@ def main(argv):
             return 2
     os.makedirs(out, exist_ok=True)
     os.makedirs(labels, exist_ok=True)
+    catalog = {}
     for cfg in AVATARS:
         glb, label = make_avatar(cfg)
         with open(os.path.join(out, cfg['stem'] + '.glb'), 'wb') as f:
             f.write(glb)
         with open(os.path.join(labels, cfg['stem'] + '.json'), 'wb') as f:
             f.write(label)
+        catalog[cfg['stem']] = {'name': cfg['title'], 'license': LICENSE}
         print('%s.glb: %d bytes' % (cfg['stem'], len(glb)))
+    # display names and licence for the server's avatar catalog (keys are avatar ids)
+    with open(os.path.join(out, 'avatars.json'), 'wb') as f:
+        f.write((json.dumps(catalog, indent=2) + '\n').encode('utf-8'))
     return 0
 
 

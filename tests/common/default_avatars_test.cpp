@@ -76,6 +76,16 @@ TEST(DefaultAvatars, EveryShippedFileIsExpected) {
   }
   EXPECT_TRUE(fs::exists(avatars_dir() / "LICENSE.md"));
   EXPECT_TRUE(fs::exists(avatars_dir() / "generate_avatars.py"));
+  // The catalog metadata the server reads: a display name and the licence of every avatar.
+  const auto meta = nlohmann::json::parse(read_text(avatars_dir() / "avatars.json"));
+  ASSERT_TRUE(meta.is_object());
+  EXPECT_EQ(meta.size(), stems.size());
+  for (const auto& s : stems) {
+    SCOPED_TRACE(s);
+    ASSERT_TRUE(meta.contains(s));
+    EXPECT_EQ(meta[s].value("license", ""), "CC0-1.0");
+    EXPECT_FALSE(meta[s].value("name", "").empty());
+  }
 }
 
 TEST(DefaultAvatars, LoadWithTheirRig) {
@@ -232,6 +242,7 @@ TEST(DefaultAvatars, GeneratorReproducesCommittedFiles) {
         << "assets/avatars/" << stem << ".glb differs from what generate_avatars.py writes: regenerate and commit";
     EXPECT_EQ(read_text(out / "labels" / (stem + ".json")), read_text(labels_dir() / (stem + ".json")));
   }
+  EXPECT_EQ(read_text(out / "avatars.json"), read_text(avatars_dir() / "avatars.json"));
   fs::remove_all(out);
 }
 
