@@ -4,6 +4,20 @@ add_library(embody_common
   gltf_loader.cpp
   vrm_humanoid.cpp
   humanoid.cpp
+  bone_lexicon.cpp
+  rig_graph.cpp
+  body_geometry.cpp
+  classifier.cpp
+  classifier_seed.cpp
+  classifier_full.cpp
+  classifier_vrm.cpp
+  bvh.cpp
+  ik_rig.cpp
+  ik_solver.cpp
+  ik_baseline.cpp
+  ik_output.cpp
+  two_bone_ik.cpp
+  tracking_validation.cpp
 )
 target_include_directories(embody_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_common
@@ -13,5 +27,6 @@ target_link_libraries(embody_common
 add_executable(embody-avatar
   avatar_tool/main.cpp
   avatar_tool/inspect_command.cpp
+  avatar_tool/classify_command.cpp
 )
 target_link_libraries(embody-avatar PRIVATE embody_common nlohmann_json::nlohmann_json)

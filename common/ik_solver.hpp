@@ -90,11 +90,9 @@ void solve(const IkRig& rig, Solver solver, const Calibration& calibration,
 
 // The headset / controller pose a tracker rigidly attached to this rig would report, given the
 // posed world pose (room space) of the head or hand node. Used by evaluation and tests.
-// `node_rotation` is the proper-rotation part of that node's world transform, placement included,
-// and `root_rotation` the placement's rotation.
-TrackedPose headset_from_head(const IkRig& rig, const vec3& head_position, const quat& node_rotation,
-                              const quat& root_rotation, float scale);
-TrackedPose controller_from_hand(const IkRig& rig, int side, const vec3& hand_position,
-                                 const quat& node_rotation, const quat& root_rotation);
+// `node_rotation` is the proper-rotation part of that node's world transform (placement included)
+// and `scale` the avatar's uniform scale. side: 0 left, 1 right.
+TrackedPose headset_from_head(const IkRig& rig, const vec3& head_position, const quat& node_rotation, float scale);
+TrackedPose controller_from_hand(const IkRig& rig, int side, const vec3& hand_position, const quat& node_rotation);
 
 }  // namespace embody

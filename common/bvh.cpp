@@ -1,0 +1,352 @@
+#include "bvh.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace embody {
+
+namespace {
+
+constexpr size_t kMaxJoints = 4096;
+constexpr size_t kMaxValues = size_t(1) << 28;  // about 1 GB of floats: refuse beyond
+
+struct Token {
+  std::string_view text;
+  int line = 0;
+};
+
+// Splits into whitespace-separated tokens, remembering each one's line; '{' and '}' are tokens
+// of their own even when glued to a word.
+class Lexer {
+ public:
+  explicit Lexer(std::string_view s) : s_(s) {}
+
+  bool next(Token& t) {
+    skip_space();
+    if (pos_ >= s_.size()) return false;
+    t.line = line_;
+    size_t start = pos_;
+    if (s_[pos_] == '{' || s_[pos_] == '}') {
+      t.text = s_.substr(pos_++, 1);
+      return true;
+    }
+    while (pos_ < s_.size() && !is_space(s_[pos_]) && s_[pos_] != '{' && s_[pos_] != '}') ++pos_;
+    t.text = s_.substr(start, pos_ - start);
+    return true;
+  }
+  int line() const { return line_; }
+  // Moves to the start of the next line and returns it (without its line end).
+  bool next_line(std::string_view& out, int& line) {
+    if (pos_ >= s_.size()) return false;
+    size_t end = s_.find('\n', pos_);
+    if (end == std::string_view::npos) end = s_.size();
+    out = s_.substr(pos_, end - pos_);
+    line = line_;
+    pos_ = end < s_.size() ? end + 1 : end;
+    ++line_;
+    return true;
+  }
+  void skip_rest_of_line() {
+    while (pos_ < s_.size() && s_[pos_] != '\n') ++pos_;
+    if (pos_ < s_.size()) {
+      ++pos_;
+      ++line_;
+    }
+  }
+
+ private:
+  static bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
+  void skip_space() {
+    while (pos_ < s_.size() && is_space(s_[pos_])) {
+      if (s_[pos_] == '\n') ++line_;
+      ++pos_;
+    }
+  }
+  std::string_view s_;
+  size_t pos_ = 0;
+  int line_ = 1;
+};
+
+bool parse_float(std::string_view t, float& v) {
+  if (t.empty()) return false;
+  const char* b = t.data();
+  const char* e = t.data() + t.size();
+  if (*b == '+') ++b;
+  auto r = std::from_chars(b, e, v);
+  return r.ec == std::errc() && r.ptr == e && std::isfinite(v);
+}
+
+bool parse_count(std::string_view t, long& v) {
+  auto r = std::from_chars(t.data(), t.data() + t.size(), v);
+  return r.ec == std::errc() && r.ptr == t.data() + t.size() && v >= 0;
+}
+
+bool channel_from(std::string_view t, BvhChannel& c) {
+  // Case-insensitive on the first letter's axis; the rest as written by every exporter seen.
+  if (t.size() < 9) return false;
+  char axis = t[0] | 0x20;
+  std::string rest;
+  for (char ch : t.substr(1)) rest.push_back(static_cast<char>(ch | 0x20));
+  int base;
+  if (rest == "position") base = 0;
+  else if (rest == "rotation") base = 3;
+  else return false;
+  if (axis < 'x' || axis > 'z') return false;
+  c = static_cast<BvhChannel>(base + (axis - 'x'));
+  return true;
+}
+
+std::string at(int line, const std::string& what) { return "line " + std::to_string(line) + ": " + what; }
+
+quat axis_rotation(int axis, float degrees) {
+  float h = glm::radians(degrees) * 0.5f;
+  float s = std::sin(h), c = std::cos(h);
+  if (axis == 0) return quat(c, s, 0, 0);
+  if (axis == 1) return quat(c, 0, s, 0);
+  return quat(c, 0, 0, s);
+}
+
+}  // namespace
+
+BvhResult parse_bvh(std::string_view text, float units) {
+  BvhResult result;
+  if (!(units > 0.0f) || !std::isfinite(units)) {
+    result.error = "units must be a positive number of metres per file unit";
+    return result;
+  }
+  BvhClip clip;
+  clip.units = units;
+  Lexer lex(text);
+  Token t;
+  auto fail = [&](int line, const std::string& what) {
+    result.error = at(line, what);
+    return result;
+  };
+  if (!lex.next(t)) return fail(1, "empty file (expected HIERARCHY)");
+  if (t.text != "HIERARCHY") return fail(t.line, "expected HIERARCHY, found '" + std::string(t.text) + "'");
+
+  // 1. HIERARCHY: a stack of open joints.
+  std::vector<int> stack;
+  bool seen_root = false;
+  int pending = -1;  // joint declared, its '{' not yet read
+  while (true) {
+    if (!lex.next(t)) return fail(lex.line(), "file ends inside HIERARCHY (missing MOTION)");
+    if (t.text == "ROOT" || t.text == "JOINT" || t.text == "End") {
+      if (pending >= 0) return fail(t.line, "expected '{' after joint '" + clip.joints[pending].name + "'");
+      const bool end = t.text == "End";
+      if (t.text == "ROOT") {
+        if (seen_root) return fail(t.line, "a second ROOT (only one skeleton per file is read)");
+        if (!stack.empty()) return fail(t.line, "ROOT inside another joint");
+        seen_root = true;
+      } else if (stack.empty()) {
+        return fail(t.line, std::string(t.text) + " outside ROOT");
+      }
+      if (!stack.empty() && clip.joints[stack.back()].end_site)
+        return fail(t.line, "End Site cannot have children");
+      Token name;
+      if (!lex.next(name) || name.text == "{" || name.text == "}")
+        return fail(t.line, end ? "expected 'Site' after End" : "joint without a name");
+      if (end && name.text != "Site") return fail(name.line, "expected 'Site' after End");
+      if (clip.joints.size() >= kMaxJoints) return fail(t.line, "more than 4096 joints");
+      BvhJoint j;
+      j.parent = stack.empty() ? -1 : stack.back();
+      j.end_site = end;
+      j.line = t.line;
+      j.name = end ? clip.joints[j.parent].name + "_End" : std::string(name.text);
+      clip.joints.push_back(std::move(j));
+      pending = static_cast<int>(clip.joints.size()) - 1;
+    } else if (t.text == "{") {
+      if (pending < 0) return fail(t.line, "unexpected '{'");
+      stack.push_back(pending);
+      pending = -1;
+    } else if (t.text == "}") {
+      if (stack.empty()) return fail(t.line, "unexpected '}'");
+      stack.pop_back();
+    } else if (t.text == "OFFSET") {
+      if (stack.empty()) return fail(t.line, "OFFSET outside a joint");
+      vec3 o;
+      for (int k = 0; k < 3; ++k) {
+        Token v;
+        if (!lex.next(v) || !parse_float(v.text, o[k]))
+          return fail(t.line, "OFFSET of '" + clip.joints[stack.back()].name + "' needs three numbers");
+      }
+      clip.joints[stack.back()].offset = o * units;
+    } else if (t.text == "CHANNELS") {
+      if (stack.empty()) return fail(t.line, "CHANNELS outside a joint");
+      BvhJoint& j = clip.joints[stack.back()];
+      if (j.end_site) return fail(t.line, "End Site cannot have CHANNELS");
+      if (!j.channels.empty()) return fail(t.line, "second CHANNELS for '" + j.name + "'");
+      Token n;
+      long count = 0;
+      if (!lex.next(n) || !parse_count(n.text, count) || count > 6)
+        return fail(t.line, "CHANNELS needs a count from 0 to 6");
+      for (long k = 0; k < count; ++k) {
+        Token c;
+        BvhChannel ch;
+        if (!lex.next(c) || !channel_from(c.text, ch))
+          return fail(c.line ? c.line : t.line, "unknown channel '" + std::string(c.text) + "' for '" + j.name + "'");
+        for (BvhChannel prev : j.channels)
+          if (prev == ch) return fail(c.line, "channel '" + std::string(c.text) + "' twice for '" + j.name + "'");
+        j.channels.push_back(ch);
+      }
+      j.first_channel = clip.channel_count;
+      clip.channel_count += j.channels.size();
+    } else if (t.text == "MOTION") {
+      if (!seen_root) return fail(t.line, "MOTION before any ROOT");
+      if (pending >= 0 || !stack.empty()) return fail(t.line, "MOTION inside joint '" + clip.joints[stack.empty() ? pending : stack.back()].name + "' (missing '}')");
+      break;
+    } else {
+      return fail(t.line, "unexpected '" + std::string(t.text) + "' in HIERARCHY");
+    }
+  }
+  if (clip.joints.empty()) return fail(t.line, "no joints");
+
+  // 2. MOTION header: "Frames: N" and "Frame Time: s".
+  lex.skip_rest_of_line();
+  long frames = -1;
+  float frame_time = 0.0f;
+  std::string_view line;
+  int line_no = 0;
+  while (frames < 0 || frame_time <= 0.0f) {
+    if (!lex.next_line(line, line_no)) return fail(lex.line(), "file ends before 'Frames:' and 'Frame Time:'");
+    std::string_view s = line;
+    while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+    while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+    if (s.empty()) continue;
+    auto value_after = [&](std::string_view key, std::string_view& v) {
+      if (s.substr(0, key.size()) != key) return false;
+      v = s.substr(key.size());
+      while (!v.empty() && (v.front() == ' ' || v.front() == '\t')) v.remove_prefix(1);
+      return true;
+    };
+    std::string_view v;
+    if (value_after("Frames:", v)) {
+      if (!parse_count(v, frames)) return fail(line_no, "'Frames:' needs a whole number");
+    } else if (value_after("Frame Time:", v)) {
+      if (!parse_float(v, frame_time) || frame_time <= 0.0f || frame_time > 10.0f)
+        return fail(line_no, "'Frame Time:' needs a positive number of seconds");
+    } else {
+      return fail(line_no, "expected 'Frames:' and 'Frame Time:' after MOTION");
+    }
+  }
+  if (clip.channel_count > 0 && static_cast<size_t>(frames) > kMaxValues / clip.channel_count)
+    return fail(line_no, "too many frames");
+  clip.frame_time = frame_time;
+
+  // 3. Frames: one line each, channel_count numbers.
+  clip.values.reserve(static_cast<size_t>(frames) * clip.channel_count);
+  size_t done = 0;
+  while (done < static_cast<size_t>(frames)) {
+    if (!lex.next_line(line, line_no)) {
+      return fail(line_no + 1, "file ends after " + std::to_string(done) + " of " + std::to_string(frames) + " frames");
+    }
+    size_t n = 0, p = 0;
+    bool blank = true;
+    while (p < line.size()) {
+      while (p < line.size() && (line[p] == ' ' || line[p] == '\t' || line[p] == '\r')) ++p;
+      if (p >= line.size()) break;
+      size_t q = p;
+      while (q < line.size() && line[q] != ' ' && line[q] != '\t' && line[q] != '\r') ++q;
+      blank = false;
+      float v;
+      if (!parse_float(line.substr(p, q - p), v))
+        return fail(line_no, "frame " + std::to_string(done) + ": '" + std::string(line.substr(p, std::min<size_t>(q - p, 32))) + "' is not a finite number");
+      if (n >= clip.channel_count)
+        return fail(line_no, "frame " + std::to_string(done) + " has more than " + std::to_string(clip.channel_count) + " values");
+      clip.values.push_back(v);
+      ++n;
+      p = q;
+    }
+    if (blank && clip.channel_count > 0) continue;
+    if (n != clip.channel_count)
+      return fail(line_no, "frame " + std::to_string(done) + " has " + std::to_string(n) + " values, expected " + std::to_string(clip.channel_count));
+    ++done;
+  }
+  clip.frame_count = done;
+  // Positions to metres once.
+  for (const auto& j : clip.joints)
+    for (size_t k = 0; k < j.channels.size(); ++k)
+      if (static_cast<int>(j.channels[k]) < 3)
+        for (size_t f = 0; f < clip.frame_count; ++f) clip.values[f * clip.channel_count + j.first_channel + k] *= units;
+  result.clip = std::move(clip);
+  return result;
+}
+
+BvhResult load_bvh(const std::string& path, float units) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    BvhResult r;
+    r.error = "cannot open " + path;
+    return r;
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  BvhResult r = parse_bvh(ss.str(), units);
+  if (!r.clip) r.error = path + ": " + r.error;
+  return r;
+}
+
+Skeleton BvhClip::skeleton() const {
+  Skeleton s;
+  s.nodes.resize(joints.size());
+  for (size_t i = 0; i < joints.size(); ++i) {
+    auto& n = s.nodes[i];
+    n.name = joints[i].name;
+    n.parent = joints[i].parent;
+    n.rest.translation = joints[i].offset;
+    n.rest_local = n.rest.matrix();
+    n.is_joint = !joints[i].end_site;
+    if (n.parent >= 0) s.nodes[n.parent].children.push_back(static_cast<int>(i));
+    else s.roots.push_back(static_cast<int>(i));
+  }
+  s.update_world();
+  for (const auto& n : s.nodes) s.bounds.add(n.world_position());
+  s.height = s.bounds.size().y;
+  return s;
+}
+
+void BvhClip::local_pose(size_t frame, std::vector<Transform>& out) const {
+  out.resize(joints.size());
+  const float* v = values.data() + frame * channel_count;
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const BvhJoint& j = joints[i];
+    Transform t;
+    t.translation = j.offset;
+    quat r(1, 0, 0, 0);
+    for (size_t k = 0; k < j.channels.size(); ++k) {
+      int c = static_cast<int>(j.channels[k]);
+      float x = v[j.first_channel + k];
+      if (c < 3) t.translation[c] += x;
+      else r = r * axis_rotation(c - 3, x);  // listed order: R = R1 * R2 * R3
+    }
+    t.rotation = glm::normalize(r);
+    out[i] = t;
+  }
+}
+
+void BvhClip::world_pose(size_t frame, std::vector<vec3>& positions, std::vector<quat>& rotations) const {
+  std::vector<Transform> local;
+  local_pose(frame, local);
+  positions.resize(joints.size());
+  rotations.resize(joints.size());
+  for (size_t i = 0; i < joints.size(); ++i) {
+    int p = joints[i].parent;
+    if (p < 0) {
+      positions[i] = local[i].translation;
+      rotations[i] = local[i].rotation;
+    } else {
+      positions[i] = positions[p] + rotations[p] * local[i].translation;
+      rotations[i] = glm::normalize(rotations[p] * local[i].rotation);
+    }
+  }
+}
+
+void BvhClip::world_positions(size_t frame, std::vector<vec3>& positions) const {
+  std::vector<quat> r;
+  world_pose(frame, positions, r);
+}
+
+}  // namespace embody

@@ -1,0 +1,100 @@
+// Work pose -> snapshot entry, tracker mappings and the lost-controller fallback.
+#include <algorithm>
+
+#include "ik_pose.hpp"
+
+namespace embody {
+namespace ik {
+
+namespace {
+
+// F * q * F for the reflection F = diag(-1, 1, 1): the rotation seen through a mirrored parent.
+inline quat reflect_x(const quat& q) { return quat(q.w, q.x, -q.y, -q.z); }
+
+}  // namespace
+
+void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
+  out.scale = w.scale;
+  out.root_rotation = glm::normalize(w.yaw * rig.align_);
+  const size_t hips = index(Slot::hips);
+  // Root on the floor, horizontally under where the rest hips would be.
+  vec3 rest_hips = w.yaw * (rig.rest_pos_[hips] * w.scale);
+  out.root_position = vec3(w.p[hips].x - rest_hips.x, -rig.floor_y_ * w.scale, w.p[hips].z - rest_hips.z);
+  vec3 model = conj(out.root_rotation) * ((w.p[hips] - out.root_position) / w.scale);
+  out.hips_translation = vec3(rig.hips_parent_inverse_ * glm::vec4(model, 1.0f));
+  for (size_t s = 0; s < kBodySlotCount; ++s) {
+    if (rig.node_[s] < 0) {
+      out.local_rotation[s] = quat(1, 0, 0, 0);
+      continue;
+    }
+    int ps = rig.parent_slot_[s];
+    quat q = ps >= 0 ? conj(w.d[ps]) * w.d[s] : w.d[s];
+    quat rp = w.yaw * rig.parent_rot_[s];
+    quat c = conj(rp) * q * rp;
+    if (rig.parent_reflect_[s]) c = reflect_x(c);
+    quat l = glm::normalize(c * rig.rest_local_rot_[s]);
+    if (l.w < 0.0f) l = quat(-l.w, -l.x, -l.y, -l.z);
+    out.local_rotation[s] = l;
+  }
+}
+
+void write_rest(const IkRig& rig, float scale, const vec3& position, float yaw, IkOutput& out) {
+  WorkPose w;
+  w.yaw = yaw_quat(yaw);
+  w.scale = scale;
+  const size_t hips = index(Slot::hips);
+  w.p[hips] = vec3(position.x, (rig.rest_pos_[hips].y - rig.floor_y_) * scale, position.z);
+  write_output(rig, w, out);
+}
+
+HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, const vec3& head_joint,
+                       const quat& body_yaw, float scale, float dt, IkState::Hand& hs) {
+  constexpr float kHold = 0.5f, kRelax = 1.0f;  // seconds
+  HandTarget t;
+  if (pose.valid) {
+    hs.ever_valid = true;
+    hs.lost_for = 0.0f;
+    hs.held_position = conj(body_yaw) * (pose.position - head_joint);
+    hs.held_rotation = conj(body_yaw) * pose.rotation;
+    t.position = pose.position;
+    t.rotation = pose.rotation;
+    t.tracked = true;
+    return t;
+  }
+  hs.lost_for = std::min(hs.lost_for + dt, 1e6f);
+  // Relaxed: the arm hanging at the side, hand a little in front of the thigh.
+  const int o = side == 0 ? 0 : 4;
+  const size_t ua = index(Slot::leftUpperArm) + o, la = index(Slot::leftLowerArm) + o;
+  const float len = (rig.arm_a_[side] + rig.arm_b_[side]);
+  vec3 relaxed_pos = (rig.rest_pos_[ua] - rig.rest_pos_[index(Slot::head)] + vec3(0.0f, -0.96f * len, -0.06f * len)) * scale;
+  vec3 arm_dir = rig.bone_[ua] + rig.bone_[la];
+  arm_dir = glm::length(arm_dir) > 1e-8f ? glm::normalize(arm_dir) : vec3(0, -1, 0);
+  quat relaxed_rot = glm::normalize(rotation_between(arm_dir, vec3(0, -1, 0)) * rig.hand_frame_[side]);
+  float w = hs.ever_valid ? smoothstep01((hs.lost_for - kHold) / kRelax) : 1.0f;
+  vec3 rel = hs.ever_valid ? glm::mix(hs.held_position, relaxed_pos, w) : relaxed_pos;
+  quat rot = hs.ever_valid ? glm::slerp(hs.held_rotation, relaxed_rot, w) : relaxed_rot;
+  t.position = head_joint + body_yaw * rel;
+  t.rotation = glm::normalize(body_yaw * rot);
+  return t;
+}
+
+}  // namespace ik
+
+TrackedPose headset_from_head(const IkRig& rig, const vec3& head_position, const quat& node_rotation, float scale) {
+  TrackedPose p;
+  p.valid = true;
+  p.rotation = glm::normalize(node_rotation * ik::conj(rig.rest_rot_[index(Slot::head)]));
+  p.position = head_position + p.rotation * (rig.eye_offset_ * scale);
+  return p;
+}
+
+TrackedPose controller_from_hand(const IkRig& rig, int side, const vec3& hand_position, const quat& node_rotation) {
+  TrackedPose p;
+  p.valid = true;
+  const size_t hand = index(side == 0 ? Slot::leftHand : Slot::rightHand);
+  p.rotation = glm::normalize(node_rotation * ik::conj(rig.rest_rot_[hand]) * rig.hand_frame_[side]);
+  p.position = hand_position;
+  return p;
+}
+
+}  // namespace embody

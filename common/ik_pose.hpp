@@ -1,0 +1,84 @@
+// Internals shared by the IK solvers (full and baseline): the working pose in room space and
+// its conversion to glTF local rotations. Not part of the public API.
+#pragma once
+
+#include <array>
+#include <cmath>
+
+#include "ik_rig.hpp"
+#include "ik_solver.hpp"
+
+namespace embody::ik {
+
+inline constexpr float kPi = 3.14159265358979f;
+
+// The pose being built: per slot the joint position (room, metres) and the world-space delta
+// rotation D from the rest pose placed at yaw (so the posed world rotation is D * yaw * rest).
+struct WorkPose {
+  quat yaw{1, 0, 0, 0};   // placement yaw (room)
+  float scale = 1.0f;
+  std::array<vec3, kBodySlotCount> p{};
+  std::array<quat, kBodySlotCount> d{};
+
+  WorkPose() { d.fill(quat(1, 0, 0, 0)); }
+};
+
+inline float wrap_angle(float a) {
+  a = std::remainder(a, 2.0f * kPi);
+  return a;
+}
+inline quat yaw_quat(float y) { return quat(std::cos(0.5f * y), 0.0f, std::sin(0.5f * y), 0.0f); }
+// Heading of a viewer rotation (yaw about +Y; 0 looks toward -Z), robust looking straight down/up.
+inline float view_yaw(const quat& q) {
+  vec3 f = q * vec3(0, 0, -1), u = q * vec3(0, 1, 0);
+  vec3 v = f - u * f.y;
+  if (v.x * v.x + v.z * v.z < 1e-12f) return 0.0f;
+  return std::atan2(-v.x, -v.z);
+}
+inline quat conj(const quat& q) { return quat(q.w, -q.x, -q.y, -q.z); }
+inline float smoothstep01(float t) {
+  t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+  return t * t * (3.0f - 2.0f * t);
+}
+inline float smootherstep01(float t) {
+  t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+  return t * t * t * (t * (t * 6.0f - 15.0f) + 10.0f);
+}
+
+// Rest vector from a slot's parent slot to it, room space at the pose's yaw and scale.
+inline vec3 rest_offset(const IkRig& rig, const WorkPose& w, size_t s) {
+  int ps = rig.parent_slot_[s];
+  vec3 v = ps >= 0 ? rig.rest_pos_[s] - rig.rest_pos_[ps] : vec3(0.0f);
+  return w.yaw * (v * w.scale);
+}
+// Forward kinematics of one slot from its parent slot's position and delta.
+inline void place(const IkRig& rig, WorkPose& w, size_t s) {
+  int ps = rig.parent_slot_[s];
+  if (ps < 0) return;
+  w.p[s] = w.p[ps] + w.d[ps] * rest_offset(rig, w, s);
+}
+// Delta inherited from the parent slot (a slot that is not posed moves rigidly with its parent).
+inline void inherit(const IkRig& rig, WorkPose& w, size_t s) {
+  int ps = rig.parent_slot_[s];
+  w.d[s] = ps >= 0 ? w.d[ps] : quat(1, 0, 0, 0);
+}
+
+// Writes the snapshot entry: root placement on the floor under the hips, the hips translation
+// and every present slot's local rotation (rest rotation for absent ones is identity).
+void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out);
+// The avatar standing in its rest pose at `position` (floor), facing `yaw`.
+void write_rest(const IkRig& rig, float scale, const vec3& position, float yaw, IkOutput& out);
+
+// Target for one hand this tick: the controller when valid, else held then relaxed to the side.
+struct HandTarget {
+  vec3 position{0.0f};
+  quat rotation{1, 0, 0, 0};  // controller frame in room space
+  bool tracked = false;
+};
+HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, const vec3& head_joint,
+                       const quat& body_yaw, float scale, float dt, IkState::Hand& hs);
+
+void solve_baseline(const IkRig& rig, const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
+void solve_full(const IkRig& rig, const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
+
+}  // namespace embody::ik

@@ -1,0 +1,348 @@
+// The full solver: body yaw, torso and spine, clavicles, arms, hands, planted feet and legs.
+#include "ik_solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "ik_pose.hpp"
+#include "two_bone_ik.hpp"
+
+namespace embody {
+namespace ik {
+
+namespace {
+
+// Every tuning constant in one place (angles in radians, times in seconds, lengths relative).
+struct Tuning {
+  float yaw_dead_zone = 0.35f;        // body keeps its heading while the head turns this much
+  float yaw_follow_rate = 8.0f;       // 1/s, catching up past the dead zone
+  float yaw_recentre_rate = 0.6f;     // 1/s, slow drift back under the head inside the zone
+  float yaw_max_twist = 1.0f;         // body never further than this from the head's heading
+  float hand_yaw_bias = 0.35f;        // share of the hands' heading in the body's heading
+  float hand_yaw_bias_max = 0.5f;
+  float lean_per_pitch = 0.8f;        // torso lean per radian of head pitch beyond the threshold
+  float lean_pitch_start = 0.3f;
+  float lean_max = 1.4f;
+  std::array<float, 4> lean_share{0.55f, 0.8f, 1.0f, 1.0f};   // hips, spine, chest, neck
+  std::array<float, 4> twist_share{0.0f, 0.3f, 0.65f, 0.85f};
+  float neck_share = 0.5f;            // neck's part of the head's rotation relative to the chest
+  float clavicle_start = 0.75f;       // reach (of arm length) where clavicles start to help
+  float clavicle_max = 0.45f;         // radians
+  float arm_soft = 0.015f;
+  float leg_soft = 0.02f;
+  float pole_smoothing = 0.04f;       // seconds
+  float pole_chest_weight = 0.35f;
+  float forearm_twist = 0.5f;
+  float step_threshold = 0.16f;       // of leg length
+  float step_turn = 0.6f;             // radians
+  float step_time = 0.38f;
+  float step_lift = 0.07f;            // of leg length
+  float step_lead = 0.25f;            // seconds of velocity added beyond the landing time
+  float support_head_share = 0.3f;    // feet under hips + this share of the hips->head offset
+  float velocity_smoothing = 0.12f;
+};
+constexpr Tuning kT{};
+
+size_t side_slot(Slot left, int side) { return index(left) + (side == 0 ? 0 : 4); }
+size_t leg_slot(Slot left, int side) { return index(left) + (side == 0 ? 0 : 4); }
+
+vec3 horizontal(vec3 v) {
+  v.y = 0.0f;
+  return v;
+}
+
+void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target, IkState::Hand& hs, float dt) {
+  const size_t sh = side_slot(Slot::leftShoulder, side), ua = side_slot(Slot::leftUpperArm, side),
+               la = side_slot(Slot::leftLowerArm, side), ha = side_slot(Slot::leftHand, side);
+  const float a = rig.arm_a_[side] * w.scale, b = rig.arm_b_[side] * w.scale;
+  const quat d_hand = glm::normalize(target.rotation * conj(w.yaw * rig.hand_frame_[side]));
+  const int chest = rig.parent_slot_[rig.node_[sh] >= 0 ? sh : ua];
+  const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
+  const vec3 out_side = w.yaw * vec3(side == 0 ? -1.0f : 1.0f, 0, 0);
+
+  // 1. Clavicle: raised / pulled toward far targets.
+  if (rig.node_[sh] >= 0) {
+    inherit(rig, w, sh);
+    place(rig, w, sh);
+    vec3 u0 = w.p[sh] + w.d[sh] * rest_offset(rig, w, ua);
+    float reach = glm::length(target.position - u0) / (a + b);
+    float k = std::clamp((reach - kT.clavicle_start) / 0.5f, 0.0f, 1.0f);
+    if (k > 0.0f) {
+      vec3 from = u0 - w.p[sh], to = target.position - w.p[sh];
+      if (glm::length(from) > 1e-6f && glm::length(to) > 1e-6f) {
+        quat q = rotation_between(glm::normalize(from), glm::normalize(to));
+        float angle = 2.0f * std::acos(std::clamp(std::abs(q.w), 0.0f, 1.0f));
+        float want = std::min(angle * 0.3f * k, kT.clavicle_max * k);
+        if (angle > 1e-5f) w.d[sh] = glm::normalize(glm::slerp(quat(1, 0, 0, 0), q, want / angle) * w.d[sh]);
+      }
+    }
+  }
+  inherit(rig, w, ua);
+  place(rig, w, ua);
+  const vec3 u = w.p[ua];
+
+  // 2. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
+  //    space; smoothed over time.
+  const vec3 f0 = glm::normalize(rig.bone_[la]);
+  const vec3 elbow_from_hand = target.position - d_hand * (w.yaw * f0) * b;
+  vec3 chest_pole = d_chest * (w.yaw * glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f)));
+  vec3 hand_pole = elbow_from_hand - u;
+  float hl = glm::length(hand_pole);
+  vec3 pole = (hl > 1e-6f ? hand_pole / hl : chest_pole) + kT.pole_chest_weight * chest_pole;
+  vec3 dir = target.position - u;
+  float dl = glm::length(dir);
+  dir = dl > 1e-7f ? dir / dl : vec3(0, -1, 0);
+  pole -= dir * glm::dot(pole, dir);
+  if (glm::dot(pole, pole) < 1e-10f) pole = chest_pole - dir * glm::dot(chest_pole, dir);
+  if (glm::dot(pole, pole) < 1e-10f) pole = any_perpendicular(dir);
+  pole = glm::normalize(pole);
+  if (glm::dot(hs.pole, hs.pole) < 0.5f) {
+    hs.pole = pole;
+  } else {
+    float alpha = 1.0f - std::exp(-dt / kT.pole_smoothing);
+    vec3 p = glm::mix(hs.pole, pole, alpha);
+    hs.pole = glm::dot(p, p) > 1e-8f ? glm::normalize(p) : pole;
+  }
+
+  // 3. Two bones with the real lengths.
+  TwoBoneResult r = solve_two_bone(u, target.position, a, b, hs.pole, out_side, kT.arm_soft);
+  const vec3 hinge0 = w.yaw * rig.elbow_hinge_[side];
+  const vec3 upper_dir = (r.mid - u) / a, lower_dir = (r.end - r.mid) / b;
+  w.d[ua] = align_frames(w.yaw * glm::normalize(rig.bone_[ua]), hinge0, upper_dir, r.hinge);
+  quat d_lower = align_frames(w.yaw * f0, hinge0, lower_dir, r.hinge);
+  // Forearm takes part of the hand's twist about the forearm axis.
+  quat rel = conj(d_lower) * d_hand;
+  quat tw = twist_about(rel, w.yaw * f0);
+  w.d[la] = glm::normalize(d_lower * glm::slerp(quat(1, 0, 0, 0), tw, kT.forearm_twist));
+  w.p[la] = r.mid;
+  // 4. Hand: the controller's orientation through the hand's own axes.
+  w.d[ha] = d_hand;
+  w.p[ha] = r.end;
+}
+
+void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float body_yaw, IkState& st, float dt) {
+  const size_t hips = index(Slot::hips);
+  const float leg = 0.5f * (rig.leg_a_[0] + rig.leg_b_[0]) * w.scale + 0.5f * (rig.leg_a_[1] + rig.leg_b_[1]) * w.scale;
+  const float leg_len = 0.5f * leg;
+  vec3 support = horizontal(w.p[hips]) + kT.support_head_share * horizontal(head - w.p[hips]);
+  std::array<vec3, 2> desired;
+  for (int s = 0; s < 2; ++s) {
+    desired[s] = support + w.yaw * (rig.stance_[s] * w.scale);
+    desired[s].y = rig.ankle_height_[s] * w.scale;
+  }
+  if (!st.initialised) {
+    for (int s = 0; s < 2; ++s) {
+      st.feet[s].planted = desired[s];
+      st.feet[s].planted_yaw = body_yaw;
+      st.feet[s].step_t = 1.0f;
+    }
+    return;
+  }
+  bool stepping = false;
+  for (int s = 0; s < 2; ++s) {
+    auto& f = st.feet[s];
+    if (f.step_t < 1.0f) {
+      f.step_t = std::min(1.0f, f.step_t + dt / kT.step_time);
+      // Re-aim the landing while in the air (the body keeps moving).
+      vec3 lead = horizontal(st.hips_velocity) * (kT.step_time * (1.0f - f.step_t) + kT.step_lead);
+      float ll = glm::length(lead);
+      if (ll > 0.5f * leg_len) lead *= 0.5f * leg_len / ll;
+      vec3 aim = desired[s] + lead;
+      f.to = glm::mix(f.to, aim, std::min(1.0f, dt * 6.0f));
+      f.to_yaw = f.to_yaw + wrap_angle(body_yaw - f.to_yaw) * std::min(1.0f, dt * 6.0f);
+      float e = smootherstep01(f.step_t);
+      f.planted = glm::mix(f.from, f.to, e);
+      f.planted.y = glm::mix(f.from.y, f.to.y, e) + kT.step_lift * leg_len * std::sin(kPi * f.step_t) * std::sin(kPi * f.step_t);
+      f.planted_yaw = f.from_yaw + wrap_angle(f.to_yaw - f.from_yaw) * e;
+      if (f.step_t < 1.0f) stepping = true;
+    }
+  }
+  if (stepping) return;
+  // Which foot is furthest from where it should be, and does it need a step?
+  int pick = -1;
+  float worst = 0.0f;
+  for (int s = 0; s < 2; ++s) {
+    const auto& f = st.feet[s];
+    float e = glm::length(horizontal(f.planted - desired[s])) / (kT.step_threshold * leg_len);
+    e = std::max(e, std::abs(wrap_angle(f.planted_yaw - body_yaw)) / kT.step_turn);
+    if (s != st.last_step) e *= 1.15f;  // alternate feet when both want to go
+    if (e > worst) {
+      worst = e;
+      pick = s;
+    }
+  }
+  if (pick < 0 || worst < 1.0f) return;
+  auto& f = st.feet[pick];
+  f.from = f.planted;
+  f.from_yaw = f.planted_yaw;
+  vec3 lead = horizontal(st.hips_velocity) * (kT.step_time + kT.step_lead);
+  float ll = glm::length(lead);
+  if (ll > 0.5f * leg_len) lead *= 0.5f * leg_len / ll;
+  f.to = desired[pick] + lead;
+  f.to_yaw = body_yaw;
+  f.step_t = 0.0f;
+  st.last_step = pick;
+}
+
+void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foot) {
+  const size_t ul = leg_slot(Slot::leftUpperLeg, side), ll = leg_slot(Slot::leftLowerLeg, side),
+               ft = leg_slot(Slot::leftFoot, side), to = leg_slot(Slot::leftToes, side);
+  const float a = rig.leg_a_[side] * w.scale, b = rig.leg_b_[side] * w.scale;
+  inherit(rig, w, ul);
+  place(rig, w, ul);
+  const quat d_foot = glm::normalize(yaw_quat(foot.planted_yaw) * conj(w.yaw));
+  vec3 knee_pole = d_foot * (w.yaw * vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f));
+  TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, w.yaw * vec3(0, 0, -1), kT.leg_soft);
+  // The knee's hinge: the bend axis of the solved plane (the shin bends backward).
+  const vec3 hinge0 = w.yaw * rig.knee_hinge_[side];
+  w.d[ul] = align_frames(w.yaw * glm::normalize(rig.bone_[ul]), hinge0, (r.mid - w.p[ul]) / a, r.hinge);
+  w.d[ll] = align_frames(w.yaw * glm::normalize(rig.bone_[ll]), hinge0, (r.end - r.mid) / b, r.hinge);
+  w.p[ll] = r.mid;
+  w.p[ft] = r.end;
+  w.d[ft] = d_foot;
+  if (rig.node_[to] >= 0) {
+    w.d[to] = d_foot;
+    place(rig, w, to);
+  }
+}
+
+}  // namespace
+
+void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt, IkOutput& out) {
+  WorkPose w;
+  w.scale = st.scale;
+  const float s = st.scale;
+  const vec3 hmd_p = st.head.position;
+  const quat hmd_q = st.head.rotation;
+
+  // 1. Head joint from the headset (the eyes sit at a fixed offset in the head).
+  const vec3 head_t = hmd_p - hmd_q * (rig.eye_offset_ * s);
+  const float head_yaw = view_yaw(hmd_q);
+
+  // 2. Body heading: the head's, biased toward the hands, with a dead zone, clamped to the head.
+  float target = head_yaw;
+  {
+    vec3 acc(0.0f);
+    for (const TrackedPose* h : {&tf.left, &tf.right}) {
+      if (!h->valid) continue;
+      vec3 d = horizontal(h->position - head_t);
+      if (glm::length(d) > 0.1f * s * rig.torso_length_) acc += glm::normalize(d);
+    }
+    if (glm::length(acc) > 0.2f) {
+      float off = wrap_angle(std::atan2(-acc.x, -acc.z) - head_yaw);
+      target = head_yaw + std::clamp(kT.hand_yaw_bias * off, -kT.hand_yaw_bias_max, kT.hand_yaw_bias_max);
+    }
+  }
+  if (!st.initialised) st.body_yaw = target;
+  {
+    float err = wrap_angle(target - st.body_yaw);
+    float excess = std::abs(err) > kT.yaw_dead_zone ? err - std::copysign(kT.yaw_dead_zone, err) : 0.0f;
+    st.body_yaw += excess * std::min(1.0f, dt * kT.yaw_follow_rate) + (err - excess) * std::min(1.0f, dt * kT.yaw_recentre_rate);
+    float rel = std::clamp(wrap_angle(st.body_yaw - head_yaw), -kT.yaw_max_twist, kT.yaw_max_twist);
+    st.body_yaw = wrap_angle(head_yaw + rel);
+  }
+  const float yaw = st.body_yaw;
+  w.yaw = yaw_quat(yaw);
+  const quat d_head = glm::normalize(hmd_q * conj(w.yaw));
+
+  // 3. Torso lean: from the head's pitch, limited by how far the head has dropped (straight legs
+  //    cannot lift the hips above standing); the rest of a drop is a crouch.
+  const size_t hips = index(Slot::hips), head = index(Slot::head);
+  const int top = rig.node_[index(Slot::neck)] >= 0 ? static_cast<int>(index(Slot::neck)) : static_cast<int>(head);
+  const float hips_stand = (rig.rest_pos_[hips].y - rig.floor_y_) * s;
+  const float torso_v = std::max(1e-6f, (rig.rest_pos_[top].y - rig.rest_pos_[hips].y) * s);
+  const float top_y = head_t.y - (rig.rest_pos_[head].y - rig.rest_pos_[top].y) * s;
+  float lean_room = std::clamp((top_y - hips_stand) / torso_v, -1.0f, 1.0f);
+  float lean_max = std::acos(lean_room);
+  float pitch = std::asin(std::clamp(-(hmd_q * vec3(0, 0, -1)).y, -1.0f, 1.0f));
+  float lean = std::min({kT.lean_per_pitch * std::max(0.0f, pitch - kT.lean_pitch_start), lean_max, kT.lean_max});
+  const float head_rel = wrap_angle(head_yaw - yaw);
+  const vec3 right = w.yaw * vec3(1, 0, 0);
+  auto torso_delta = [&](int k) {
+    return glm::normalize(glm::angleAxis(head_rel * kT.twist_share[k], vec3(0, 1, 0)) *
+                          glm::angleAxis(-lean * kT.lean_share[k], right));
+  };
+
+  // 4. Spine chain: rotations shared along it, then the hips hung below the neck so that the
+  //    head lands exactly on its target.
+  const size_t chain[4] = {hips, index(Slot::spine), index(Slot::chest), index(Slot::neck)};
+  for (int k = 0; k < 4; ++k) {
+    size_t sl = chain[k];
+    if (rig.node_[sl] < 0) continue;
+    w.d[sl] = torso_delta(k);
+  }
+  if (rig.node_[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
+  quat d_upper = rig.node_[index(Slot::chest)] >= 0 ? w.d[index(Slot::chest)] : w.d[index(Slot::spine)];
+  if (rig.node_[index(Slot::neck)] >= 0) w.d[index(Slot::neck)] = glm::normalize(glm::slerp(d_upper, d_head, kT.neck_share));
+  w.d[head] = d_head;
+  w.p[hips] = vec3(0.0f);
+  for (size_t sl : {index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
+    if (rig.node_[sl] >= 0) place(rig, w, sl);
+  const vec3 shift = head_t - w.p[head];
+  for (size_t sl : {hips, index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
+    if (rig.node_[sl] >= 0) w.p[sl] += shift;
+  w.p[head] = head_t;
+
+  // 5. Arms.
+  for (int side = 0; side < 2; ++side) {
+    const TrackedPose& tp = side == 0 ? tf.left : tf.right;
+    HandTarget t = hand_target(rig, side, tp, head_t, w.yaw, s, dt, st.hands[side]);
+    solve_arm(rig, w, side, t, st.hands[side], dt);
+  }
+
+  // 6. Legs: feet planted on the floor, stepping when the body moved or turned away from them.
+  if (st.initialised && dt > 0.0f) {
+    vec3 v = (w.p[hips] - st.last_hips) / dt;
+    if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
+    st.hips_velocity = glm::mix(st.hips_velocity, v, 1.0f - std::exp(-dt / kT.velocity_smoothing));
+  }
+  st.last_hips = w.p[hips];
+  update_feet(rig, w, head_t, yaw, st, dt);
+  for (int side = 0; side < 2; ++side) solve_leg(rig, w, side, st.feet[side]);
+
+  write_output(rig, w, out);
+}
+
+}  // namespace ik
+
+void solve(const IkRig& rig, Solver solver, const Calibration& calibration, const TrackingFrame& tracking,
+           IkState& state, float dt, IkOutput& out) {
+  if (!(dt >= 0.0f)) dt = 0.0f;
+  dt = std::min(dt, 0.1f);
+  if (!rig.valid()) {
+    out.local_rotation.fill(quat(1, 0, 0, 0));
+    out.hips_translation = vec3(0.0f);
+    out.root_position = vec3(0.0f);
+    out.root_rotation = quat(1, 0, 0, 0);
+    out.scale = 1.0f;
+    return;
+  }
+  // Calibration: eye height matches the user's; a new height is a recalibration (fresh state).
+  float height = calibration.height;
+  if (!(height > 0.3f && height < 3.5f)) height = 1.7f;
+  if (state.initialised && height != state.calibrated_height) state.reset();
+  if (!state.initialised) {
+    state.calibrated_height = height;
+    state.scale = height * kEyeHeightRatio / rig.eye_height();
+  }
+  state.time += dt;
+  if (tracking.head.valid) state.head = tracking.head;
+  if (!state.head.valid) {
+    // Nothing to follow yet: stand at the origin. The state stays uninitialised.
+    ik::write_rest(rig, state.scale, vec3(0.0f), 0.0f, out);
+    return;
+  }
+  if (solver == Solver::baseline) ik::solve_baseline(rig, tracking, state, dt, out);
+  else ik::solve_full(rig, tracking, state, dt, out);
+  state.initialised = true;
+  // Last line of defence: whatever went wrong numerically, never hand out a non-finite pose.
+  bool finite = is_finite(out.hips_translation) && is_finite(out.root_position) && is_finite(out.root_rotation) &&
+                std::isfinite(out.scale);
+  for (const quat& q : out.local_rotation) finite = finite && is_finite(q);
+  if (!finite) {
+    state.reset();
+    ik::write_rest(rig, height * kEyeHeightRatio / rig.eye_height(), vec3(0.0f), 0.0f, out);
+  }
+}
+
+}  // namespace embody
