@@ -1,1 +1,21 @@
-# embody-server (issue 5)
+add_library(embody_server_core
+  config.cpp
+  metrics.cpp
+  static_files.cpp
+  avatar_registry.cpp
+  server_state.cpp
+  session_registry.cpp
+  http_routes.cpp
+  http_session.cpp
+  listener.cpp
+  websocket_session.cpp
+  room.cpp
+  logging.cpp
+)
+target_include_directories(embody_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(embody_server_core
+  PUBLIC embody_common embody_protocol Boost::headers spdlog::spdlog Threads::Threads
+  PRIVATE nlohmann_json::nlohmann_json)
+
+add_executable(embody-server main.cpp)
+target_link_libraries(embody-server PRIVATE embody_server_core)

@@ -1,0 +1,52 @@
+// Server configuration: every setting has one name used as a flag (--tick-rate 72), an
+// environment variable (EMBODY_TICK_RATE=72) and a config-file line (tick-rate = 72).
+// Precedence: flags over environment over the file over defaults.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace embody::server {
+
+// Every bound the server enforces, in one place.
+struct Limits {
+  size_t max_frame_bytes = 4096;         // any WebSocket message
+  size_t max_json_bytes = 2048;          // a control message
+  size_t max_json_depth = 8;
+  size_t max_name_bytes = 64;            // user names and room names
+  double max_pose_rate = 150.0;          // pose frames per second per client before refusal
+  size_t max_users_per_room = 64;
+  size_t max_rooms = 1000;
+  size_t max_connections = 5000;
+  uint32_t stall_timeout_ms = 5000;      // a client that has not drained its snapshots this long is closed
+  uint32_t hello_timeout_ms = 10000;     // time allowed between upgrade and hello
+  size_t max_avatar_bytes = 20u << 20;   // avatar files over this are refused at start
+  float max_tracking_radius_m = 50.0f;   // poses further from the room origin are refused
+};
+
+struct Config {
+  std::string host = "0.0.0.0";
+  uint16_t port = 8080;
+  std::string assets = "assets";
+  double tick_rate = 72.0;
+  unsigned threads = 0;                  // 0: the number of cores
+  std::string log_format = "text";       // text | json
+  std::string log_level = "info";
+  Limits limits;
+};
+
+struct ConfigResult {
+  std::optional<Config> config;          // nullopt: stop (help printed or error)
+  int exit_code = 0;                     // when config is nullopt
+  std::string message;                   // the error or the help text
+};
+
+// Reads flags (argv), EMBODY_* environment variables (envp) and --config FILE.
+ConfigResult parse_config(const std::vector<std::string>& args, char** envp);
+
+std::string config_help();
+
+}  // namespace embody::server

@@ -1,0 +1,63 @@
+#include "http_session.hpp"
+
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+
+#include "http_routes.hpp"
+#include "websocket_session.hpp"
+
+namespace embody::server {
+
+namespace http = beast::http;
+
+HttpSession::HttpSession(tcp::socket&& socket, ServerState& state) : stream_(std::move(socket)), state_(state) {}
+
+void HttpSession::run() {
+  net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, shared_from_this()));
+}
+
+void HttpSession::do_read() {
+  parser_.emplace();
+  parser_->header_limit(8 * 1024);
+  parser_->body_limit(16 * 1024);  // the server takes no uploads
+  stream_.expires_after(std::chrono::seconds(30));
+  http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+}
+
+void HttpSession::on_read(beast::error_code ec, size_t) {
+  if (ec == http::error::end_of_stream) return do_close();
+  if (ec) return fail(ec, "http read");
+  auto req = parser_->release();
+  if (beast::websocket::is_upgrade(req)) {
+    std::string_view target = req.target();
+    if (target.substr(0, target.find('?')) == "/ws") {
+      stream_.expires_never();
+      std::make_shared<WebSocketSession>(stream_.release_socket(), state_)->run(std::move(req));
+      return;
+    }
+  }
+  Routed routed = route_http(req, state_);
+  if (routed.text) {
+    auto res = std::make_shared<HttpResponse>(std::move(*routed.text));
+    response_ = res;
+    http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), res->keep_alive()));
+  } else {
+    auto res = std::make_shared<FileResponse>(std::move(*routed.file));
+    response_ = res;
+    http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), res->keep_alive()));
+  }
+}
+
+void HttpSession::on_write(bool keep_alive, beast::error_code ec, size_t) {
+  response_.reset();
+  if (ec) return fail(ec, "http write");
+  if (!keep_alive) return do_close();
+  do_read();
+}
+
+void HttpSession::do_close() {
+  beast::error_code ec;
+  stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+}
+
+}  // namespace embody::server

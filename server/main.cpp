@@ -1,0 +1,84 @@
+// embody-server: HTTP + WebSocket on one port; rooms, tick loop, broadcast.
+#include <boost/asio/signal_set.hpp>
+#include <cstdio>
+#include <spdlog/spdlog.h>
+#include <thread>
+#include <vector>
+
+#include "config.hpp"
+#include "listener.hpp"
+#include "logging.hpp"
+#include "room_manager.hpp"
+#include "server_state.hpp"
+#include "session_registry.hpp"
+#include "websocket_session.hpp"
+
+extern char** environ;
+
+using namespace embody::server;
+
+int main(int argc, char** argv) {
+  auto parsed = parse_config(std::vector<std::string>(argv + 1, argv + argc), environ);
+  if (!parsed.config) {
+    std::fputs(parsed.message.c_str(), parsed.exit_code ? stderr : stdout);
+    if (parsed.exit_code) std::fputs("\n", stderr);
+    return parsed.exit_code;
+  }
+  ServerState state;
+  state.config = *parsed.config;
+  setup_logging(state.config.log_format, state.config.log_level);
+
+  const std::filesystem::path assets = state.config.assets;
+  state.web_root = assets / "web";
+  state.avatar_root = assets / "avatars";
+  std::error_code ec;
+  state.project_root = std::filesystem::canonical(assets, ec).parent_path();
+  if (ec) {
+    spdlog::error("assets folder '{}' not found", assets.string());
+    return 2;
+  }
+  state.avatars = AvatarRegistry::load(state.avatar_root, state.config.limits.max_avatar_bytes);
+  for (const auto& r : state.avatars.refused()) spdlog::warn("avatar refused: {}", r.reason);
+  for (const auto& a : state.avatars.avatars())
+    spdlog::info("avatar '{}': {} joints, {} body slots, height {:.2f}", a->id, a->skeleton.joint_count(), a->bone_count,
+                 a->skeleton.height);
+  state.metrics.avatars = static_cast<int64_t>(state.avatars.avatars().size());
+  state.metrics.avatars_refused = static_cast<int64_t>(state.avatars.refused().size());
+  if (state.avatars.avatars().empty()) spdlog::warn("no avatars under {}: clients cannot join", state.avatar_root.string());
+
+  net::io_context ioc(static_cast<int>(state.config.threads));
+  state.rooms = std::make_unique<RoomManager>(ioc, state);
+  state.sessions = std::make_unique<SessionRegistry>();
+
+  std::shared_ptr<Listener> listener;
+  try {
+    listener = std::make_shared<Listener>(ioc, tcp::endpoint(net::ip::make_address(state.config.host), state.config.port), state);
+  } catch (const std::exception& e) {
+    spdlog::error("cannot listen on {}:{}: {}", state.config.host, state.config.port, e.what());
+    return 1;
+  }
+  listener->run();
+  spdlog::info("embody-server listening on http://{}:{} ({} threads, {} Hz)", state.config.host, listener->port(),
+               state.config.threads, state.config.tick_rate);
+  spdlog::warn("no --auth-secret: anyone may join any room");
+
+  // SIGTERM / SIGINT: stop accepting, close every session with 1001, give them a moment to go, exit 0.
+  net::signal_set signals(ioc, SIGINT, SIGTERM);
+  net::steady_timer grace(ioc);
+  signals.async_wait([&](beast::error_code ec, int sig) {
+    if (ec) return;
+    spdlog::info("signal {}: closing {} sessions", sig, state.sessions->size());
+    state.shutting_down = true;
+    listener->stop();
+    for (auto& s : state.sessions->all()) s->close(beast::websocket::close_code::going_away, "server shutting down");
+    grace.expires_after(std::chrono::milliseconds(1500));
+    grace.async_wait([&](beast::error_code) { ioc.stop(); });
+  });
+
+  std::vector<std::thread> threads;
+  for (unsigned i = 1; i < state.config.threads; ++i) threads.emplace_back([&] { ioc.run(); });
+  ioc.run();
+  for (auto& t : threads) t.join();
+  spdlog::info("stopped");
+  return 0;
+}

@@ -1,0 +1,11 @@
+#include "server_state.hpp"
+
+#include "room_manager.hpp"
+#include "session_registry.hpp"
+
+namespace embody::server {
+
+ServerState::ServerState() = default;
+ServerState::~ServerState() = default;
+
+}  // namespace embody::server

@@ -1,0 +1,26 @@
+// Every open WebSocket session, so that shutdown can close them all with 1001. Touched on
+// connect and disconnect only (a mutex is fine there); never on the tick path.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <unordered_map>
+#include <vector>
+
+namespace embody::server {
+
+class WebSocketSession;
+
+class SessionRegistry {
+ public:
+  void add(const std::shared_ptr<WebSocketSession>& s);
+  void remove(WebSocketSession* s);
+  std::vector<std::shared_ptr<WebSocketSession>> all() const;
+  size_t size() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::unordered_map<WebSocketSession*, std::weak_ptr<WebSocketSession>> sessions_;
+};
+
+}  // namespace embody::server
