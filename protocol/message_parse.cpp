@@ -10,7 +10,11 @@ namespace {
 using json = nlohmann::json;
 using E = protocol_error;
 
-std::string fmt_number(double v) { return json(v).dump(); }
+// Numbers in messages read as the client wrote them: 3, not 3.0.
+std::string fmt_number(double v) {
+  if (std::floor(v) == v && std::fabs(v) < 1e15) return std::to_string(static_cast<int64_t>(v));
+  return json(v).dump();
+}
 
 // Reads the fields of one message object; remembers the first failure only, so a caller reads
 // every field straight down and checks ok() once (tinygltf-style: the error names the place).

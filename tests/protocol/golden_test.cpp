@@ -1,0 +1,144 @@
+// Checks the committed golden vectors (protocol/golden/vectors.json) against the C++ codec: the
+// encoder must produce exactly the recorded bytes and text, the decoder exactly the recorded
+// values and errors. The browser codec checks the same file (js/codec.test.mjs).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "golden_json.hpp"
+#include "message_json.hpp"
+#include "message_parse.hpp"
+#include "pose_frame.hpp"
+#include "quat_pack.hpp"
+#include "snapshot_frame.hpp"
+#include "test_paths.hpp"
+
+namespace embody::protocol {
+namespace {
+
+using golden::json;
+
+const json& vectors() {
+  static const json doc = [] {
+    const auto path = test::source_dir() / "protocol" / "golden" / "vectors.json";
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error("cannot open " + path.string());
+    return json::parse(in);
+  }();
+  return doc;
+}
+
+TEST(Golden, FileHasEverySection) {
+  for (const char* key : {"quats", "poses", "bad_poses", "snapshots", "bad_snapshots",
+                          "client_messages", "client_errors", "server_messages", "errors"}) {
+    ASSERT_TRUE(vectors().contains(key)) << key;
+    EXPECT_FALSE(vectors()[key].empty()) << key;
+  }
+  EXPECT_EQ(vectors()["protocol"], kProtocolVersion);
+}
+
+TEST(Golden, Quats) {
+  for (const auto& v : vectors()["quats"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const uint32_t packed = pack_quat(golden::quat(v["quat"]));
+    EXPECT_EQ(packed, v["packed"].get<uint32_t>());
+    const uint8_t bytes[4] = {uint8_t(packed), uint8_t(packed >> 8), uint8_t(packed >> 16), uint8_t(packed >> 24)};
+    EXPECT_EQ(golden::to_hex(bytes), v["hex"].get<std::string>());
+    EXPECT_EQ(unpack_quat(v["packed"].get<uint32_t>()), golden::quat(v["unpacked"]));
+  }
+}
+
+TEST(Golden, Poses) {
+  for (const auto& v : vectors()["poses"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const auto bytes = encode_pose(golden::pose(v["pose"]));
+    EXPECT_EQ(golden::to_hex(bytes), v["hex"].get<std::string>());
+    auto decoded = decode_pose(golden::from_hex(v["hex"]));
+    ASSERT_TRUE(decoded) << decoded.error().message;
+    EXPECT_EQ(*decoded, golden::pose(v["decoded"]));
+  }
+}
+
+TEST(Golden, BadPoses) {
+  for (const auto& v : vectors()["bad_poses"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    auto r = decode_pose(golden::from_hex(v["hex"]));
+    ASSERT_FALSE(r);
+    EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
+    EXPECT_EQ(r.error().message, v["message"].get<std::string>());
+  }
+}
+
+TEST(Golden, Snapshots) {
+  for (const auto& v : vectors()["snapshots"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const Snapshot in = golden::snapshot(v["snapshot"]);
+    std::vector<uint8_t> buffer(snapshot_capacity(in.entries.size()));
+    SnapshotWriter w(buffer);
+    ASSERT_TRUE(w.begin(in.tick, in.entries.size()));
+    for (const auto& e : in.entries) ASSERT_TRUE(w.add(e));
+    auto bytes = w.finish();
+    ASSERT_TRUE(bytes);
+    EXPECT_EQ(golden::to_hex(*bytes), v["hex"].get<std::string>());
+    auto decoded = decode_snapshot(golden::from_hex(v["hex"]));
+    ASSERT_TRUE(decoded) << decoded.error().message;
+    EXPECT_EQ(golden::snapshot(*decoded), v["decoded"]);
+  }
+}
+
+TEST(Golden, BadSnapshots) {
+  for (const auto& v : vectors()["bad_snapshots"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    auto r = decode_snapshot(golden::from_hex(v["hex"]));
+    ASSERT_FALSE(r);
+    EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
+    EXPECT_EQ(r.error().message, v["message"].get<std::string>());
+  }
+}
+
+TEST(Golden, ClientMessages) {
+  for (const auto& v : vectors()["client_messages"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const std::string text = v["text"];
+    auto m = parse_client_message(text);
+    ASSERT_TRUE(m) << m.error().message;
+    EXPECT_EQ(type_name(*m), v["type"].get<std::string>());
+    EXPECT_EQ(to_json(*m), text);  // the encoder reproduces the recorded text byte for byte
+  }
+}
+
+TEST(Golden, ClientErrors) {
+  for (const auto& v : vectors()["client_errors"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    auto r = parse_client_message(v["text"].get<std::string>());
+    ASSERT_FALSE(r);
+    EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
+    EXPECT_EQ(r.error().message, v["message"].get<std::string>());
+  }
+}
+
+TEST(Golden, ServerMessages) {
+  for (const auto& v : vectors()["server_messages"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const std::string text = v["text"];
+    auto m = parse_server_message(text);
+    ASSERT_TRUE(m) << m.error().message;
+    EXPECT_EQ(type_name(*m), v["type"].get<std::string>());
+    EXPECT_EQ(to_json(*m), text);
+  }
+}
+
+TEST(Golden, ErrorTableMatchesTheBuild) {
+  const auto& table = vectors()["errors"];
+  ASSERT_EQ(table.size(), all_errors().size());
+  for (size_t i = 0; i < table.size(); ++i) {
+    const auto& e = all_errors()[i];
+    EXPECT_EQ(table[i]["code"].get<std::string>(), e.wire);
+    EXPECT_EQ(table[i]["fatal"].get<bool>(), e.fatal) << e.wire;
+    EXPECT_EQ(table[i]["close_code"].get<uint16_t>(), e.close_code) << e.wire;
+  }
+}
+
+}  // namespace
+}  // namespace embody::protocol

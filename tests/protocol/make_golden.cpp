@@ -1,0 +1,357 @@
+// Generates protocol/golden/vectors.json from the real C++ codec, ONCE: the file is committed and
+// both the C++ test (golden_test.cpp) and the browser codec's test (js/codec.test.mjs) check it.
+// Re-run only on purpose (a protocol change), and review the diff:
+//   protocol_make_golden protocol/golden/vectors.json
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <random>
+
+#include "golden_json.hpp"
+#include "message_json.hpp"
+#include "message_parse.hpp"
+#include "protocol_error.hpp"
+#include "quat_pack.hpp"
+
+using namespace embody::protocol;
+using golden::json;
+
+namespace {
+
+Quat normalised(double x, double y, double z, double w) {
+  const double n = std::sqrt(x * x + y * y + z * z + w * w);
+  return {float(x / n), float(y / n), float(z / n), float(w / n)};
+}
+
+Quat axis_angle(double ax, double ay, double az, double degrees) {
+  const double h = degrees * 3.14159265358979323846 / 360.0;
+  const double n = std::sqrt(ax * ax + ay * ay + az * az);
+  const double s = std::sin(h) / n;
+  return normalised(ax * s, ay * s, az * s, std::cos(h));
+}
+
+json quat_vectors() {
+  std::vector<std::pair<std::string, Quat>> cases = {
+      {"identity", {0, 0, 0, 1}},
+      {"negated identity", {0, 0, 0, -1}},
+      {"90 about x", axis_angle(1, 0, 0, 90)},
+      {"90 about y", axis_angle(0, 1, 0, 90)},
+      {"-90 about z", axis_angle(0, 0, 1, -90)},
+      {"180 about y", {0, 1, 0, 0}},
+      {"180 about x, negative", {-1, 0, 0, 0}},
+      {"all equal (tie: lowest index kept)", {0.5f, 0.5f, 0.5f, 0.5f}},
+      {"x and w tie, w negative", normalised(1, 0, 0, -1)},
+      {"30 about (1,2,3)", axis_angle(1, 2, 3, 30)},
+      {"170 about (-1,1,0.5)", axis_angle(-1, 1, 0.5, 170)},
+      {"not unit (packer normalises)", {0, 0, 2, 0}},
+      {"zero (packs as identity)", {0, 0, 0, 0}},
+  };
+  std::mt19937 rng(20261213);
+  std::normal_distribution<double> g;
+  for (int i = 0; i < 8; ++i) cases.push_back({"random " + std::to_string(i), normalised(g(rng), g(rng), g(rng), g(rng))});
+  json out = json::array();
+  for (const auto& [name, q] : cases) {
+    const uint32_t w = pack_quat(q);
+    uint8_t bytes[4] = {uint8_t(w), uint8_t(w >> 8), uint8_t(w >> 16), uint8_t(w >> 24)};
+    out.push_back(json{{"name", name}, {"quat", golden::quat(q)}, {"packed", w},
+                       {"hex", golden::to_hex(bytes)}, {"unpacked", golden::quat(unpack_quat(w))}});
+  }
+  return out;
+}
+
+PoseFrame full_pose() {
+  PoseFrame p;
+  p.flags = pose_head_valid | pose_left_valid | pose_right_valid;
+  p.seq = 513;
+  p.client_time_ms = 123456789;
+  p.head = {{0.125f, 1.625f, -0.25f}, axis_angle(0, 1, 0, 20)};
+  p.left = {{-0.3125f, 1.0f, -0.5f}, axis_angle(1, 0, 0, -45)};
+  p.right = {{0.3125f, 1.0625f, -0.4375f}, axis_angle(0.2, 1, 0.1, 60)};
+  p.buttons = {0, 128, 255, 17};
+  return p;
+}
+
+json pose_vectors() {
+  std::vector<std::pair<std::string, PoseFrame>> cases;
+  cases.push_back({"head and both controllers", full_pose()});
+  PoseFrame head_only;
+  head_only.flags = pose_head_valid;
+  head_only.seq = 1;
+  head_only.client_time_ms = 16;
+  head_only.head = {{0, 1.5f, 0}, {0, 0, 0, 1}};
+  cases.push_back({"head only", head_only});
+  PoseFrame wrap = full_pose();
+  wrap.seq = 65535;
+  wrap.client_time_ms = 4294967295u;
+  wrap.buttons = {255, 255, 255, 255};
+  cases.push_back({"seq and time at their maximum", wrap});
+  PoseFrame loose = full_pose();
+  const Quat& q = loose.head.rotation;
+  loose.head.rotation = {q.x * 1.005f, q.y * 1.005f, q.z * 1.005f, q.w * 1.005f};
+  cases.push_back({"head rotation 0.5% long (within tolerance, decoded normalised)", loose});
+  PoseFrame ignored = full_pose();
+  ignored.flags = pose_right_valid;
+  ignored.head.position = {1e9f, 0, 0};  // not checked: its flag is clear
+  cases.push_back({"only right valid (others ignored, decoded as identity)", ignored});
+
+  json out = json::array();
+  for (const auto& [name, p] : cases) {
+    const auto bytes = encode_pose(p);
+    auto decoded = decode_pose(bytes);
+    if (!decoded) throw std::runtime_error(name + ": " + decoded.error().message);
+    out.push_back(json{{"name", name}, {"pose", golden::pose(p)}, {"hex", golden::to_hex(bytes)},
+                       {"decoded", golden::pose(*decoded)}});
+  }
+  return out;
+}
+
+json bad_pose_vectors() {
+  struct Case {
+    std::string name;
+    std::vector<uint8_t> bytes;
+  };
+  std::vector<Case> cases;
+  auto base = encode_pose(full_pose());
+  auto patched = [&](size_t offset, float v) {
+    std::vector<uint8_t> b(base.begin(), base.end());
+    std::memcpy(b.data() + offset, &v, 4);  // little-endian host: the generator runs on x86/arm64
+    return b;
+  };
+  cases.push_back({"95 bytes", std::vector<uint8_t>(base.begin(), base.end() - 1)});
+  {
+    std::vector<uint8_t> b(base.begin(), base.end());
+    b.push_back(0);
+    cases.push_back({"97 bytes", b});
+  }
+  {
+    std::vector<uint8_t> b(base.begin(), base.end());
+    b[0] = 2;
+    cases.push_back({"kind 2 from a client", b});
+  }
+  {
+    std::vector<uint8_t> b(base.begin(), base.end());
+    b[1] = 0x0f;
+    cases.push_back({"reserved flag bit 3", b});
+  }
+  cases.push_back({"NaN in left position y", patched(8 + 28 + 4, std::numeric_limits<float>::quiet_NaN())});
+  cases.push_back({"infinity in head rotation w", patched(8 + 24, std::numeric_limits<float>::infinity())});
+  cases.push_back({"right rotation 10% long", [&] {
+                     auto b = std::vector<uint8_t>(base.begin(), base.end());
+                     for (size_t k = 0; k < 4; ++k) {
+                       float v;
+                       std::memcpy(&v, b.data() + 8 + 56 + 12 + 4 * k, 4);
+                       v *= 1.1f;
+                       std::memcpy(b.data() + 8 + 56 + 12 + 4 * k, &v, 4);
+                     }
+                     return b;
+                   }()});
+  cases.push_back({"head 60 m from the origin", patched(8, 60.0f)});
+  json out = json::array();
+  for (const auto& c : cases) {
+    auto r = decode_pose(c.bytes);
+    if (r) throw std::runtime_error(c.name + " decoded");
+    out.push_back(json{{"name", c.name}, {"hex", golden::to_hex(c.bytes)},
+                       {"code", wire_code(r.error().code)}, {"message", r.error().message}});
+  }
+  return out;
+}
+
+SnapshotEntry make_entry(uint32_t id, uint16_t ack, uint8_t flags, size_t bones, float seed) {
+  SnapshotEntry e;
+  e.id = id;
+  e.ack_seq = ack;
+  e.flags = flags;
+  e.root_position = {seed, 0, -seed * 2};
+  e.root_rotation = axis_angle(0, 1, 0, 90 * seed);
+  e.scale = 1.0f + seed / 8;
+  e.hips_translation = {0, 0.9375f + seed / 16, 0.03125f};
+  e.bone_count = static_cast<uint8_t>(bones);
+  for (size_t i = 0; i < bones; ++i) e.bones[i] = axis_angle(1, double(i) / 7, 0.5, 5.0 * i + seed);
+  e.buttons = {uint8_t(10 * id), 0, 255, uint8_t(id)};
+  return e;
+}
+
+std::vector<uint8_t> write_snapshot(uint32_t tick, const std::vector<SnapshotEntry>& entries) {
+  std::vector<uint8_t> buffer(snapshot_capacity(entries.size()));
+  SnapshotWriter w(buffer);
+  if (!w.begin(tick, entries.size())) throw std::runtime_error("begin");
+  for (const auto& e : entries)
+    if (!w.add(e)) throw std::runtime_error("add");
+  auto bytes = w.finish();
+  if (!bytes) throw std::runtime_error("finish");
+  return {bytes->begin(), bytes->end()};
+}
+
+json snapshot_vectors() {
+  std::vector<std::tuple<std::string, uint32_t, std::vector<SnapshotEntry>>> cases = {
+      {"empty room", 7, {}},
+      {"one avatar, 21 bones", 72, {make_entry(1, 513, entry_head_tracked | entry_left_tracked | entry_right_tracked, 21, 1)}},
+      {"two avatars, 21 and 15 bones", 4294967295u,
+       {make_entry(3, 65535, entry_head_tracked, 21, 2), make_entry(4000000000u, 0, 0, 15, 3)}},
+      {"avatar without bones", 9, {make_entry(5, 1, 0, 0, 0.5f)}},
+  };
+  json out = json::array();
+  for (const auto& [name, tick, entries] : cases) {
+    const auto bytes = write_snapshot(tick, entries);
+    Snapshot input{tick, entries};
+    auto decoded = decode_snapshot(bytes);
+    if (!decoded) throw std::runtime_error(name + ": " + decoded.error().message);
+    out.push_back(json{{"name", name}, {"snapshot", golden::snapshot(input)},
+                       {"hex", golden::to_hex(bytes)}, {"decoded", golden::snapshot(*decoded)}});
+  }
+  return out;
+}
+
+json bad_snapshot_vectors() {
+  auto one = write_snapshot(72, {make_entry(1, 2, 0, 21, 1)});
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> cases;
+  cases.push_back({"7 bytes (short header)", {one.begin(), one.begin() + 7}});
+  {
+    auto b = one;
+    b[0] = 1;
+    cases.push_back({"kind 1", b});
+  }
+  {
+    auto b = one;
+    b[1] = 1;
+    cases.push_back({"reserved byte set", b});
+  }
+  {
+    auto b = one;
+    b[8 + 6] = 22;
+    cases.push_back({"bone_count 22", b});
+  }
+  cases.push_back({"last entry cut short", {one.begin(), one.end() - 1}});
+  {
+    auto b = one;
+    b.push_back(0);
+    cases.push_back({"a byte after the last entry", b});
+  }
+  {
+    auto b = one;
+    b[2] = 2;  // says two entries, holds one
+    cases.push_back({"count says 2, one entry present", b});
+  }
+  json out = json::array();
+  for (const auto& [name, bytes] : cases) {
+    auto r = decode_snapshot(bytes);
+    if (r) throw std::runtime_error(name + " decoded");
+    out.push_back(json{{"name", name}, {"hex", golden::to_hex(bytes)},
+                       {"code", wire_code(r.error().code)}, {"message", r.error().message}});
+  }
+  return out;
+}
+
+json client_message_vectors() {
+  std::vector<std::pair<std::string, ClientMessage>> cases = {
+      {"hello, required fields", Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt}},
+      {"hello, every field", Hello{1, "Zoë 🎧", "room-2.b_c", "vrm/alicia", "eyJhbGciOiJIUzI1NiJ9.e30.sig", 1.82}},
+      {"join", Join{"studio"}},
+      {"set_avatar", SetAvatar{"mannequin"}},
+      {"calibrate with arm span", Calibrate{1.75, 1.7}},
+      {"calibrate, height only", Calibrate{1.6, std::nullopt}},
+      {"ping, fractional", Ping{12345.625}},
+      {"ping, integral", Ping{1765584000000.0}},
+      {"bye", Bye{}},
+  };
+  json out = json::array();
+  for (const auto& [name, m] : cases) {
+    const std::string text = to_json(m);
+    if (!parse_client_message(text)) throw std::runtime_error(name + " does not parse");
+    out.push_back(json{{"name", name}, {"type", type_name(m)}, {"text", text}});
+  }
+  return out;
+}
+
+json client_error_vectors() {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"not JSON", "{\"type\":\"hello\""},
+      {"not an object", "[1,2]"},
+      {"too deep", "{\"type\":\"ping\",\"t\":1,\"x\":[[[[[[[[1]]]]]]]]}"},
+      {"no type", "{\"room\":\"a\"}"},
+      {"type not a string", "{\"type\":5}"},
+      {"unknown type", "{\"type\":\"teleport\"}"},
+      {"hello without name", "{\"type\":\"hello\",\"protocol\":1,\"room\":\"a\",\"avatar\":\"b\"}"},
+      {"hello protocol 2", "{\"type\":\"hello\",\"protocol\":2,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\"}"},
+      {"hello protocol a string", "{\"type\":\"hello\",\"protocol\":\"1\",\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\"}"},
+      {"hello name 65 bytes", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"" + std::string(65, 'n') + "\",\"room\":\"a\",\"avatar\":\"b\"}"},
+      {"hello room with a space", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a b\",\"avatar\":\"b\"}"},
+      {"hello height 3", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\",\"height\":3}"},
+      {"hello empty token", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\",\"token\":\"\"}"},
+      {"join room empty", "{\"type\":\"join\",\"room\":\"\"}"},
+      {"set_avatar avatar a number", "{\"type\":\"set_avatar\",\"avatar\":7}"},
+      {"calibrate without height", "{\"type\":\"calibrate\"}"},
+      {"calibrate arm_span 0", "{\"type\":\"calibrate\",\"height\":1.7,\"arm_span\":0}"},
+      {"ping t a string", "{\"type\":\"ping\",\"t\":\"now\"}"},
+  };
+  json out = json::array();
+  for (const auto& [name, text] : cases) {
+    auto r = parse_client_message(text);
+    if (r) throw std::runtime_error(name + " parsed");
+    out.push_back(json{{"name", name}, {"text", text}, {"code", wire_code(r.error().code)},
+                       {"message", r.error().message}});
+  }
+  return out;
+}
+
+json server_message_vectors() {
+  std::vector<std::pair<std::string, ServerMessage>> cases = {
+      {"welcome, alone", Welcome{1, 7, "lobby", 72, {}}},
+      {"welcome, two peers", Welcome{1, 9, "studio", 90, {{3, "Ada", "sample-robot"}, {4, "Bo \"B\"", "mannequin"}}}},
+      {"peer_joined", PeerJoined{{12, "Cy", "vrm/alicia"}}},
+      {"peer_left", PeerLeft{12}},
+      {"peer_avatar", PeerAvatar{12, "mannequin"}},
+      {"error, not fatal", to_message(Error{protocol_error::name_too_long, "hello.name: longer than 64 bytes"})},
+      {"error, fatal", to_message(Error{protocol_error::stalled, "no write completed for 5 s"})},
+      {"pong", Pong{12345.625, 1765584000123.5}},
+      {"redirect", Redirect{"wss://node-b.example:8443/ws"}},
+  };
+  json out = json::array();
+  for (const auto& [name, m] : cases) {
+    const std::string text = to_json(m);
+    auto back = parse_server_message(text);
+    if (!back || !(*back == m)) throw std::runtime_error(name + " does not round-trip");
+    out.push_back(json{{"name", name}, {"type", type_name(m)}, {"text", text}});
+  }
+  return out;
+}
+
+json error_table() {
+  json out = json::array();
+  for (const auto& e : all_errors())
+    out.push_back(json{{"code", e.wire}, {"fatal", e.fatal}, {"close_code", e.close_code}});
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::cerr << "usage: protocol_make_golden OUT.json\n";
+    return 2;
+  }
+  json doc;
+  doc["about"] = "Golden vectors of Embody wire protocol v1, generated once by "
+                 "tests/protocol/make_golden.cpp from the C++ codec; checked by "
+                 "tests/protocol/golden_test.cpp and tests/protocol/js/codec.test.mjs. Floats are "
+                 "float32 values written as exact decimals; hex is the frame's bytes in order.";
+  doc["protocol"] = kProtocolVersion;
+  doc["quats"] = quat_vectors();
+  doc["poses"] = pose_vectors();
+  doc["bad_poses"] = bad_pose_vectors();
+  doc["snapshots"] = snapshot_vectors();
+  doc["bad_snapshots"] = bad_snapshot_vectors();
+  doc["client_messages"] = client_message_vectors();
+  doc["client_errors"] = client_error_vectors();
+  doc["server_messages"] = server_message_vectors();
+  doc["errors"] = error_table();
+  std::ofstream out(argv[1]);
+  out << doc.dump(1) << "\n";
+  if (!out) {
+    std::cerr << "cannot write " << argv[1] << "\n";
+    return 1;
+  }
+  return 0;
+}
