@@ -46,6 +46,7 @@ struct HumanoidMap {
   vec3 up{0, 1, 0};                          // hips -> head in world space
   bool names_mirrored = false;               // names say "left" on the anatomical right
   std::string pose;                          // "T", "A" or "other" (rest-pose arms and legs)
+  size_t size_bytes = 0;                     // the file's size (the paper's other selection criterion)
   std::vector<std::string> warnings;
 
   HumanoidMap() { nodes.fill(-1); }

@@ -11,7 +11,9 @@ void usage() {
   std::fputs(
       "usage: embody-avatar COMMAND [options] FILE...\n"
       "commands:\n"
-      "  inspect [--json] FILE...   node tree with joint flags, rest world positions, height\n",
+      "  inspect [--json] FILE...   node tree with joint flags, rest world positions, height\n"
+      "  classify [--strategy seed|full] [--json] FILE...\n"
+      "                             humanoid slots, facing, up, pose, warnings (exit 1: a file failed)\n",
       stderr);
 }
 
@@ -25,6 +27,7 @@ int main(int argc, char** argv) {
   const std::string command = argv[1];
   embody::tool::Args args(argv + 2, argv + argc);
   if (command == "inspect") return embody::tool::inspect_command(args);
+  if (command == "classify") return embody::tool::classify_command(args);
   std::fprintf(stderr, "embody-avatar: unknown command '%s'\n", command.c_str());
   usage();
   return 2;

@@ -1,0 +1,464 @@
+// The `full` strategy: structure finds the body (pelvis, chest, limbs from their ends), names
+// say which bone of a chain is which, geometry decides up, facing and the anatomical sides.
+// One linear function with numbered steps (Godot's auto-mapping style); helpers above it.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <initializer_list>
+
+#include "body_geometry.hpp"
+#include "classifier_internal.hpp"
+
+namespace embody::detail {
+namespace {
+
+using Parts = std::initializer_list<BonePart>;
+
+bool part_in(const RigGraph& g, int n, Parts parts) {
+  return std::find(parts.begin(), parts.end(), g.names[n].part) != parts.end();
+}
+
+std::vector<int> pickable_only(const RigGraph& g, const std::vector<int>& chain) {
+  std::vector<int> out;
+  for (int n : chain)
+    if (g.pickable[n]) out.push_back(n);
+  return out;
+}
+
+// First index >= from whose name is one of `parts`; -1 when none.
+int find_named(const RigGraph& g, const std::vector<int>& chain, size_t from, Parts parts, size_t until = SIZE_MAX) {
+  for (size_t i = from; i < chain.size() && i < until; ++i)
+    if (part_in(g, chain[i], parts)) return static_cast<int>(i);
+  return -1;
+}
+
+// The side most names along a chain state (none when they do not agree or say nothing).
+NameSide chain_side(const RigGraph& g, const std::vector<int>& chain) {
+  int l = 0, r = 0;
+  for (int n : chain) {
+    l += g.names[n].side == NameSide::left;
+    r += g.names[n].side == NameSide::right;
+  }
+  return l > r ? NameSide::left : r > l ? NameSide::right : NameSide::none;
+}
+
+// How many of the first few bones of a branch carry one of `parts` in their names.
+int named_in_branch(const RigGraph& g, int root, Parts parts, int depth_limit) {
+  int hits = 0, seen = 0;
+  for (int n : g.main_chain(root)) {
+    if (seen++ >= depth_limit) break;
+    hits += part_in(g, n, parts);
+  }
+  return hits;
+}
+
+float height_of(const RigGraph& g, int n, const vec3& up) { return glm::dot(g.pos(n), up); }
+
+struct Arm {
+  int shoulder = -1, upper = -1, lower = -1, hand = -1;
+  std::vector<int> chain;  // pickable, root first
+};
+
+struct Leg {
+  int thigh = -1, calf = -1, foot = -1, toes = -1;
+  std::vector<int> chain;
+};
+
+// An arm from its root below the chest: the hand is found from the end (the bone the fingers
+// branch from, or the last bone), the names then say which bone is which when they can.
+Arm find_arm(const RigGraph& g, int root) {
+  Arm a;
+  std::vector<int> all = g.main_chain(root);
+  a.chain = pickable_only(g, all);
+  const auto& c = a.chain;
+  if (c.empty()) return a;
+  // Structure: the hand is the first bone past the elbow whose kids fan out (fingers) and whose
+  // reach is short next to the arm; else the last bone.
+  int hand = static_cast<int>(c.size()) - 1;
+  float along = 0.0f;
+  for (size_t i = 1; i < c.size(); ++i) {
+    along += g.dist(c[i - 1], c[i]);
+    if (i >= 2 && g.kids[c[i]].size() >= 2 && g.reach[c[i]] < 0.6f * along) {
+      hand = static_cast<int>(i);
+      break;
+    }
+  }
+  // Names: upper arm, then forearm, then hand, the clavicle before the upper arm.
+  int nu = find_named(g, c, 0, {BonePart::upper_arm});
+  int nl = nu >= 0 ? find_named(g, c, nu + 1, {BonePart::lower_arm}) : -1;
+  int nh = nl >= 0 ? find_named(g, c, nl + 1, {BonePart::hand}) : -1;
+  if (nu >= 0 && nl >= 0 && nh >= 0 && nh <= hand + 1) {
+    a.upper = c[nu], a.lower = c[nl], a.hand = c[nh];
+    int ns = find_named(g, c, 0, {BonePart::shoulder}, nu);
+    if (ns >= 0) a.shoulder = c[ns];
+    else if (nu >= 1) a.shoulder = c[nu - 1];
+    return a;
+  }
+  if (hand >= 2) {
+    a.hand = c[hand], a.lower = c[hand - 1], a.upper = c[hand - 2];
+    if (hand >= 3) a.shoulder = c[hand - 3];
+  }
+  return a;
+}
+
+// A leg from its root below the pelvis: the foot is the first bone near the ground (from the
+// end), the names then say which bone is which when they can.
+Leg find_leg(const RigGraph& g, int root, const vec3& up) {
+  Leg l;
+  std::vector<int> all = g.main_chain(root);
+  l.chain = pickable_only(g, all);
+  const auto& c = l.chain;
+  if (c.empty()) return l;
+  float low = height_of(g, all.front(), up);
+  for (int n : all) low = std::min(low, height_of(g, n, up));
+  const float top = height_of(g, c.front(), up) - low;
+  int foot = -1;
+  for (size_t i = 2; i < c.size(); ++i)
+    if (height_of(g, c[i], up) - low <= 0.15f * top) {
+      foot = static_cast<int>(i);
+      break;
+    }
+  // Names: thigh ("leg" may be one), calf ("leg" may be one), foot (ankle first), toes ("foot"
+  // after an ankle is the ball of the foot).
+  int nt = find_named(g, c, 0, {BonePart::thigh, BonePart::leg});
+  int nc = nt >= 0 ? find_named(g, c, nt + 1, {BonePart::calf, BonePart::leg}) : -1;
+  int nf = nc >= 0 ? find_named(g, c, nc + 1, {BonePart::foot}) : -1;
+  bool names_ok = nt >= 0 && nc >= 0 && nf >= 0 && height_of(g, c[nf], up) - low <= 0.3f * top;
+  if (names_ok) {
+    l.thigh = c[nt], l.calf = c[nc], l.foot = c[nf];
+    int nx = find_named(g, c, nf + 1, {BonePart::toes, BonePart::foot});
+    if (nx < 0 && nf + 1 < static_cast<int>(c.size())) nx = nf + 1;
+    if (nx >= 0) l.toes = c[nx];
+    return l;
+  }
+  if (nt >= 0 && nc >= 0 && nf < 0 && foot < 0) {  // a leg whose foot lives elsewhere
+    l.thigh = c[nt], l.calf = c[nc];
+    return l;
+  }
+  if (foot >= 2) {
+    l.foot = c[foot], l.calf = c[foot - 1], l.thigh = c[foot - 2];
+    if (foot + 1 < static_cast<int>(c.size())) l.toes = c[foot + 1];
+  } else if (c.size() == 2 && foot < 0) {
+    l.thigh = c[0], l.calf = c[1];
+  }
+  return l;
+}
+
+// A foot parented elsewhere (IK rigs put it under the root): the pickable bone nearest to where
+// the lower leg ends, within a short distance, that is not already used.
+int foot_from_end(const RigGraph& g, int calf, const std::vector<int>& used) {
+  std::vector<int> all = g.main_chain(calf);
+  const vec3 end = g.pos(all.back());
+  int best = -1;
+  float best_d = 0.05f * g.scale;
+  for (size_t i = 0; i < g.sk.nodes.size(); ++i) {
+    int n = static_cast<int>(i);
+    if (!g.pickable[n] || std::find(used.begin(), used.end(), n) != used.end()) continue;
+    if (g.sk.is_ancestor(n, calf)) continue;
+    float d = glm::length(g.pos(n) - end);
+    if (d < best_d && (g.names[n].part == BonePart::foot || g.names[n].part == BonePart::unknown))
+      best = n, best_d = d;
+  }
+  return best;
+}
+
+// Finger chains of one hand, assigned to thumb..little: names first (thumb, index, ...), then a
+// Biped-style number (Finger0..4), then geometry (the thumb stands apart, the others in a row).
+void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
+  std::vector<int> roots;
+  for (int k : g.kids[hand])
+    if (g.pickable[k]) roots.push_back(k);
+  if (roots.size() < 2) return;
+  const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
+  auto kind_of = [&](int n) -> int {
+    // A generic first bone (metacarpal, "FingerBase") with one kid: the kid says the kind.
+    for (int depth = 0; depth < 2 && n >= 0; ++depth) {
+      BonePart p = g.names[n].part;
+      if (p >= BonePart::thumb && p <= BonePart::little) return static_cast<int>(p) - static_cast<int>(BonePart::thumb);
+      n = g.kids[n].size() == 1 ? g.kids[n][0] : -1;
+    }
+    return -1;
+  };
+  std::array<int, 5> slot{-1, -1, -1, -1, -1};
+  std::vector<int> rest;
+  for (int r : roots) {
+    int k = kind_of(r);
+    if (k >= 0 && slot[k] < 0) slot[k] = r;
+    else rest.push_back(r);
+  }
+  if (!rest.empty()) {
+    // Thumb by geometry when no name says thumb: the chain farthest from the other chains.
+    if (slot[0] < 0 && rest.size() + 4 - std::count(slot.begin() + 1, slot.end(), -1) >= 2) {
+      std::vector<int> all = rest;
+      for (int i = 1; i < 5; ++i)
+        if (slot[i] >= 0) all.push_back(slot[i]);
+      int thumb = -1;
+      float best = -1.0f;
+      for (int r : rest) {
+        float sum = 0.0f;
+        for (int o : all)
+          if (o != r) sum += glm::length(g.pos(r) - g.pos(o)) + glm::length(g.pos(g.main_chain(r).back()) - g.pos(g.main_chain(o).back()));
+        if (sum > best) best = sum, thumb = r;
+      }
+      // A Biped-style number 0 is the thumb too.
+      for (int r : rest)
+        if (g.names[r].part == BonePart::finger && g.names[r].number == 0) thumb = r;
+      slot[0] = thumb;
+      rest.erase(std::find(rest.begin(), rest.end(), thumb));
+    }
+    // The others: by their number when all have one, else by distance from the thumb.
+    bool numbered = std::all_of(rest.begin(), rest.end(), [&](int r) { return g.names[r].number >= 0; });
+    if (numbered) {
+      std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return g.names[a].number < g.names[b].number; });
+    } else if (slot[0] >= 0) {
+      const vec3 t = g.pos(slot[0]);
+      std::stable_sort(rest.begin(), rest.end(),
+                       [&](int a, int b) { return glm::length(g.pos(a) - t) < glm::length(g.pos(b) - t); });
+    }
+    std::vector<int> free_slots;
+    for (int i = 1; i < 5; ++i)
+      if (slot[i] < 0) free_slots.push_back(i);
+    // Fewer than four fingers: index and middle first, little last (three: index, middle, little).
+    if (rest.size() < free_slots.size() && free_slots.size() == 4) {
+      if (rest.size() == 3) free_slots = {1, 2, 4};
+      else if (rest.size() == 2) free_slots = {1, 4};
+    }
+    for (size_t i = 0; i < rest.size() && i < free_slots.size(); ++i) slot[free_slots[i]] = rest[i];
+  }
+  for (int i = 0; i < 5; ++i) m.nodes[index(base) + i] = slot[i];
+}
+
+void set_arm(HumanoidMap& m, const Arm& a, bool left) {
+  m.nodes[index(left ? Slot::leftShoulder : Slot::rightShoulder)] = a.shoulder;
+  m.nodes[index(left ? Slot::leftUpperArm : Slot::rightUpperArm)] = a.upper;
+  m.nodes[index(left ? Slot::leftLowerArm : Slot::rightLowerArm)] = a.lower;
+  m.nodes[index(left ? Slot::leftHand : Slot::rightHand)] = a.hand;
+}
+
+void set_leg(HumanoidMap& m, const Leg& l, bool left) {
+  m.nodes[index(left ? Slot::leftUpperLeg : Slot::rightUpperLeg)] = l.thigh;
+  m.nodes[index(left ? Slot::leftLowerLeg : Slot::rightLowerLeg)] = l.calf;
+  m.nodes[index(left ? Slot::leftFoot : Slot::rightFoot)] = l.foot;
+  m.nodes[index(left ? Slot::leftToes : Slot::rightToes)] = l.toes;
+}
+
+HumanoidMap refuse(HumanoidMap m, std::string why) {
+  m.humanoid = false;
+  m.reason = std::move(why);
+  m.nodes.fill(-1);
+  return m;
+}
+
+// Geometry and sanity checks shared by the VRM path and the structural path: the frame, the
+// anatomical sides, a body that stands on its legs, the required slots, the pose.
+HumanoidMap settle(const RigGraph& g, HumanoidMap m, bool arms_named, bool legs_named) {
+  BodyFrame f = body_frame(g, m);
+  // Without a facing cue the names are all there is: keep their sides, face accordingly.
+  if (!f.facing_found && (arms_named || legs_named)) {
+    Slot l = arms_named ? Slot::leftUpperArm : Slot::leftUpperLeg;
+    vec3 left = flatten(g.pos(m.node(l)) - g.pos(m.node(mirror(l))), f.up);
+    if (glm::length(left) > 1e-6f) {
+      f.left = glm::normalize(left);
+      f.forward = glm::normalize(glm::cross(f.left, f.up));
+      f.facing_from = "names";
+    }
+  }
+  bool arms_swapped = put_on_anatomical_side(g, f, m, true);
+  bool legs_swapped = put_on_anatomical_side(g, f, m, false);
+  int named = int(arms_named) + int(legs_named);
+  int mirrored = int(arms_named && arms_swapped) + int(legs_named && legs_swapped);
+  m.names_mirrored = named > 0 && mirrored * 2 > named;
+  m.up = f.up;
+  m.forward = f.forward;
+
+  // A body stands on its legs: feet below the pelvis, hands clear of the ground.
+  const int hips = m.node(Slot::hips);
+  float foot_level = 0.0f, leg_length = 0.0f;
+  for (auto [t, ft] : {std::pair{Slot::leftUpperLeg, Slot::leftFoot}, std::pair{Slot::rightUpperLeg, Slot::rightFoot}}) {
+    vec3 d = g.pos(m.node(ft)) - g.pos(hips);
+    if (glm::length(d) < 1e-6f || glm::dot(glm::normalize(d), f.up) > -0.6f)
+      return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)");
+    foot_level += 0.5f * height_of(g, m.node(ft), f.up);
+    leg_length += 0.5f * (height_of(g, m.node(t), f.up) - height_of(g, m.node(ft), f.up));
+  }
+  for (Slot h : {Slot::leftHand, Slot::rightHand})
+    if (height_of(g, m.node(h), f.up) - foot_level < 0.25f * leg_length)
+      return refuse(m, "the arms reach the ground like legs (a four-legged body)");
+  m.pose = rest_pose(g, f, m);
+  m.humanoid = true;
+  return m;
+}
+
+}  // namespace
+
+HumanoidMap classify_full(const Skeleton& sk) {
+  HumanoidMap m;
+  m.strategy = "full";
+  if (sk.nodes.empty()) return refuse(m, "no nodes");
+  RigGraph g(sk);
+
+  // 1. A VRM humanoid map in the file: used when it is complete and passes the same checks.
+  if (auto vrm = slots_from_vrm(sk)) {
+    vrm->strategy = "full";
+    if (missing_required(*vrm).empty()) {
+      HumanoidMap v = settle(g, *vrm, true, true);
+      if (v.humanoid) return v;
+    }
+  }
+  if (!g.has_skin) return refuse(m, "no rig: the file has no skin joints");
+
+  // 2. Guess Hips: the bone with three long branches below it (two legs and the spine); its
+  //    pelvis-named parent when the legs hang from the first spine bone (3ds Max Biped).
+  int split = -1;
+  float best = 0.0f;
+  for (size_t i = 0; i < sk.nodes.size(); ++i) {
+    int n = static_cast<int>(i);
+    if (!g.member[n] || g.kids[n].size() < 3) continue;
+    auto k = g.kids_by_reach(n);
+    float third = g.branch_reach(n, k[2]);
+    if (third > best * 1.0001f) best = third, split = n;
+  }
+  if (split < 0 || best < 0.1f * g.scale) return refuse(m, "no pelvis: no bone has a spine and two legs below it");
+  int hips = split;
+  if (g.names[split].part != BonePart::hips) {
+    int p = sk.nodes[split].parent;
+    if (p >= 0 && g.member[p] && g.pickable[p] && g.names[p].part == BonePart::hips && g.kids[p].size() == 1) hips = p;
+  }
+  m.nodes[index(Slot::hips)] = hips;
+
+  // 3. Guess the spine branch (the one with the most bones, arms and head included) and the two
+  //    leg branches (named legs first, then the longest).
+  std::vector<int> branches = g.kids_by_reach(split);
+  int spine_root = *std::max_element(branches.begin(), branches.end(), [&](int a, int b) {
+    int na = named_in_branch(g, a, {BonePart::spine, BonePart::chest, BonePart::neck, BonePart::head}, 3);
+    int nb = named_in_branch(g, b, {BonePart::spine, BonePart::chest, BonePart::neck, BonePart::head}, 3);
+    if ((na > 0) != (nb > 0)) return nb > 0;
+    return g.count[a] < g.count[b];
+  });
+  std::vector<int> leg_roots;
+  for (int b : branches)
+    if (b != spine_root) leg_roots.push_back(b);
+  Parts leg_words = {BonePart::thigh, BonePart::leg, BonePart::calf, BonePart::foot, BonePart::hip_bone};
+  std::stable_sort(leg_roots.begin(), leg_roots.end(), [&](int a, int b) {
+    bool na = named_in_branch(g, a, leg_words, 3) > 0, nb = named_in_branch(g, b, leg_words, 3) > 0;
+    if (na != nb) return na;
+    return g.branch_reach(split, a) > g.branch_reach(split, b);
+  });
+  if (leg_roots.size() < 2) return refuse(m, "fewer than two legs below the pelvis");
+  leg_roots.resize(2);
+
+  // 4. Guess Chest: the bone of the spine branch with two long branches (the arms) and a third.
+  int chest = -1;
+  best = 0.0f;
+  std::vector<int> spine_nodes = g.subtree(spine_root);
+  spine_nodes.insert(spine_nodes.begin(), spine_root);
+  Parts arm_words = {BonePart::shoulder, BonePart::upper_arm, BonePart::lower_arm, BonePart::hand};
+  for (int n : spine_nodes) {
+    if (g.kids[n].size() < 3) continue;
+    auto k = g.kids_by_reach(n);
+    float second = g.branch_reach(n, k[1]);
+    // Named arms beat a longer unnamed pair (hair chains in the head, a cape).
+    int named_arms = 0;
+    for (int c : g.kids[n]) named_arms += named_in_branch(g, c, arm_words, 2) > 0 && g.names[c].side != NameSide::none;
+    float score = second * (named_arms >= 2 ? 4.0f : 1.0f);
+    if (score > best * 1.0001f) best = score, chest = n;
+  }
+  if (chest < 0) return refuse(m, "no chest: no spine bone carries two arms and a head");
+  std::vector<int> chest_kids = g.kids_by_reach(chest);
+  std::stable_sort(chest_kids.begin(), chest_kids.end(), [&](int a, int b) {
+    bool na = named_in_branch(g, a, arm_words, 2) > 0 && g.names[a].side != NameSide::none;
+    bool nb = named_in_branch(g, b, arm_words, 2) > 0 && g.names[b].side != NameSide::none;
+    return na && !nb;
+  });
+  int arm_roots[2] = {chest_kids[0], chest_kids[1]};
+  const vec3 up_guess = glm::normalize(g.pos(chest) - g.pos(split) + vec3(1e-9f));
+  int head_root = -1;
+  float head_score = -1e9f;
+  for (size_t i = 2; i < chest_kids.size(); ++i) {
+    int k = chest_kids[i];
+    vec3 d = g.pos(g.main_chain(k).back()) - g.pos(chest);
+    float s = glm::dot(glm::normalize(d + vec3(1e-9f)), up_guess) +
+              (named_in_branch(g, k, {BonePart::neck, BonePart::head}, 2) > 0 ? 2.0f : 0.0f);
+    if (s > head_score) head_score = s, head_root = k;
+  }
+  if (head_root < 0) return refuse(m, "no head above the chest");
+
+  // 5. Guess Spine and Chest slots along the path from the pelvis to the chest.
+  std::vector<int> spine_path = pickable_only(g, g.path(spine_root, chest));
+  if (hips != split) spine_path.insert(spine_path.begin(), split);
+  if (spine_path.empty()) return refuse(m, "no spine between the pelvis and the chest");
+  int neck_at_chest = -1;
+  if (g.names[chest].part == BonePart::neck && spine_path.size() >= 2 && spine_path.back() == chest) {
+    neck_at_chest = chest;  // arms grow out of the neck: the chest is the bone below it
+    spine_path.pop_back();
+  }
+  m.nodes[index(Slot::spine)] = spine_path.front();
+  m.nodes[index(Slot::chest)] = spine_path.back();
+
+  // 6. Guess Neck and Head: the path to the highest bone above the chest; "head" by name, else
+  //    the last bone that is not an end marker at the top of the mesh.
+  {
+    std::vector<int> cand = g.subtree(head_root);
+    cand.insert(cand.begin(), head_root);
+    int top = head_root;
+    for (int n : cand)
+      if (height_of(g, n, up_guess) > height_of(g, top, up_guess)) top = n;
+    std::vector<int> p = pickable_only(g, g.path(head_root, top));
+    if (p.size() >= 2 && g.is_leaf(p.back()) && g.names[p.back()].part == BonePart::unknown && sk.bounds.valid) {
+      float mesh_top = -1e30f;
+      for (int c = 0; c < 8; ++c) {
+        vec3 corner((c & 1) ? sk.bounds.max.x : sk.bounds.min.x, (c & 2) ? sk.bounds.max.y : sk.bounds.min.y,
+                    (c & 4) ? sk.bounds.max.z : sk.bounds.min.z);
+        mesh_top = std::max(mesh_top, glm::dot(corner, up_guess));
+      }
+      float body = mesh_top - height_of(g, split, up_guess);
+      if (mesh_top - height_of(g, p.back(), up_guess) < 0.08f * body) p.pop_back();
+    }
+    if (p.empty()) return refuse(m, "no head above the chest");
+    int h = find_named(g, p, 0, {BonePart::head});
+    if (h < 0) h = static_cast<int>(p.size()) - 1;
+    m.nodes[index(Slot::head)] = p[h];
+    if (neck_at_chest >= 0) m.nodes[index(Slot::neck)] = neck_at_chest;
+    else if (h >= 1) m.nodes[index(Slot::neck)] = p[0];
+  }
+
+  // 7. Guess Arms from the hands back (sides are provisional until step 9).
+  Arm arms[2] = {find_arm(g, arm_roots[0]), find_arm(g, arm_roots[1])};
+  NameSide arm_side0 = chain_side(g, arms[0].chain), arm_side1 = chain_side(g, arms[1].chain);
+  bool arms_named = arm_side0 != arm_side1 && (arm_side0 != NameSide::none || arm_side1 != NameSide::none);
+  bool first_left = !(arm_side0 == NameSide::right || arm_side1 == NameSide::left);
+  set_arm(m, arms[0], first_left);
+  set_arm(m, arms[1], !first_left);
+
+  // 8. Guess Legs from the feet back; a foot parented elsewhere is found where the leg ends.
+  const vec3 up_body = glm::normalize(g.pos(m.node(Slot::head)) - g.pos(split) + vec3(1e-9f));
+  Leg legs[2] = {find_leg(g, leg_roots[0], up_body), find_leg(g, leg_roots[1], up_body)};
+  for (auto& l : legs) {
+    if (l.calf >= 0 && l.foot < 0) {
+      std::vector<int> used(m.nodes.begin(), m.nodes.end());
+      l.foot = foot_from_end(g, l.calf, used);
+      if (l.foot >= 0) {
+        auto c = pickable_only(g, g.main_chain(l.foot));
+        if (c.size() >= 2) l.toes = c[1];
+      }
+    }
+  }
+  NameSide leg_side0 = chain_side(g, legs[0].chain), leg_side1 = chain_side(g, legs[1].chain);
+  bool legs_named = leg_side0 != leg_side1 && (leg_side0 != NameSide::none || leg_side1 != NameSide::none);
+  first_left = !(leg_side0 == NameSide::right || leg_side1 == NameSide::left);
+  set_leg(m, legs[0], first_left);
+  set_leg(m, legs[1], !first_left);
+
+  // 9. Required slots, then geometry: up, facing, anatomical sides, standing body, pose.
+  if (std::string missing = missing_required(m); !missing.empty())
+    return refuse(m, "not a two-armed, two-legged, one-headed body: no " + missing);
+  m = settle(g, m, arms_named, legs_named);
+  if (!m.humanoid) return m;
+
+  // 10. Guess Fingers on each hand (optional: a missing finger warns nothing, the body stands).
+  find_fingers(g, m.node(Slot::leftHand), true, m);
+  find_fingers(g, m.node(Slot::rightHand), false, m);
+  return m;
+}
+
+}  // namespace embody::detail
