@@ -1,0 +1,427 @@
+// Embody wire protocol v1: the browser (and node) twin of the C++ library embody_protocol.
+// Same byte layouts, same quaternion packing bit for bit, same error codes and decoder messages;
+// both are checked against protocol/golden/vectors.json. The spec is protocol/PROTOCOL.md.
+//
+// Conventions: vectors are [x, y, z], quaternions [x, y, z, w] (glTF order); field names are the
+// wire's snake_case; frames are Uint8Array (an ArrayBuffer or DataView is accepted as input).
+// Decoders throw ProtocolError (with .code, the wire error code) on a bad frame or message.
+
+export const PROTOCOL_VERSION = 1;
+export const FRAME_KIND = Object.freeze({ POSE: 1, SNAPSHOT: 2 });
+
+export const POSE_FRAME_SIZE = 96;
+export const POSE_FLAGS = Object.freeze({ HEAD: 1, LEFT: 2, RIGHT: 4, KNOWN: 7 });
+export const DEFAULT_POSE_LIMITS = Object.freeze({ max_radius: 50, quat_norm_tolerance: 0.01 });
+
+export const SNAPSHOT_HEADER_SIZE = 8;
+export const SNAPSHOT_ENTRY_FIXED_SIZE = 44;
+export const MAX_SNAPSHOT_BONES = 21;
+export const ENTRY_FLAGS = Object.freeze({ HEAD_TRACKED: 1, LEFT_TRACKED: 2, RIGHT_TRACKED: 4 });
+
+// The 21 body slots in canonical wire order (common/humanoid.hpp). A snapshot entry carries the
+// rotations of the slots its avatar has (the catalog's `bones`), in this order.
+export const BODY_SLOTS = Object.freeze([
+  'hips', 'spine', 'chest', 'neck', 'head',
+  'leftShoulder', 'leftUpperArm', 'leftLowerArm', 'leftHand',
+  'rightShoulder', 'rightUpperArm', 'rightLowerArm', 'rightHand',
+  'leftUpperLeg', 'leftLowerLeg', 'leftFoot', 'leftToes',
+  'rightUpperLeg', 'rightLowerLeg', 'rightFoot', 'rightToes',
+]);
+
+// Error codes: fatal ones are followed by a close with close_code (protocol_error.cpp).
+export const ERRORS = Object.freeze({
+  bad_json: { fatal: false, close_code: 0 },
+  json_too_deep: { fatal: false, close_code: 0 },
+  json_too_large: { fatal: true, close_code: 1009 },
+  not_an_object: { fatal: false, close_code: 0 },
+  unknown_type: { fatal: false, close_code: 0 },
+  missing_field: { fatal: false, close_code: 0 },
+  bad_field: { fatal: false, close_code: 0 },
+  protocol_version: { fatal: true, close_code: 4426 },
+  hello_required: { fatal: true, close_code: 1002 },
+  hello_timeout: { fatal: true, close_code: 4408 },
+  already_joined: { fatal: false, close_code: 0 },
+  name_too_long: { fatal: false, close_code: 0 },
+  bad_room_name: { fatal: false, close_code: 0 },
+  unknown_room: { fatal: false, close_code: 0 },
+  unknown_avatar: { fatal: false, close_code: 0 },
+  room_full: { fatal: false, close_code: 0 },
+  too_many_rooms: { fatal: false, close_code: 0 },
+  too_many_connections: { fatal: true, close_code: 1013 },
+  frame_too_large: { fatal: true, close_code: 1009 },
+  bad_frame_kind: { fatal: true, close_code: 1003 },
+  bad_frame_size: { fatal: true, close_code: 1002 },
+  pose_invalid: { fatal: false, close_code: 0 },
+  pose_rate: { fatal: false, close_code: 0 },
+  token_missing: { fatal: true, close_code: 4401 },
+  token_malformed: { fatal: true, close_code: 4401 },
+  token_bad_signature: { fatal: true, close_code: 4401 },
+  token_alg_none: { fatal: true, close_code: 4401 },
+  token_expired: { fatal: true, close_code: 4401 },
+  room_forbidden: { fatal: false, close_code: 0 },
+  origin_forbidden: { fatal: true, close_code: 4403 },
+  stalled: { fatal: true, close_code: 4408 },
+  server_shutdown: { fatal: true, close_code: 1001 },
+  internal: { fatal: true, close_code: 1011 },
+});
+
+export class ProtocolError extends Error {
+  constructor(code, message) {
+    super(message);
+    this.name = 'ProtocolError';
+    this.code = code;
+  }
+}
+
+function fail(code, message) {
+  throw new ProtocolError(code, message);
+}
+
+function bytesOf(input) {
+  if (input instanceof Uint8Array) return input;
+  if (input instanceof ArrayBuffer) return new Uint8Array(input);
+  if (ArrayBuffer.isView(input)) return new Uint8Array(input.buffer, input.byteOffset, input.byteLength);
+  throw new TypeError('expected a Uint8Array, ArrayBuffer or DataView');
+}
+
+function viewOf(bytes) {
+  return new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+}
+
+// The first byte of a binary frame (0 for an empty one): FRAME_KIND.POSE or FRAME_KIND.SNAPSHOT.
+export function frameKind(input) {
+  const b = bytesOf(input);
+  return b.length ? b[0] : 0;
+}
+
+// ---- smallest-three quaternion packing (DESIGN.md "Wire protocol v1") ----
+
+// The same doubles the C++ codec uses; the arithmetic below follows quat_pack.cpp step by step so
+// that both produce the same 32-bit word for the same float32 input.
+const INV_SQRT2 = 0.7071067811865476;
+const SQRT2 = 1.4142135623730951;
+const STEPS = 1023;
+
+// [x, y, z, w] -> u32. Normalises first; a zero or non-finite quaternion packs as identity.
+export function packQuat(q) {
+  const c = [Math.fround(q[0]), Math.fround(q[1]), Math.fround(q[2]), Math.fround(q[3])];
+  const n = Math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+  if (!Number.isFinite(n) || n === 0) {
+    c[0] = c[1] = c[2] = 0;
+    c[3] = 1;
+  } else {
+    for (let i = 0; i < 4; i++) c[i] /= n;
+  }
+  let largest = 0;
+  for (let i = 1; i < 4; i++) if (Math.abs(c[i]) > Math.abs(c[largest])) largest = i;
+  const sign = c[largest] < 0 ? -1 : 1;
+  let word = largest * 0x40000000;  // bits 31-30; arithmetic keeps the value unsigned
+  let shift = 20;
+  for (let i = 0; i < 4; i++) {
+    if (i === largest) continue;
+    // Math.round rounds .5 up, C++ std::round away from zero: the same for these non-negatives.
+    const s = Math.min(STEPS, Math.max(0, Math.round((sign * c[i] + INV_SQRT2) / SQRT2 * STEPS)));
+    word += s * 2 ** shift;
+    shift -= 10;
+  }
+  return word;
+}
+
+// u32 -> [x, y, z, w], a unit quaternion of float32 values.
+export function unpackQuat(word) {
+  word >>>= 0;
+  const largest = word >>> 30;
+  const c = [0, 0, 0, 0];
+  let sum = 0;
+  let shift = 20;
+  for (let i = 0; i < 4; i++) {
+    if (i === largest) continue;
+    c[i] = ((word >>> shift) & 0x3ff) / STEPS * SQRT2 - INV_SQRT2;
+    sum += c[i] * c[i];
+    shift -= 10;
+  }
+  c[largest] = Math.sqrt(Math.max(0, 1 - sum));
+  const n = Math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+  return c.map((v) => Math.fround(v / n));
+}
+
+// ---- pose frame, client to server (96 bytes) ----
+
+const POSE_NAMES = ['head', 'left', 'right'];
+const POSE_BITS = [POSE_FLAGS.HEAD, POSE_FLAGS.LEFT, POSE_FLAGS.RIGHT];
+
+function neutralPose() {
+  return { position: [0, 0, 0], rotation: [0, 0, 0, 1] };
+}
+
+// pose = {flags?, seq, client_time_ms, head, left, right, buttons}; head/left/right are
+// {position, rotation} or null (absent: its flag is cleared). flags, when given, is written as is
+// (tests use that to send reserved bits). Returns `out` (a fresh Uint8Array(96) by default).
+export function encodePose(pose, out = new Uint8Array(POSE_FRAME_SIZE)) {
+  if (out.length < POSE_FRAME_SIZE) throw new RangeError('encodePose: output shorter than 96 bytes');
+  const v = viewOf(out);
+  let flags = 0;
+  POSE_NAMES.forEach((name, i) => { if (pose[name]) flags |= POSE_BITS[i]; });
+  if (pose.flags !== undefined) flags = pose.flags;
+  v.setUint8(0, FRAME_KIND.POSE);
+  v.setUint8(1, flags);
+  v.setUint16(2, pose.seq ?? 0, true);
+  v.setUint32(4, pose.client_time_ms ?? 0, true);
+  POSE_NAMES.forEach((name, i) => {
+    const t = pose[name] ?? neutralPose();
+    const at = 8 + 28 * i;
+    for (let k = 0; k < 3; k++) v.setFloat32(at + 4 * k, t.position[k], true);
+    for (let k = 0; k < 4; k++) v.setFloat32(at + 12 + 4 * k, t.rotation[k], true);
+  });
+  const b = pose.buttons ?? {};
+  v.setUint8(92, b.left_grip ?? 0);
+  v.setUint8(93, b.left_trigger ?? 0);
+  v.setUint8(94, b.right_grip ?? 0);
+  v.setUint8(95, b.right_trigger ?? 0);
+  return out;
+}
+
+// Validates like the server does (decode_pose in pose_frame.cpp) and returns
+// {flags, seq, client_time_ms, head, left, right, buttons}. Rotations of valid poses come back
+// normalised; poses whose flag is clear come back as origin + identity.
+export function decodePose(input, limits = DEFAULT_POSE_LIMITS) {
+  const bytes = bytesOf(input);
+  if (bytes.length !== POSE_FRAME_SIZE) fail('bad_frame_size', `pose: ${bytes.length} bytes, expected 96`);
+  if (bytes[0] !== FRAME_KIND.POSE) fail('bad_frame_kind', `pose.kind: ${bytes[0]}, expected 1`);
+  const v = viewOf(bytes);
+  const flags = bytes[1];
+  if (flags & ~POSE_FLAGS.KNOWN) fail('pose_invalid', 'pose.flags: reserved bits set');
+  // The C++ limits are float32: compare against the same values.
+  const radius = Math.fround(limits.max_radius);
+  const tolerance = Math.fround(limits.quat_norm_tolerance);
+  const out = { flags, seq: v.getUint16(2, true), client_time_ms: v.getUint32(4, true) };
+  POSE_NAMES.forEach((name, i) => {
+    if (!(flags & POSE_BITS[i])) {
+      out[name] = neutralPose();
+      return;
+    }
+    const at = 8 + 28 * i;
+    const p = [0, 1, 2].map((k) => v.getFloat32(at + 4 * k, true));
+    const q = [0, 1, 2, 3].map((k) => v.getFloat32(at + 12 + 4 * k, true));
+    const where = `pose.${name}.`;
+    if (!p.every(Number.isFinite)) fail('pose_invalid', where + 'position: not finite');
+    if (!q.every(Number.isFinite)) fail('pose_invalid', where + 'rotation: not finite');
+    if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] > radius * radius)
+      fail('pose_invalid', where + 'position: farther from the room origin than the limit');
+    const n = Math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (Math.abs(n - 1) > tolerance) fail('pose_invalid', where + 'rotation: not a unit quaternion');
+    out[name] = { position: p, rotation: q.map((c) => Math.fround(c / n)) };
+  });
+  out.buttons = { left_grip: bytes[92], left_trigger: bytes[93], right_grip: bytes[94], right_trigger: bytes[95] };
+  return out;
+}
+
+// Serial-number order of the wrapping u16 seq: true when a is newer than b.
+export function seqNewer(a, b) {
+  return a !== b && ((a - b) & 0xffff) < 0x8000;
+}
+
+// ---- snapshot frame, server to client ----
+
+export function snapshotEntrySize(boneCount) {
+  return SNAPSHOT_ENTRY_FIXED_SIZE + 4 * boneCount;
+}
+
+// snapshot = {tick, entries: [{id, ack_seq, flags, root_position, root_rotation, scale,
+// hips_translation, bones: [[x,y,z,w], ...], buttons}]}. The server's encoder is the C++ one;
+// this one serves tests and tools.
+export function encodeSnapshot(snapshot) {
+  const entries = snapshot.entries ?? [];
+  if (entries.length > 65535) throw new RangeError('encodeSnapshot: more than 65535 avatars');
+  let size = SNAPSHOT_HEADER_SIZE;
+  for (const e of entries) {
+    if (e.bones.length > MAX_SNAPSHOT_BONES) throw new RangeError('encodeSnapshot: bone_count over 21');
+    size += snapshotEntrySize(e.bones.length);
+  }
+  const out = new Uint8Array(size);
+  const v = viewOf(out);
+  v.setUint8(0, FRAME_KIND.SNAPSHOT);
+  v.setUint8(1, 0);
+  v.setUint16(2, entries.length, true);
+  v.setUint32(4, snapshot.tick >>> 0, true);
+  let at = SNAPSHOT_HEADER_SIZE;
+  for (const e of entries) {
+    v.setUint32(at, e.id >>> 0, true);
+    v.setUint16(at + 4, e.ack_seq ?? 0, true);
+    v.setUint8(at + 6, e.bones.length);
+    v.setUint8(at + 7, e.flags ?? 0);
+    for (let k = 0; k < 3; k++) v.setFloat32(at + 8 + 4 * k, e.root_position[k], true);
+    v.setUint32(at + 20, packQuat(e.root_rotation), true);
+    v.setFloat32(at + 24, e.scale ?? 1, true);
+    for (let k = 0; k < 3; k++) v.setFloat32(at + 28 + 4 * k, e.hips_translation[k], true);
+    let b = at + 40;
+    for (const q of e.bones) {
+      v.setUint32(b, packQuat(q), true);
+      b += 4;
+    }
+    const btn = e.buttons ?? {};
+    out[b] = btn.left_grip ?? 0;
+    out[b + 1] = btn.left_trigger ?? 0;
+    out[b + 2] = btn.right_grip ?? 0;
+    out[b + 3] = btn.right_trigger ?? 0;
+    at += snapshotEntrySize(e.bones.length);
+  }
+  return out;
+}
+
+// Validates and decodes a snapshot (decode_snapshot in snapshot_frame.cpp, same errors).
+export function decodeSnapshot(input) {
+  const bytes = bytesOf(input);
+  if (bytes.length < SNAPSHOT_HEADER_SIZE)
+    fail('bad_frame_size', `snapshot: ${bytes.length} bytes, shorter than the header`);
+  if (bytes[0] !== FRAME_KIND.SNAPSHOT) fail('bad_frame_kind', `snapshot.kind: ${bytes[0]}, expected 2`);
+  if (bytes[1] !== 0) fail('bad_field', 'snapshot.reserved: not zero');
+  const v = viewOf(bytes);
+  const count = v.getUint16(2, true);
+  const tick = v.getUint32(4, true);
+  const entries = new Array(count);
+  let at = SNAPSHOT_HEADER_SIZE;
+  for (let i = 0; i < count; i++) {
+    const place = `snapshot.entries[${i}]`;
+    if (bytes.length - at < SNAPSHOT_ENTRY_FIXED_SIZE) fail('bad_frame_size', `${place}: truncated`);
+    const boneCount = bytes[at + 6];
+    if (boneCount > MAX_SNAPSHOT_BONES) fail('bad_field', `${place}.bone_count: ${boneCount}, at most 21`);
+    if (bytes.length - at < snapshotEntrySize(boneCount)) fail('bad_frame_size', `${place}: truncated`);
+    const bones = new Array(boneCount);
+    for (let k = 0; k < boneCount; k++) bones[k] = unpackQuat(v.getUint32(at + 40 + 4 * k, true));
+    const b = at + 40 + 4 * boneCount;
+    entries[i] = {
+      id: v.getUint32(at, true),
+      ack_seq: v.getUint16(at + 4, true),
+      flags: bytes[at + 7],
+      root_position: [0, 1, 2].map((k) => v.getFloat32(at + 8 + 4 * k, true)),
+      root_rotation: unpackQuat(v.getUint32(at + 20, true)),
+      scale: v.getFloat32(at + 24, true),
+      hips_translation: [0, 1, 2].map((k) => v.getFloat32(at + 28 + 4 * k, true)),
+      bones,
+      buttons: { left_grip: bytes[b], left_trigger: bytes[b + 1], right_grip: bytes[b + 2], right_trigger: bytes[b + 3] },
+    };
+    at += snapshotEntrySize(boneCount);
+  }
+  if (at !== bytes.length) fail('bad_frame_size', `snapshot: ${bytes.length - at} bytes after the last entry`);
+  return { tick, entries };
+}
+
+// ---- control messages (JSON text frames) ----
+
+// Field order per type, as the C++ encoder writes them (type first): with it, both sides produce
+// the same text for the same message.
+const FIELDS = Object.freeze({
+  hello: ['protocol', 'name', 'room', 'avatar', 'token', 'height'],
+  join: ['room'],
+  set_avatar: ['avatar'],
+  calibrate: ['height', 'arm_span'],
+  ping: ['t'],
+  bye: [],
+  welcome: ['protocol', 'id', 'room', 'tick_rate', 'peers'],
+  peer_joined: ['peer'],
+  peer_left: ['id'],
+  peer_avatar: ['id', 'avatar'],
+  error: ['code', 'message', 'fatal'],
+  pong: ['t', 'server_time'],
+  redirect: ['url'],
+});
+const PEER_FIELDS = ['id', 'name', 'avatar'];
+const CLIENT_TYPES = new Set(['hello', 'join', 'set_avatar', 'calibrate', 'ping', 'bye']);
+
+function ordered(obj, fields) {
+  const out = {};
+  for (const f of fields) if (obj[f] !== undefined && obj[f] !== null) out[f] = obj[f];
+  return out;
+}
+
+function encodeMessage(msg) {
+  const fields = FIELDS[msg.type];
+  if (!fields) throw new TypeError(`unknown message type ${msg.type}`);
+  const body = { type: msg.type, ...ordered(msg, fields) };
+  if (body.peers) body.peers = body.peers.map((p) => ordered(p, PEER_FIELDS));
+  if (body.peer) body.peer = ordered(body.peer, PEER_FIELDS);
+  return JSON.stringify(body);
+}
+
+// Any client message object ({type: 'hello', ...}) -> its JSON text.
+export function encodeClientMessage(msg) {
+  if (!CLIENT_TYPES.has(msg.type)) throw new TypeError(`not a client message: ${msg.type}`);
+  return encodeMessage(msg);
+}
+
+// Any server message object -> its JSON text (for tests and mock servers).
+export function encodeServerMessage(msg) {
+  if (CLIENT_TYPES.has(msg.type) || !FIELDS[msg.type]) throw new TypeError(`not a server message: ${msg.type}`);
+  return encodeMessage(msg);
+}
+
+export const hello = ({ name, room, avatar, token, height }) =>
+  encodeClientMessage({ type: 'hello', protocol: PROTOCOL_VERSION, name, room, avatar, token, height });
+export const join = (room) => encodeClientMessage({ type: 'join', room });
+export const setAvatar = (avatar) => encodeClientMessage({ type: 'set_avatar', avatar });
+export const calibrate = (height, arm_span) => encodeClientMessage({ type: 'calibrate', height, arm_span });
+export const ping = (t) => encodeClientMessage({ type: 'ping', t });
+export const bye = () => encodeClientMessage({ type: 'bye' });
+
+function fieldChecker(type, obj) {
+  const need = (key, ok, what) => {
+    if (!(key in obj)) fail('missing_field', `${type}.${key}: missing`);
+    if (!ok(obj[key])) fail('bad_field', `${type}.${key}: ${what}`);
+    return obj[key];
+  };
+  return {
+    string: (key) => need(key, (v) => typeof v === 'string', 'expected a string'),
+    number: (key) => need(key, (v) => typeof v === 'number', 'expected a number'),
+    u32: (key) => need(key, (v) => Number.isInteger(v) && v >= 0 && v <= 0xffffffff, 'expected an integer 0..4294967295'),
+    boolean: (key) => need(key, (v) => typeof v === 'boolean', 'expected true or false'),
+    integer: (key) => need(key, Number.isInteger, 'expected an integer'),
+    array: (key) => need(key, Array.isArray, 'expected an array'),
+    object: (key) => need(key, (v) => v !== null && typeof v === 'object' && !Array.isArray(v), 'expected an object'),
+  };
+}
+
+function parsePeer(place, p) {
+  if (p === null || typeof p !== 'object' || Array.isArray(p)) fail('bad_field', `${place}: expected an object`);
+  const f = fieldChecker(place, p);
+  return { id: f.u32('id'), name: f.string('name'), avatar: f.string('avatar') };
+}
+
+// A server text frame -> a message object with exactly the fields of PROTOCOL.md (unknown extra
+// fields dropped). Throws ProtocolError (bad_json, not_an_object, missing_field, bad_field,
+// unknown_type) naming the field, as parse_server_message does.
+export function parseServerMessage(text) {
+  let obj;
+  try {
+    obj = JSON.parse(text);
+  } catch (e) {
+    fail('bad_json', `message: ${e.message}`);
+  }
+  if (obj === null || typeof obj !== 'object' || Array.isArray(obj)) fail('not_an_object', 'message: not a JSON object');
+  if (!('type' in obj)) fail('missing_field', 'message.type: missing');
+  if (typeof obj.type !== 'string') fail('bad_field', 'message.type: expected a string');
+  const t = obj.type;
+  const f = fieldChecker(t, obj);
+  switch (t) {
+    case 'welcome': {
+      const m = { type: t, protocol: f.integer('protocol'), id: f.u32('id'), room: f.string('room'), tick_rate: f.u32('tick_rate') };
+      m.peers = f.array('peers').map((p, i) => parsePeer(`welcome.peers[${i}]`, p));
+      return m;
+    }
+    case 'peer_joined':
+      if (!('peer' in obj)) fail('missing_field', 'peer_joined.peer: missing');
+      return { type: t, peer: parsePeer('peer_joined.peer', obj.peer) };
+    case 'peer_left':
+      return { type: t, id: f.u32('id') };
+    case 'peer_avatar':
+      return { type: t, id: f.u32('id'), avatar: f.string('avatar') };
+    case 'error':
+      return { type: t, code: f.string('code'), message: f.string('message'), fatal: f.boolean('fatal') };
+    case 'pong':
+      return { type: t, t: f.number('t'), server_time: f.number('server_time') };
+    case 'redirect':
+      return { type: t, url: f.string('url') };
+    default:
+      fail('unknown_type', 'message.type: not a server message of protocol 1');
+  }
+}
