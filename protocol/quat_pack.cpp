@@ -10,13 +10,21 @@ namespace {
 constexpr double kInvSqrt2 = 0.7071067811865476;
 constexpr double kSqrt2 = 1.4142135623730951;
 constexpr double kSteps = 1023.0;
+// v -> (v + 1/sqrt(2)) / sqrt(2) * 1023 as one multiply, and back (the JS codec defines the same
+// two constants the same way, so both round identically).
+constexpr double kToSteps = kSteps / kSqrt2;
+constexpr double kFromSteps = kSqrt2 / kSteps;
 
+// round(x) for x in [0, 1023], ties up: what std::round and JS Math.round both give there.
+// Spelled with a truncation because std::round is a library call without SSE4.1 and this runs
+// 22 times per avatar per tick. x - t is exact (both below 2^11), so the tie test is exact too.
 uint32_t quantise(double v) {
-  const double s = std::round((v + kInvSqrt2) / kSqrt2 * kSteps);
-  return static_cast<uint32_t>(std::clamp(s, 0.0, kSteps));
+  const double x = std::clamp((v + kInvSqrt2) * kToSteps, 0.0, kSteps);
+  const auto t = static_cast<uint32_t>(x);
+  return t + (x - t >= 0.5 ? 1u : 0u);
 }
 
-double dequantise(uint32_t s) { return static_cast<double>(s) / kSteps * kSqrt2 - kInvSqrt2; }
+double dequantise(uint32_t s) { return static_cast<double>(s) * kFromSteps - kInvSqrt2; }
 
 }  // namespace
 
@@ -27,7 +35,8 @@ uint32_t pack_quat(const Quat& in) {
     c[0] = c[1] = c[2] = 0.0;
     c[3] = 1.0;
   } else {
-    for (double& v : c) v /= n;
+    const double inv = 1.0 / n;
+    for (double& v : c) v *= inv;
   }
   // Strict > keeps the lowest index on a tie, which the JS codec does the same way.
   int largest = 0;
@@ -57,9 +66,9 @@ Quat unpack_quat(uint32_t word) {
   }
   c[largest] = std::sqrt(std::max(0.0, 1.0 - sum));
   // Three components at their extremes can sum past 1; renormalising keeps the result a rotation.
-  const double n = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
-  return Quat{static_cast<float>(c[0] / n), static_cast<float>(c[1] / n),
-              static_cast<float>(c[2] / n), static_cast<float>(c[3] / n)};
+  const double inv = 1.0 / std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+  return Quat{static_cast<float>(c[0] * inv), static_cast<float>(c[1] * inv),
+              static_cast<float>(c[2] * inv), static_cast<float>(c[3] * inv)};
 }
 
 double quat_angle(const Quat& q, const Quat& r) {

@@ -101,6 +101,8 @@ export function frameKind(input) {
 const INV_SQRT2 = 0.7071067811865476;
 const SQRT2 = 1.4142135623730951;
 const STEPS = 1023;
+const TO_STEPS = STEPS / SQRT2;
+const FROM_STEPS = SQRT2 / STEPS;
 
 // [x, y, z, w] -> u32. Normalises first; a zero or non-finite quaternion packs as identity.
 export function packQuat(q) {
@@ -110,7 +112,8 @@ export function packQuat(q) {
     c[0] = c[1] = c[2] = 0;
     c[3] = 1;
   } else {
-    for (let i = 0; i < 4; i++) c[i] /= n;
+    const inv = 1 / n;
+    for (let i = 0; i < 4; i++) c[i] *= inv;
   }
   let largest = 0;
   for (let i = 1; i < 4; i++) if (Math.abs(c[i]) > Math.abs(c[largest])) largest = i;
@@ -119,8 +122,8 @@ export function packQuat(q) {
   let shift = 20;
   for (let i = 0; i < 4; i++) {
     if (i === largest) continue;
-    // Math.round rounds .5 up, C++ std::round away from zero: the same for these non-negatives.
-    const s = Math.min(STEPS, Math.max(0, Math.round((sign * c[i] + INV_SQRT2) / SQRT2 * STEPS)));
+    // Ties round up, as in quat_pack.cpp; clamping after rounding gives the same word as before.
+    const s = Math.min(STEPS, Math.max(0, Math.round((sign * c[i] + INV_SQRT2) * TO_STEPS)));
     word += s * 2 ** shift;
     shift -= 10;
   }
@@ -136,13 +139,13 @@ export function unpackQuat(word) {
   let shift = 20;
   for (let i = 0; i < 4; i++) {
     if (i === largest) continue;
-    c[i] = ((word >>> shift) & 0x3ff) / STEPS * SQRT2 - INV_SQRT2;
+    c[i] = ((word >>> shift) & 0x3ff) * FROM_STEPS - INV_SQRT2;
     sum += c[i] * c[i];
     shift -= 10;
   }
   c[largest] = Math.sqrt(Math.max(0, 1 - sum));
-  const n = Math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
-  return c.map((v) => Math.fround(v / n));
+  const inv = 1 / Math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+  return c.map((v) => Math.fround(v * inv));
 }
 
 // ---- pose frame, client to server (96 bytes) ----
