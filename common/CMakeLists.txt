@@ -18,6 +18,8 @@ add_library(embody_common
   ik_output.cpp
   two_bone_ik.cpp
   tracking_validation.cpp
+  ik_apply.cpp
+  ik_eval.cpp
 )
 target_include_directories(embody_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_common
@@ -28,5 +30,6 @@ add_executable(embody-avatar
   avatar_tool/main.cpp
   avatar_tool/inspect_command.cpp
   avatar_tool/classify_command.cpp
+  avatar_tool/ik_eval_command.cpp
 )
 target_link_libraries(embody-avatar PRIVATE embody_common nlohmann_json::nlohmann_json)

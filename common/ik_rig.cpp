@@ -242,8 +242,14 @@ IkRig::IkRig(const Skeleton& skeleton, const HumanoidMap& map) {
     if (glm::length(kflex) < 1e-4f) kflex = vec3(0, 1, 0) - thigh * thigh.y;
     knee_hinge_[side] = glm::normalize(glm::cross(thigh, glm::normalize(kflex)));
     ankle_height_[side] = rest_pos_[index(ft)].y - floor_y_;
-    stance_[side] = rest_pos_[index(ft)] - rest_pos_[index(Slot::hips)];
-    stance_[side].y = 0.0f;
+    // Standing feet: under the hip joints (a spread-legged rest pose is no stance), at the rest
+    // foot's forward offset.
+    const vec3 hip_joint = rest_pos_[index(ul)] - rest_pos_[index(Slot::hips)];
+    const vec3 rest_foot = rest_pos_[index(ft)] - rest_pos_[index(Slot::hips)];
+    stance_[side] = vec3(1.1f * hip_joint.x, 0.0f, rest_foot.z);
+    // Standing hips height: the legs straight (up to the solver's soft reach) above the ankles.
+    float stand = ankle_height_[side] + 0.98f * (leg_a_[side] + leg_b_[side]) - hip_joint.y;
+    hips_stand_ = side == 0 ? stand : std::min(hips_stand_, stand);
   }
   if (!(eye_height_ > 0.0f)) {
     error_ = "degenerate rest pose: the eyes are not above the floor";

@@ -67,7 +67,8 @@ class IkRig {
   std::array<vec3, 2> elbow_hinge_{};                  // rest elbow bend axis, body frame
   std::array<vec3, 2> knee_hinge_{};
   std::array<float, 2> ankle_height_{};                // rest foot joint above the floor
-  std::array<vec3, 2> stance_{};                       // rest foot joint relative to hips (xz)
+  std::array<vec3, 2> stance_{};                       // standing foot joint relative to hips (xz)
+  float hips_stand_ = 1.0f;                            // standing hips height above the floor
   bool valid_ = false;
   std::string error_;
 };

@@ -249,7 +249,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   //    cannot lift the hips above standing); the rest of a drop is a crouch.
   const size_t hips = index(Slot::hips), head = index(Slot::head);
   const int top = rig.node_[index(Slot::neck)] >= 0 ? static_cast<int>(index(Slot::neck)) : static_cast<int>(head);
-  const float hips_stand = (rig.rest_pos_[hips].y - rig.floor_y_) * s;
+  const float hips_stand = rig.hips_stand_ * s;
   const float torso_v = std::max(1e-6f, (rig.rest_pos_[top].y - rig.rest_pos_[hips].y) * s);
   const float top_y = head_t.y - (rig.rest_pos_[head].y - rig.rest_pos_[top].y) * s;
   float lean_room = std::clamp((top_y - hips_stand) / torso_v, -1.0f, 1.0f);

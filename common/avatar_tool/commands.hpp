@@ -12,5 +12,6 @@ using Args = std::vector<std::string>;
 // 2 for a usage error.
 int inspect_command(const Args& args);
 int classify_command(const Args& args);
+int ik_eval_command(const Args& args);
 
 }  // namespace embody::tool

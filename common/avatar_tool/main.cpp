@@ -13,7 +13,9 @@ void usage() {
       "commands:\n"
       "  inspect [--json] FILE...   node tree with joint flags, rest world positions, height\n"
       "  classify [--strategy seed|full] [--json] FILE...\n"
-      "                             humanoid slots, facing, up, pose, warnings (exit 1: a file failed)\n",
+      "                             humanoid slots, facing, up, pose, warnings (exit 1: a file failed)\n"
+      "  ik-eval --bvh FILE [--avatar FILE] [--solver full|baseline] [--json] [--dump FILE] [--units M]\n"
+      "                             IK from head + wrists of a mocap clip vs the clip (MPJPE, jitter, ...)\n",
       stderr);
 }
 
@@ -28,6 +30,7 @@ int main(int argc, char** argv) {
   embody::tool::Args args(argv + 2, argv + argc);
   if (command == "inspect") return embody::tool::inspect_command(args);
   if (command == "classify") return embody::tool::classify_command(args);
+  if (command == "ik-eval") return embody::tool::ik_eval_command(args);
   std::fprintf(stderr, "embody-avatar: unknown command '%s'\n", command.c_str());
   usage();
   return 2;

@@ -1,0 +1,17 @@
+// Poses a Skeleton with an IkOutput the way a client does (DESIGN.md, snapshot): the placement
+// above the scene roots, rest TRS everywhere except the slots' rotations and the hips translation.
+// For evaluation and tests, not for the tick path (it writes into a caller-owned vector).
+#pragma once
+
+#include <vector>
+
+#include "ik_rig.hpp"
+#include "ik_solver.hpp"
+#include "skeleton.hpp"
+
+namespace embody {
+
+// World matrix of every node of `skeleton` in room space; `world` is resized to the node count.
+void apply_ik_output(const Skeleton& skeleton, const IkRig& rig, const IkOutput& out, std::vector<mat4>& world);
+
+}  // namespace embody
