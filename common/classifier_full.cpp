@@ -131,8 +131,11 @@ Leg find_leg(const RigGraph& g, int root, const vec3& up) {
     if (nx >= 0) l.toes = c[nx];
     return l;
   }
-  if (nt >= 0 && nc >= 0 && nf < 0 && foot < 0) {  // a leg whose foot lives elsewhere
+  if (nt >= 0 && nc >= 0 && nf < 0 && foot < 0) {  // a foot that is an end bone, or lives elsewhere
     l.thigh = c[nt], l.calf = c[nc];
+    int end = all.back();
+    if (end != l.calf && g.names[end].role == BoneRole::body && height_of(g, end, up) - low <= 0.15f * top)
+      l.foot = end;
     return l;
   }
   if (foot >= 2) {
@@ -144,20 +147,23 @@ Leg find_leg(const RigGraph& g, int root, const vec3& up) {
   return l;
 }
 
-// A foot parented elsewhere (IK rigs put it under the root): the pickable bone nearest to where
-// the lower leg ends, within a short distance, that is not already used.
-int foot_from_end(const RigGraph& g, int calf, const std::vector<int>& used) {
-  std::vector<int> all = g.main_chain(calf);
-  const vec3 end = g.pos(all.back());
+// A foot parented elsewhere (IK rigs put it under the root): the pickable bone below the knee and
+// roughly under it (a shin's length down, less than one aside), nearest to it, not already used; a foot name is preferred.
+int foot_from_end(const RigGraph& g, int thigh, int calf, const vec3& up, const std::vector<int>& used) {
+  const float shin = std::max(g.dist(thigh, calf), 1e-6f);
   int best = -1;
-  float best_d = 0.05f * g.scale;
+  float best_score = 1e30f;
   for (size_t i = 0; i < g.sk.nodes.size(); ++i) {
     int n = static_cast<int>(i);
     if (!g.pickable[n] || std::find(used.begin(), used.end(), n) != used.end()) continue;
-    if (g.sk.is_ancestor(n, calf)) continue;
-    float d = glm::length(g.pos(n) - end);
-    if (d < best_d && (g.names[n].part == BonePart::foot || g.names[n].part == BonePart::unknown))
-      best = n, best_d = d;
+    if (g.sk.is_ancestor(n, calf) || g.sk.is_ancestor(calf, n)) continue;
+    if (g.names[n].part != BonePart::foot && g.names[n].part != BonePart::unknown) continue;
+    vec3 d = g.pos(n) - g.pos(calf);
+    float drop = -glm::dot(d, up);
+    float side = glm::length(flatten(d, up));
+    if (drop < 0.5f * shin || drop > 1.6f * shin || side > 0.8f * shin) continue;
+    float score = side + (g.names[n].part == BonePart::foot ? 0.0f : 0.2f * shin);
+    if (score < best_score) best_score = score, best = n;
   }
   return best;
 }
@@ -305,15 +311,19 @@ HumanoidMap classify_full(const Skeleton& sk) {
       if (v.humanoid) return v;
     }
   }
-  if (!g.has_skin) return refuse(m, "no rig: the file has no skin joints");
+  if (std::none_of(g.member.begin(), g.member.end(), [](char c) { return c != 0; }))
+    return refuse(m, "no rig: the file has no joints");
 
   // 2. Guess Hips: the bone with three long branches below it (two legs and the spine); its
   //    pelvis-named parent when the legs hang from the first spine bone (3ds Max Biped).
+  //    The pelvis carries most of the body: a hand whose fingers branch far from the wrist has
+  //    three long branches too, but few bones below it.
   int split = -1;
   float best = 0.0f;
+  const int total = *std::max_element(g.count.begin(), g.count.end());
   for (size_t i = 0; i < sk.nodes.size(); ++i) {
     int n = static_cast<int>(i);
-    if (!g.member[n] || g.kids[n].size() < 3) continue;
+    if (!g.member[n] || g.kids[n].size() < 3 || g.count[n] * 2 < total) continue;
     auto k = g.kids_by_reach(n);
     float third = g.branch_reach(n, k[2]);
     if (third > best * 1.0001f) best = third, split = n;
@@ -436,7 +446,8 @@ HumanoidMap classify_full(const Skeleton& sk) {
   for (auto& l : legs) {
     if (l.calf >= 0 && l.foot < 0) {
       std::vector<int> used(m.nodes.begin(), m.nodes.end());
-      l.foot = foot_from_end(g, l.calf, used);
+      for (const auto& other : legs) used.insert(used.end(), other.chain.begin(), other.chain.end());
+      l.foot = foot_from_end(g, l.thigh, l.calf, up_body, used);
       if (l.foot >= 0) {
         auto c = pickable_only(g, g.main_chain(l.foot));
         if (c.size() >= 2) l.toes = c[1];

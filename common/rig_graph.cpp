@@ -9,11 +9,13 @@ RigGraph::RigGraph(const Skeleton& skeleton) : sk(skeleton) {
   names.reserve(n);
   for (const auto& node : sk.nodes) names.push_back(analyze_bone_name(node.name));
   for (const auto& s : sk.skins) has_skin = has_skin || !s.joints.empty();
+  bool any_joint = false;
+  for (const auto& node : sk.nodes) any_joint = any_joint || node.is_joint;
 
   member.assign(n, 0);
   cut.assign(n, 0);
   for (size_t i = 0; i < n; ++i) {
-    member[i] = has_skin ? sk.nodes[i].is_joint : (sk.nodes[i].mesh < 0);
+    member[i] = any_joint ? sk.nodes[i].is_joint : (sk.nodes[i].mesh < 0);
     BoneRole r = names[i].role;
     cut[i] = r == BoneRole::accessory || r == BoneRole::control || r == BoneRole::socket;
   }

@@ -14,7 +14,7 @@ struct RigGraph {
 
   const Skeleton& sk;
   std::vector<BoneName> names;   // per node
-  std::vector<char> member;      // a joint of some skin (every node when no skin lists joints)
+  std::vector<char> member;      // a joint (of a skin, or of a BVH); every mesh-less node when none is
   std::vector<char> cut;         // an accessory/control/socket subtree root: not walked for limbs
   std::vector<char> pickable;    // may be a slot value: member, a body role, not an end or duplicate
   std::vector<std::vector<int>> kids;  // nearest member descendants that are not cut
