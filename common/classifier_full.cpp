@@ -171,25 +171,46 @@ int foot_from_end(const RigGraph& g, int thigh, int calf, const vec3& up, const 
 // Finger chains of one hand, assigned to thumb..little: names first (thumb, index, ...), then a
 // Biped-style number (Finger0..4), then geometry (the thumb stands apart, the others in a row).
 void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
-  std::vector<int> roots;
-  for (int k : g.kids[hand])
-    if (g.pickable[k]) roots.push_back(k);
+  // Where the fingers fan out: the hand, a generic palm bone below it ("FingerBase"), or the
+  // forearm when the hand is one of several palm bones hanging from it.
+  auto pickable_kids = [&](int n) {
+    std::vector<int> out;
+    for (int k : g.kids[n])
+      if (g.pickable[k]) out.push_back(k);
+    return out;
+  };
+  auto has_kind = [&](int n) { return g.names[n].part >= BonePart::thumb && g.names[n].part <= BonePart::little; };
+  int fan = hand;
+  std::vector<int> roots = pickable_kids(fan);
+  while (roots.size() == 1 && !has_kind(roots[0]) && pickable_kids(roots[0]).size() >= 2) {
+    fan = roots[0];
+    roots = pickable_kids(fan);
+  }
+  if (roots.size() < 2) {
+    int parent = g.sk.nodes[hand].parent;
+    if (parent >= 0 && g.member[parent] && pickable_kids(parent).size() >= 3) roots = pickable_kids(parent);
+  }
   if (roots.size() < 2) return;
   const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
-  auto kind_of = [&](int n) -> int {
-    // A generic first bone (metacarpal, "FingerBase") with one kid: the kid says the kind.
-    for (int depth = 0; depth < 2 && n >= 0; ++depth) {
-      BonePart p = g.names[n].part;
-      if (p >= BonePart::thumb && p <= BonePart::little) return static_cast<int>(p) - static_cast<int>(BonePart::thumb);
-      n = g.kids[n].size() == 1 ? g.kids[n][0] : -1;
+  // The kind of a chain and the bone that carries it: a generic first bone (metacarpal, palm)
+  // with one kid lets the kid say the kind, and the kid is the finger's first bone.
+  auto kind_of = [&](int& n) -> int {
+    int at = n;
+    for (int depth = 0; depth < 2 && at >= 0; ++depth) {
+      if (has_kind(at)) {
+        n = at;
+        return static_cast<int>(g.names[at].part) - static_cast<int>(BonePart::thumb);
+      }
+      at = g.kids[at].size() == 1 && g.pickable[g.kids[at][0]] ? g.kids[at][0] : -1;
     }
     return -1;
   };
   std::array<int, 5> slot{-1, -1, -1, -1, -1};
   std::vector<int> rest;
   for (int r : roots) {
-    int k = kind_of(r);
-    if (k >= 0 && slot[k] < 0) slot[k] = r;
+    int first = r;
+    int k = kind_of(first);
+    if (k >= 0 && slot[k] < 0) slot[k] = first;
     else rest.push_back(r);
   }
   if (!rest.empty()) {
@@ -224,11 +245,8 @@ void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
     std::vector<int> free_slots;
     for (int i = 1; i < 5; ++i)
       if (slot[i] < 0) free_slots.push_back(i);
-    // Fewer than four fingers: index and middle first, little last (three: index, middle, little).
-    if (rest.size() < free_slots.size() && free_slots.size() == 4) {
-      if (rest.size() == 3) free_slots = {1, 2, 4};
-      else if (rest.size() == 2) free_slots = {1, 4};
-    }
+    // Fewer than four fingers: index and middle first; of three, the outermost is the little one.
+    if (rest.size() == 3 && free_slots.size() == 4) free_slots = {1, 2, 4};
     for (size_t i = 0; i < rest.size() && i < free_slots.size(); ++i) slot[free_slots[i]] = rest[i];
   }
   for (int i = 0; i < 5; ++i) m.nodes[index(base) + i] = slot[i];
