@@ -59,6 +59,7 @@ const std::vector<Option>& options() {
       number<double>("tick-rate", "simulation and broadcast rate, Hz", &Config::tick_rate, 1.0, 240.0),
       number<unsigned>("threads", "I/O threads (0: one per core)", &Config::threads, 0, 256),
       text("log-format", "text | json", &Config::log_format, {"text", "json"}),
+      text("port-file", "write the bound port to this file once listening (with --port 0)", &Config::port_file),
       text("log-level", "trace | debug | info | warn | error", &Config::log_level,
            {"trace", "debug", "info", "warn", "error"}),
       limit<size_t>("max-frame-bytes", "largest WebSocket message accepted", &Limits::max_frame_bytes, 128, 1 << 20),

@@ -35,6 +35,7 @@ struct Config {
   unsigned threads = 0;                  // 0: the number of cores
   std::string log_format = "text";       // text | json
   std::string log_level = "info";
+  std::string port_file;                 // write the bound port here once listening (tests, scripts)
   Limits limits;
 };
 

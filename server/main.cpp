@@ -1,6 +1,7 @@
 // embody-server: HTTP + WebSocket on one port; rooms, tick loop, broadcast.
 #include <boost/asio/signal_set.hpp>
 #include <cstdio>
+#include <functional>
 #include <spdlog/spdlog.h>
 #include <thread>
 #include <vector>
@@ -58,6 +59,15 @@ int main(int argc, char** argv) {
     return 1;
   }
   listener->run();
+  if (!state.config.port_file.empty()) {
+    // Written whole under a temporary name, then renamed: a reader never sees half a number.
+    const std::string tmp = state.config.port_file + ".tmp";
+    if (FILE* f = std::fopen(tmp.c_str(), "w")) {
+      std::fprintf(f, "%u\n", listener->port());
+      std::fclose(f);
+      std::rename(tmp.c_str(), state.config.port_file.c_str());
+    }
+  }
   spdlog::info("embody-server listening on http://{}:{} ({} threads, {} Hz)", state.config.host, listener->port(),
                state.config.threads, state.config.tick_rate);
   spdlog::warn("no --auth-secret: anyone may join any room");
@@ -70,9 +80,15 @@ int main(int argc, char** argv) {
     spdlog::info("signal {}: closing {} sessions", sig, state.sessions->size());
     state.shutting_down = true;
     listener->stop();
-    for (auto& s : state.sessions->all()) s->close(beast::websocket::close_code::going_away, "server shutting down");
-    grace.expires_after(std::chrono::milliseconds(1500));
-    grace.async_wait([&](beast::error_code) { ioc.stop(); });
+    for (auto& s : state.sessions->all()) s->shut_down();
+    // Exit once every session has closed, or after two seconds whatever the stragglers do.
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    std::function<void(beast::error_code)> check = [&](beast::error_code) {
+      if (state.sessions->size() == 0 || std::chrono::steady_clock::now() > give_up) return ioc.stop();
+      grace.expires_after(std::chrono::milliseconds(20));
+      grace.async_wait(check);
+    };
+    check({});
   });
 
   std::vector<std::thread> threads;

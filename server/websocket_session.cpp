@@ -64,7 +64,9 @@ void WebSocketSession::run(beast::http::request<beast::http::string_body> req) {
   t.idle_timeout = std::chrono::seconds(20);
   t.keep_alive_pings = true;
   ws_.set_option(t);
-  ws_.read_message_max(state_.config.limits.max_frame_bytes);
+  // Beast drops a message over read_message_max without a word; leave headroom so that a
+  // message a little over our own limit still gets a frame_too_large error before the close.
+  ws_.read_message_max(std::max<size_t>(64 * 1024, 4 * state_.config.limits.max_frame_bytes));
   ws_.auto_fragment(false);
   ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_from_this()));
 }
@@ -106,7 +108,11 @@ void WebSocketSession::on_read(beast::error_code ec, size_t bytes) {
   state_.metrics.frames_in.fetch_add(1, std::memory_order_relaxed);
   state_.metrics.bytes_in.fetch_add(bytes, std::memory_order_relaxed);
   auto data = read_buffer_.cdata();
-  if (!closing_) {
+  if (!closing_ && data.size() > state_.config.limits.max_frame_bytes) {
+    refuse(protocol::make_error(protocol_error::frame_too_large,
+                                "message of " + std::to_string(data.size()) + " bytes; the limit is " +
+                                    std::to_string(state_.config.limits.max_frame_bytes)));
+  } else if (!closing_) {
     if (ws_.got_text())
       handle_text(std::string_view(static_cast<const char*>(data.data()), data.size()));
     else
@@ -349,10 +355,10 @@ void WebSocketSession::on_write(bool snapshot, beast::error_code ec, size_t byte
   maybe_write();
 }
 
-void WebSocketSession::close(uint16_t code, std::string reason) {
-  net::dispatch(ws_.get_executor(), [self = shared_from_this(), code, reason = std::move(reason)]() mutable {
-    self->leave_room();
-    self->start_close(code, std::move(reason));
+void WebSocketSession::shut_down() {
+  net::dispatch(ws_.get_executor(), [self = shared_from_this()] {
+    if (self->closing_) return;
+    self->refuse(protocol::make_error(protocol_error::server_shutdown, "the server is shutting down"));
   });
 }
 

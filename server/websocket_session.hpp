@@ -37,8 +37,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   // The room's strand: the join went through (welcome text) or was refused.
   void joined(std::shared_ptr<Room> room, std::string welcome);
   void refuse_join(protocol::Error error);
-  // Any thread: close with `code` (1001 at shutdown).
-  void close(uint16_t code, std::string reason);
+  // Any thread: a server_shutdown error, then close 1001.
+  void shut_down();
 
  private:
   using Clock = std::chrono::steady_clock;
