@@ -126,8 +126,10 @@ void check_room(Fields& f, std::string_view key, const std::string& s, const Par
     if (!is_room_char(c)) return f.fail(E::bad_room_name, key, "characters outside [A-Za-z0-9._-]");
 }
 
-void check_avatar(Fields& f, std::string_view key, const std::string& s, const ParseLimits& l) {
-  if (s.empty()) f.fail(E::bad_field, key, "empty");
+// hello.avatar may be "" (the server's default avatar); set_avatar.avatar may not.
+void check_avatar(Fields& f, std::string_view key, const std::string& s, const ParseLimits& l,
+                  bool allow_empty = false) {
+  if (s.empty() && !allow_empty) f.fail(E::bad_field, key, "empty");
   else if (s.size() > l.max_avatar_bytes) f.fail(E::bad_field, key, over(l.max_avatar_bytes));
   else if (has_control_char(s)) f.fail(E::bad_field, key, "has control characters");
 }
@@ -144,7 +146,7 @@ Result<ClientMessage> parse_hello(Fields& f, const ParseLimits& l) {
   }
   if (auto v = f.string("name", true)) check_name(f, "name", m.name = std::move(*v), l);
   if (auto v = f.string("room", true)) check_room(f, "room", m.room = std::move(*v), l);
-  if (auto v = f.string("avatar", true)) check_avatar(f, "avatar", m.avatar = std::move(*v), l);
+  if (auto v = f.string("avatar", true)) check_avatar(f, "avatar", m.avatar = std::move(*v), l, true);
   if (auto v = f.string("token", false)) {
     if (v->empty()) f.fail(E::token_malformed, "token", "empty");
     else if (v->size() > l.max_token_bytes) f.fail(E::token_malformed, "token", over(l.max_token_bytes));

@@ -20,7 +20,7 @@ struct Hello {
   int protocol = 1;                   // must be 1
   std::string name;                   // display name, 1..64 UTF-8 bytes, no control characters
   std::string room;                   // room to join, 1..64 of [A-Za-z0-9._-]
-  std::string avatar;                 // catalog id (/api/avatars), 1..128 bytes
+  std::string avatar;                 // catalog id (/api/avatars), 0..128 bytes; "" = default
   std::optional<std::string> token;   // JWT, when the server requires one
   std::optional<double> height;       // the user's standing height, metres, 0.5..2.5
   friend bool operator==(const Hello&, const Hello&) = default;

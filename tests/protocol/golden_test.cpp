@@ -140,5 +140,54 @@ TEST(Golden, ErrorTableMatchesTheBuild) {
   }
 }
 
+std::string read_spec() {
+  std::ifstream in(test::source_dir() / "protocol" / "PROTOCOL.md");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// PROTOCOL.md's error table says what the code does: every code, its fatal flag, its close code.
+TEST(Spec, ErrorTableMatchesTheBuild) {
+  const std::string spec = read_spec();
+  ASSERT_FALSE(spec.empty());
+  for (const auto& e : all_errors()) {
+    const std::string row = "| `" + std::string(e.wire) + "` | " + (e.fatal ? "yes" : "no") + " | " +
+                            (e.fatal ? std::to_string(e.close_code) : std::string("-")) + " |";
+    EXPECT_NE(spec.find(row), std::string::npos) << "PROTOCOL.md lacks the row " << row;
+  }
+}
+
+// Each hex dump under a `<!-- golden: section/name -->` marker is that vector's bytes.
+TEST(Spec, HexExamplesAreTheGoldenBytes) {
+  const std::string spec = read_spec();
+  const std::string marker = "<!-- golden: ";
+  size_t checked = 0;
+  for (size_t at = spec.find(marker); at != std::string::npos; at = spec.find(marker, at + 1)) {
+    const size_t name_end = spec.find(" -->", at);
+    const std::string ref = spec.substr(at + marker.size(), name_end - at - marker.size());
+    const std::string section = ref.substr(0, ref.find('/'));
+    const std::string name = ref.substr(ref.find('/') + 1);
+    SCOPED_TRACE(ref);
+    const json* vector = nullptr;
+    for (const auto& v : vectors()[section])
+      if (v["name"] == name) vector = &v;
+    ASSERT_NE(vector, nullptr);
+    // The block: "```" line, then lines "0000  01 07 ...", then "```".
+    const size_t open = spec.find("```\n", name_end);
+    const size_t close = spec.find("\n```", open + 4);
+    std::istringstream lines(spec.substr(open + 4, close - open - 4));
+    std::string line, hex;
+    while (std::getline(lines, line)) {
+      std::istringstream words(line.substr(6));  // past the offset column
+      std::string byte;
+      while (words >> byte) hex += byte;
+    }
+    EXPECT_EQ(hex, (*vector)["hex"].get<std::string>());
+    ++checked;
+  }
+  EXPECT_GE(checked, 3u);
+}
+
 }  // namespace
 }  // namespace embody::protocol

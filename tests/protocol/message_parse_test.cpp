@@ -132,6 +132,13 @@ TEST(ParseClientMessage, HelloAllFields) {
   EXPECT_EQ(h.height, 1.82);
 }
 
+TEST(ParseClientMessage, HelloEmptyAvatarMeansTheDefault) {
+  EXPECT_EQ(parse_as<Hello>(kHelloHead + R"("name":"n","room":"a","avatar":""})").avatar, "");
+  auto r = parse_client_message(R"({"type":"set_avatar","avatar":""})");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().message, "set_avatar.avatar: empty");
+}
+
 TEST(ParseClientMessage, HelloOptionalFieldsAbsent) {
   const auto h = parse_as<Hello>(kHelloHead + hello_ok_tail + "}");
   EXPECT_FALSE(h.token);
