@@ -129,14 +129,14 @@ std::string to_json(const ServerMessage& m) {
 }
 
 std::string_view type_name(const ClientMessage& m) {
-  static constexpr std::string_view names[] = {"hello", "join", "set_avatar",
+  static constexpr std::string_view names[] = {"hello",     "join", "set_avatar",
                                                "calibrate", "ping", "bye"};
   return names[m.index()];
 }
 
 std::string_view type_name(const ServerMessage& m) {
-  static constexpr std::string_view names[] = {"welcome", "peer_joined", "peer_left",
-                                               "peer_avatar", "error", "pong", "redirect"};
+  static constexpr std::string_view names[] = {"welcome", "peer_joined", "peer_left", "peer_avatar",
+                                               "error",   "pong",        "redirect"};
   return names[m.index()];
 }
 

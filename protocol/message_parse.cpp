@@ -88,7 +88,8 @@ class Fields {
   std::optional<double> number_in(std::string_view key, bool required, double lo, double hi) {
     auto v = number(key, required);
     if (v && !(*v >= lo && *v <= hi)) {
-      fail(E::bad_field, key, fmt_number(*v) + " outside " + fmt_number(lo) + ".." + fmt_number(hi));
+      fail(E::bad_field, key,
+           fmt_number(*v) + " outside " + fmt_number(lo) + ".." + fmt_number(hi));
       return std::nullopt;
     }
     return v;
@@ -114,9 +115,12 @@ bool is_room_char(unsigned char c) {
 std::string over(size_t max) { return "longer than " + std::to_string(max) + " bytes"; }
 
 void check_name(Fields& f, std::string_view key, const std::string& s, const ParseLimits& l) {
-  if (s.empty()) f.fail(E::bad_field, key, "empty");
-  else if (s.size() > l.max_name_bytes) f.fail(E::name_too_long, key, over(l.max_name_bytes));
-  else if (has_control_char(s)) f.fail(E::bad_field, key, "has control characters");
+  if (s.empty())
+    f.fail(E::bad_field, key, "empty");
+  else if (s.size() > l.max_name_bytes)
+    f.fail(E::name_too_long, key, over(l.max_name_bytes));
+  else if (has_control_char(s))
+    f.fail(E::bad_field, key, "has control characters");
 }
 
 void check_room(Fields& f, std::string_view key, const std::string& s, const ParseLimits& l) {
@@ -129,9 +133,12 @@ void check_room(Fields& f, std::string_view key, const std::string& s, const Par
 // hello.avatar may be "" (the server's default avatar); set_avatar.avatar may not.
 void check_avatar(Fields& f, std::string_view key, const std::string& s, const ParseLimits& l,
                   bool allow_empty = false) {
-  if (s.empty() && !allow_empty) f.fail(E::bad_field, key, "empty");
-  else if (s.size() > l.max_avatar_bytes) f.fail(E::bad_field, key, over(l.max_avatar_bytes));
-  else if (has_control_char(s)) f.fail(E::bad_field, key, "has control characters");
+  if (s.empty() && !allow_empty)
+    f.fail(E::bad_field, key, "empty");
+  else if (s.size() > l.max_avatar_bytes)
+    f.fail(E::bad_field, key, over(l.max_avatar_bytes));
+  else if (has_control_char(s))
+    f.fail(E::bad_field, key, "has control characters");
 }
 
 Result<ClientMessage> parse_hello(Fields& f, const ParseLimits& l) {
@@ -139,17 +146,21 @@ Result<ClientMessage> parse_hello(Fields& f, const ParseLimits& l) {
   // protocol first: a client of another version should hear that, not a complaint about a field
   // that its version spells differently.
   if (const json* p = f.find("protocol", true)) {
-    if (!p->is_number_integer()) f.fail(E::bad_field, "protocol", "expected an integer");
+    if (!p->is_number_integer())
+      f.fail(E::bad_field, "protocol", "expected an integer");
     else if (p->get<int64_t>() != kProtocolVersion)
       f.fail(E::protocol_version, "protocol",
              std::to_string(p->get<int64_t>()) + ", this server speaks 1");
   }
   if (auto v = f.string("name", true)) check_name(f, "name", m.name = std::move(*v), l);
   if (auto v = f.string("room", true)) check_room(f, "room", m.room = std::move(*v), l);
-  if (auto v = f.string("avatar", true)) check_avatar(f, "avatar", m.avatar = std::move(*v), l, true);
+  if (auto v = f.string("avatar", true))
+    check_avatar(f, "avatar", m.avatar = std::move(*v), l, true);
   if (auto v = f.string("token", false)) {
-    if (v->empty()) f.fail(E::token_malformed, "token", "empty");
-    else if (v->size() > l.max_token_bytes) f.fail(E::token_malformed, "token", over(l.max_token_bytes));
+    if (v->empty())
+      f.fail(E::token_malformed, "token", "empty");
+    else if (v->size() > l.max_token_bytes)
+      f.fail(E::token_malformed, "token", over(l.max_token_bytes));
     m.token = std::move(*v);
   }
   m.height = f.number_in("height", false, l.min_height, l.max_height);
@@ -176,7 +187,8 @@ Result<ClientMessage> parse_calibrate(Fields& f, const ParseLimits& l) {
   if (auto v = f.number_in("height", true, l.min_height, l.max_height)) m.height = *v;
   if (auto v = f.number("arm_span", false)) {
     if (!(*v > 0 && *v <= l.max_arm_span))
-      f.fail(E::bad_field, "arm_span", fmt_number(*v) + " outside (0.." + fmt_number(l.max_arm_span) + "]");
+      f.fail(E::bad_field, "arm_span",
+             fmt_number(*v) + " outside (0.." + fmt_number(l.max_arm_span) + "]");
     m.arm_span = *v;
   }
   if (!f.ok()) return f.take_error();
@@ -240,12 +252,16 @@ size_t json_depth(std::string_view text, size_t limit) {
   bool in_string = false, escaped = false;
   for (char c : text) {
     if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
       continue;
     }
-    if (c == '"') in_string = true;
+    if (c == '"')
+      in_string = true;
     else if (c == '{' || c == '[') {
       if (++depth > deepest) deepest = depth;
       if (deepest > limit) return deepest;
@@ -288,14 +304,17 @@ Result<ServerMessage> parse_server_message(std::string_view text, size_t max_dep
   if (*type == "welcome") {
     Welcome m;
     if (const json* p = f.find("protocol", true)) {
-      if (!p->is_number_integer()) f.fail(E::bad_field, "protocol", "expected an integer");
-      else m.protocol = p->get<int>();
+      if (!p->is_number_integer())
+        f.fail(E::bad_field, "protocol", "expected an integer");
+      else
+        m.protocol = p->get<int>();
     }
     if (auto v = f.u32("id", true)) m.id = *v;
     if (auto v = f.string("room", true)) m.room = std::move(*v);
     if (auto v = f.u32("tick_rate", true)) m.tick_rate = *v;
     if (const json* peers = f.find("peers", true)) {
-      if (!peers->is_array()) f.fail(E::bad_field, "peers", "expected an array");
+      if (!peers->is_array())
+        f.fail(E::bad_field, "peers", "expected an array");
       else
         for (size_t i = 0; i < peers->size() && f.ok(); ++i) {
           const std::string key = "peers[" + std::to_string(i) + "]";

@@ -17,33 +17,33 @@ namespace embody::protocol {
 // ---- client to server ----
 
 struct Hello {
-  int protocol = 1;                   // must be 1
-  std::string name;                   // display name, 1..64 UTF-8 bytes, no control characters
-  std::string room;                   // room to join, 1..64 of [A-Za-z0-9._-]
-  std::string avatar;                 // catalog id (/api/avatars), 0..128 bytes; "" = default
-  std::optional<std::string> token;   // JWT, when the server requires one
-  std::optional<double> height;       // the user's standing height, metres, 0.5..2.5
+  int protocol = 1;                  // must be 1
+  std::string name;                  // display name, 1..64 UTF-8 bytes, no control characters
+  std::string room;                  // room to join, 1..64 of [A-Za-z0-9._-]
+  std::string avatar;                // catalog id (/api/avatars), 0..128 bytes; "" = default
+  std::optional<std::string> token;  // JWT, when the server requires one
+  std::optional<double> height;      // the user's standing height, metres, 0.5..2.5
   friend bool operator==(const Hello&, const Hello&) = default;
 };
 
 struct Join {
-  std::string room;                   // same rule as hello.room
+  std::string room;  // same rule as hello.room
   friend bool operator==(const Join&, const Join&) = default;
 };
 
 struct SetAvatar {
-  std::string avatar;                 // same rule as hello.avatar
+  std::string avatar;  // same rule as hello.avatar
   friend bool operator==(const SetAvatar&, const SetAvatar&) = default;
 };
 
 struct Calibrate {
-  double height = 1.7;                // metres, 0.5..2.5
-  std::optional<double> arm_span;     // metres, (0, 3]
+  double height = 1.7;             // metres, 0.5..2.5
+  std::optional<double> arm_span;  // metres, (0, 3]
   friend bool operator==(const Calibrate&, const Calibrate&) = default;
 };
 
 struct Ping {
-  double t = 0;                       // the client's clock (any finite number), echoed in pong
+  double t = 0;  // the client's clock (any finite number), echoed in pong
   friend bool operator==(const Ping&, const Ping&) = default;
 };
 
@@ -56,7 +56,7 @@ using ClientMessage = std::variant<Hello, Join, SetAvatar, Calibrate, Ping, Bye>
 // ---- server to client ----
 
 struct PeerInfo {
-  uint32_t id = 0;                    // server-assigned, unique per server while connected
+  uint32_t id = 0;  // server-assigned, unique per server while connected
   std::string name;
   std::string avatar;
   friend bool operator==(const PeerInfo&, const PeerInfo&) = default;
@@ -64,10 +64,10 @@ struct PeerInfo {
 
 struct Welcome {
   int protocol = 1;
-  uint32_t id = 0;                    // this session's user id (its entry in snapshots)
+  uint32_t id = 0;  // this session's user id (its entry in snapshots)
   std::string room;
-  uint32_t tick_rate = 72;            // snapshots per second
-  std::vector<PeerInfo> peers;        // the others already in the room (not this session)
+  uint32_t tick_rate = 72;      // snapshots per second
+  std::vector<PeerInfo> peers;  // the others already in the room (not this session)
   friend bool operator==(const Welcome&, const Welcome&) = default;
 };
 
@@ -88,20 +88,20 @@ struct PeerAvatar {
 };
 
 struct ErrorMessage {
-  std::string code;                   // wire_code(protocol_error); kept as text for newer codes
-  std::string message;                // human readable, names the field
-  bool fatal = false;                 // true: a close with close_code_for(code) follows
+  std::string code;     // wire_code(protocol_error); kept as text for newer codes
+  std::string message;  // human readable, names the field
+  bool fatal = false;   // true: a close with close_code_for(code) follows
   friend bool operator==(const ErrorMessage&, const ErrorMessage&) = default;
 };
 
 struct Pong {
-  double t = 0;                       // ping.t echoed
-  double server_time = 0;             // server clock, milliseconds since the Unix epoch
+  double t = 0;            // ping.t echoed
+  double server_time = 0;  // server clock, milliseconds since the Unix epoch
   friend bool operator==(const Pong&, const Pong&) = default;
 };
 
 struct Redirect {
-  std::string url;                    // ws:// or wss:// URL of the node that owns the room
+  std::string url;  // ws:// or wss:// URL of the node that owns the room
   friend bool operator==(const Redirect&, const Redirect&) = default;
 };
 

@@ -46,7 +46,8 @@ bool check_pose(TrackedPose& t, const PoseLimits& limits, const char*& why) {
     why = "position: farther from the room origin than the limit";
     return false;
   }
-  const double n = std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z + double(q.w) * q.w);
+  const double n =
+      std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z + double(q.w) * q.w);
   if (std::fabs(n - 1.0) > limits.quat_norm_tolerance) {
     why = "rotation: not a unit quaternion";
     return false;

@@ -23,16 +23,16 @@ enum PoseFlags : uint8_t {
 };
 
 struct TrackedPose {
-  Vec3 position;   // metres, room space, Y up, glTF handedness
+  Vec3 position;  // metres, room space, Y up, glTF handedness
   Quat rotation;
   friend bool operator==(const TrackedPose&, const TrackedPose&) = default;
 };
 
 struct PoseFrame {
-  uint8_t flags = 0;               // PoseFlags
-  uint16_t seq = 0;                // wraps; echoed as ack_seq in snapshots
-  uint32_t client_time_ms = 0;     // the client's clock, for its own latency measurements
-  TrackedPose head, left, right;   // a pose whose flag is clear decodes as origin + identity
+  uint8_t flags = 0;              // PoseFlags
+  uint16_t seq = 0;               // wraps; echoed as ack_seq in snapshots
+  uint32_t client_time_ms = 0;    // the client's clock, for its own latency measurements
+  TrackedPose head, left, right;  // a pose whose flag is clear decodes as origin + identity
   Buttons buttons;
 
   bool head_valid() const { return flags & pose_head_valid; }

@@ -3,15 +3,14 @@
 // and the WebSocket close code that follows a fatal one. PROTOCOL.md lists the same table.
 #pragma once
 
+#include <boost/system/error_code.hpp>
+#include <boost/system/result.hpp>
 #include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
 #include <type_traits>
-
-#include <boost/system/error_code.hpp>
-#include <boost/system/result.hpp>
 
 namespace embody::protocol {
 
@@ -75,10 +74,10 @@ inline constexpr uint16_t upgrade_required = 4426;
 
 struct ErrorInfo {
   protocol_error code;
-  std::string_view wire;      // stable snake_case code sent in `error.code`
-  bool fatal;                 // true: the server closes the socket after sending the error
-  uint16_t close_code;        // the close code that follows a fatal error; 0 when not fatal
-  std::string_view meaning;   // one line for docs and logs
+  std::string_view wire;     // stable snake_case code sent in `error.code`
+  bool fatal;                // true: the server closes the socket after sending the error
+  uint16_t close_code;       // the close code that follows a fatal error; 0 when not fatal
+  std::string_view meaning;  // one line for docs and logs
 };
 
 // The table entry of a code; every enumerator has one (a missing one fails a test).

@@ -72,9 +72,12 @@ Quat unpack_quat(uint32_t word) {
 }
 
 double quat_angle(const Quat& q, const Quat& r) {
-  const double nq = std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z + double(q.w) * q.w);
-  const double nr = std::sqrt(double(r.x) * r.x + double(r.y) * r.y + double(r.z) * r.z + double(r.w) * r.w);
-  const double d = (double(q.x) * r.x + double(q.y) * r.y + double(q.z) * r.z + double(q.w) * r.w) / (nq * nr);
+  const double nq =
+      std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z + double(q.w) * q.w);
+  const double nr =
+      std::sqrt(double(r.x) * r.x + double(r.y) * r.y + double(r.z) * r.z + double(r.w) * r.w);
+  const double d =
+      (double(q.x) * r.x + double(q.y) * r.y + double(q.z) * r.z + double(q.w) * r.w) / (nq * nr);
   return 2.0 * std::acos(std::min(1.0, std::fabs(d)));
 }
 

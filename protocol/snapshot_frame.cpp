@@ -87,8 +87,8 @@ Result<std::span<const uint8_t>> SnapshotWriter::finish() {
 
 Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
   if (frame.size() < kSnapshotHeaderSize)
-    return make_error(protocol_error::bad_frame_size,
-                      "snapshot: " + std::to_string(frame.size()) + " bytes, shorter than the header");
+    return make_error(protocol_error::bad_frame_size, "snapshot: " + std::to_string(frame.size()) +
+                                                          " bytes, shorter than the header");
   const uint8_t* p = frame.data();
   if (p[0] != static_cast<uint8_t>(FrameKind::snapshot))
     return make_error(protocol_error::bad_frame_kind,
@@ -105,9 +105,9 @@ Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
     SnapshotEntry& e = out.entries[i];
     e.bone_count = le::get_u8(q + kBoneCount);
     if (e.bone_count > kMaxSnapshotBones)
-      return make_error(protocol_error::bad_field,
-                        entry_place(i) + ".bone_count: " + std::to_string(e.bone_count) +
-                            ", at most 21");
+      return make_error(
+          protocol_error::bad_field,
+          entry_place(i) + ".bone_count: " + std::to_string(e.bone_count) + ", at most 21");
     if (frame.size() - at < snapshot_entry_size(e.bone_count))
       return make_error(protocol_error::bad_frame_size, entry_place(i) + ": truncated");
     e.id = le::get_u32(q + kId);
@@ -124,9 +124,9 @@ Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
     at += snapshot_entry_size(e.bone_count);
   }
   if (at != frame.size())
-    return make_error(protocol_error::bad_frame_size,
-                      "snapshot: " + std::to_string(frame.size() - at) +
-                          " bytes after the last entry");
+    return make_error(
+        protocol_error::bad_frame_size,
+        "snapshot: " + std::to_string(frame.size() - at) + " bytes after the last entry");
   return {};
 }
 

@@ -37,14 +37,14 @@ enum SnapshotEntryFlags : uint8_t {
 };
 
 struct SnapshotEntry {
-  uint32_t id = 0;                 // the server-assigned user id (welcome.id, peer.id)
-  uint16_t ack_seq = 0;            // seq of the last pose frame solved for this user
-  uint8_t flags = 0;               // SnapshotEntryFlags
-  Vec3 root_position;              // avatar placement in the room, metres
-  Quat root_rotation;              // packed on the wire (smallest-three)
-  float scale = 1.0f;              // uniform avatar scale
-  Vec3 hips_translation;           // the hips node's local translation
-  uint8_t bone_count = 0;          // <= kMaxSnapshotBones
+  uint32_t id = 0;                            // the server-assigned user id (welcome.id, peer.id)
+  uint16_t ack_seq = 0;                       // seq of the last pose frame solved for this user
+  uint8_t flags = 0;                          // SnapshotEntryFlags
+  Vec3 root_position;                         // avatar placement in the room, metres
+  Quat root_rotation;                         // packed on the wire (smallest-three)
+  float scale = 1.0f;                         // uniform avatar scale
+  Vec3 hips_translation;                      // the hips node's local translation
+  uint8_t bone_count = 0;                     // <= kMaxSnapshotBones
   std::array<Quat, kMaxSnapshotBones> bones;  // [0, bone_count): local rotations of the avatar's
                                               // present body slots in canonical order (packed)
   Buttons buttons;

@@ -4,12 +4,11 @@
 #pragma once
 
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "pose_frame.hpp"
 #include "snapshot_frame.hpp"
@@ -32,21 +31,28 @@ inline std::string to_hex(std::span<const uint8_t> bytes) {
 inline std::vector<uint8_t> from_hex(const std::string& s) {
   if (s.size() % 2) throw std::runtime_error("odd hex length");
   std::vector<uint8_t> out(s.size() / 2);
-  for (size_t i = 0; i < out.size(); ++i) out[i] = static_cast<uint8_t>(std::stoul(s.substr(2 * i, 2), nullptr, 16));
+  for (size_t i = 0; i < out.size(); ++i)
+    out[i] = static_cast<uint8_t>(std::stoul(s.substr(2 * i, 2), nullptr, 16));
   return out;
 }
 
 // Floats go out as the double of the float, which JSON and JS keep exactly.
 inline json vec3(const Vec3& v) { return json::array({double(v.x), double(v.y), double(v.z)}); }
-inline json quat(const Quat& q) { return json::array({double(q.x), double(q.y), double(q.z), double(q.w)}); }
-inline Vec3 vec3(const json& j) { return {j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>()}; }
+inline json quat(const Quat& q) {
+  return json::array({double(q.x), double(q.y), double(q.z), double(q.w)});
+}
+inline Vec3 vec3(const json& j) {
+  return {j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>()};
+}
 inline Quat quat(const json& j) {
   return {j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>(), j.at(3).get<float>()};
 }
 
 inline json buttons(const Buttons& b) {
-  return json{{"left_grip", b.left_grip}, {"left_trigger", b.left_trigger},
-              {"right_grip", b.right_grip}, {"right_trigger", b.right_trigger}};
+  return json{{"left_grip", b.left_grip},
+              {"left_trigger", b.left_trigger},
+              {"right_grip", b.right_grip},
+              {"right_trigger", b.right_trigger}};
 }
 inline Buttons buttons(const json& j) {
   return {j.at("left_grip").get<uint8_t>(), j.at("left_trigger").get<uint8_t>(),
@@ -56,11 +62,17 @@ inline Buttons buttons(const json& j) {
 inline json tracked(const TrackedPose& t) {
   return json{{"position", vec3(t.position)}, {"rotation", quat(t.rotation)}};
 }
-inline TrackedPose tracked(const json& j) { return {vec3(j.at("position")), quat(j.at("rotation"))}; }
+inline TrackedPose tracked(const json& j) {
+  return {vec3(j.at("position")), quat(j.at("rotation"))};
+}
 
 inline json pose(const PoseFrame& p) {
-  return json{{"flags", p.flags}, {"seq", p.seq}, {"client_time_ms", p.client_time_ms},
-              {"head", tracked(p.head)}, {"left", tracked(p.left)}, {"right", tracked(p.right)},
+  return json{{"flags", p.flags},
+              {"seq", p.seq},
+              {"client_time_ms", p.client_time_ms},
+              {"head", tracked(p.head)},
+              {"left", tracked(p.left)},
+              {"right", tracked(p.right)},
               {"buttons", buttons(p.buttons)}};
 }
 inline PoseFrame pose(const json& j) {
@@ -78,10 +90,15 @@ inline PoseFrame pose(const json& j) {
 inline json entry(const SnapshotEntry& e) {
   json bones = json::array();
   for (size_t i = 0; i < e.bone_count; ++i) bones.push_back(quat(e.bones[i]));
-  return json{{"id", e.id}, {"ack_seq", e.ack_seq}, {"flags", e.flags},
-              {"root_position", vec3(e.root_position)}, {"root_rotation", quat(e.root_rotation)},
-              {"scale", double(e.scale)}, {"hips_translation", vec3(e.hips_translation)},
-              {"bones", bones}, {"buttons", buttons(e.buttons)}};
+  return json{{"id", e.id},
+              {"ack_seq", e.ack_seq},
+              {"flags", e.flags},
+              {"root_position", vec3(e.root_position)},
+              {"root_rotation", quat(e.root_rotation)},
+              {"scale", double(e.scale)},
+              {"hips_translation", vec3(e.hips_translation)},
+              {"bones", bones},
+              {"buttons", buttons(e.buttons)}};
 }
 inline SnapshotEntry entry(const json& j) {
   SnapshotEntry e;

@@ -43,7 +43,8 @@ TEST(Golden, Quats) {
     SCOPED_TRACE(v["name"].get<std::string>());
     const uint32_t packed = pack_quat(golden::quat(v["quat"]));
     EXPECT_EQ(packed, v["packed"].get<uint32_t>());
-    const uint8_t bytes[4] = {uint8_t(packed), uint8_t(packed >> 8), uint8_t(packed >> 16), uint8_t(packed >> 24)};
+    const uint8_t bytes[4] = {uint8_t(packed), uint8_t(packed >> 8), uint8_t(packed >> 16),
+                              uint8_t(packed >> 24)};
     EXPECT_EQ(golden::to_hex(bytes), v["hex"].get<std::string>());
     EXPECT_EQ(unpack_quat(v["packed"].get<uint32_t>()), golden::quat(v["unpacked"]));
   }
@@ -152,8 +153,9 @@ TEST(Spec, ErrorTableMatchesTheBuild) {
   const std::string spec = read_spec();
   ASSERT_FALSE(spec.empty());
   for (const auto& e : all_errors()) {
-    const std::string row = "| `" + std::string(e.wire) + "` | " + (e.fatal ? "yes" : "no") + " | " +
-                            (e.fatal ? std::to_string(e.close_code) : std::string("-")) + " |";
+    const std::string row = "| `" + std::string(e.wire) + "` | " + (e.fatal ? "yes" : "no") +
+                            " | " + (e.fatal ? std::to_string(e.close_code) : std::string("-")) +
+                            " |";
     EXPECT_NE(spec.find(row), std::string::npos) << "PROTOCOL.md lacks the row " << row;
   }
 }

@@ -50,13 +50,17 @@ json quat_vectors() {
   };
   std::mt19937 rng(20261213);
   std::normal_distribution<double> g;
-  for (int i = 0; i < 8; ++i) cases.push_back({"random " + std::to_string(i), normalised(g(rng), g(rng), g(rng), g(rng))});
+  for (int i = 0; i < 8; ++i)
+    cases.push_back({"random " + std::to_string(i), normalised(g(rng), g(rng), g(rng), g(rng))});
   json out = json::array();
   for (const auto& [name, q] : cases) {
     const uint32_t w = pack_quat(q);
     uint8_t bytes[4] = {uint8_t(w), uint8_t(w >> 8), uint8_t(w >> 16), uint8_t(w >> 24)};
-    out.push_back(json{{"name", name}, {"quat", golden::quat(q)}, {"packed", w},
-                       {"hex", golden::to_hex(bytes)}, {"unpacked", golden::quat(unpack_quat(w))}});
+    out.push_back(json{{"name", name},
+                       {"quat", golden::quat(q)},
+                       {"packed", w},
+                       {"hex", golden::to_hex(bytes)},
+                       {"unpacked", golden::quat(unpack_quat(w))}});
   }
   return out;
 }
@@ -101,7 +105,9 @@ json pose_vectors() {
     const auto bytes = encode_pose(p);
     auto decoded = decode_pose(bytes);
     if (!decoded) throw std::runtime_error(name + ": " + decoded.error().message);
-    out.push_back(json{{"name", name}, {"pose", golden::pose(p)}, {"hex", golden::to_hex(bytes)},
+    out.push_back(json{{"name", name},
+                       {"pose", golden::pose(p)},
+                       {"hex", golden::to_hex(bytes)},
                        {"decoded", golden::pose(*decoded)}});
   }
   return out;
@@ -135,8 +141,10 @@ json bad_pose_vectors() {
     b[1] = 0x0f;
     cases.push_back({"reserved flag bit 3", b});
   }
-  cases.push_back({"NaN in left position y", patched(8 + 28 + 4, std::numeric_limits<float>::quiet_NaN())});
-  cases.push_back({"infinity in head rotation w", patched(8 + 24, std::numeric_limits<float>::infinity())});
+  cases.push_back(
+      {"NaN in left position y", patched(8 + 28 + 4, std::numeric_limits<float>::quiet_NaN())});
+  cases.push_back(
+      {"infinity in head rotation w", patched(8 + 24, std::numeric_limits<float>::infinity())});
   cases.push_back({"right rotation 10% long", [&] {
                      auto b = std::vector<uint8_t>(base.begin(), base.end());
                      for (size_t k = 0; k < 4; ++k) {
@@ -152,8 +160,10 @@ json bad_pose_vectors() {
   for (const auto& c : cases) {
     auto r = decode_pose(c.bytes);
     if (r) throw std::runtime_error(c.name + " decoded");
-    out.push_back(json{{"name", c.name}, {"hex", golden::to_hex(c.bytes)},
-                       {"code", wire_code(r.error().code)}, {"message", r.error().message}});
+    out.push_back(json{{"name", c.name},
+                       {"hex", golden::to_hex(c.bytes)},
+                       {"code", wire_code(r.error().code)},
+                       {"message", r.error().message}});
   }
   return out;
 }
@@ -187,8 +197,11 @@ std::vector<uint8_t> write_snapshot(uint32_t tick, const std::vector<SnapshotEnt
 json snapshot_vectors() {
   std::vector<std::tuple<std::string, uint32_t, std::vector<SnapshotEntry>>> cases = {
       {"empty room", 7, {}},
-      {"one avatar, 21 bones", 72, {make_entry(1, 513, entry_head_tracked | entry_left_tracked | entry_right_tracked, 21, 1)}},
-      {"two avatars, 21 and 15 bones", 4294967295u,
+      {"one avatar, 21 bones",
+       72,
+       {make_entry(1, 513, entry_head_tracked | entry_left_tracked | entry_right_tracked, 21, 1)}},
+      {"two avatars, 21 and 15 bones",
+       4294967295u,
        {make_entry(3, 65535, entry_head_tracked, 21, 2), make_entry(4000000000u, 0, 0, 15, 3)}},
       {"avatar without bones", 9, {make_entry(5, 1, 0, 0, 0.5f)}},
   };
@@ -198,8 +211,10 @@ json snapshot_vectors() {
     Snapshot input{tick, entries};
     auto decoded = decode_snapshot(bytes);
     if (!decoded) throw std::runtime_error(name + ": " + decoded.error().message);
-    out.push_back(json{{"name", name}, {"snapshot", golden::snapshot(input)},
-                       {"hex", golden::to_hex(bytes)}, {"decoded", golden::snapshot(*decoded)}});
+    out.push_back(json{{"name", name},
+                       {"snapshot", golden::snapshot(input)},
+                       {"hex", golden::to_hex(bytes)},
+                       {"decoded", golden::snapshot(*decoded)}});
   }
   return out;
 }
@@ -238,16 +253,20 @@ json bad_snapshot_vectors() {
   for (const auto& [name, bytes] : cases) {
     auto r = decode_snapshot(bytes);
     if (r) throw std::runtime_error(name + " decoded");
-    out.push_back(json{{"name", name}, {"hex", golden::to_hex(bytes)},
-                       {"code", wire_code(r.error().code)}, {"message", r.error().message}});
+    out.push_back(json{{"name", name},
+                       {"hex", golden::to_hex(bytes)},
+                       {"code", wire_code(r.error().code)},
+                       {"message", r.error().message}});
   }
   return out;
 }
 
 json client_message_vectors() {
   std::vector<std::pair<std::string, ClientMessage>> cases = {
-      {"hello, required fields", Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt}},
-      {"hello, every field", Hello{1, "Zoë 🎧", "room-2.b_c", "vrm/alicia", "eyJhbGciOiJIUzI1NiJ9.e30.sig", 1.82}},
+      {"hello, required fields",
+       Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt}},
+      {"hello, every field",
+       Hello{1, "Zoë 🎧", "room-2.b_c", "vrm/alicia", "eyJhbGciOiJIUzI1NiJ9.e30.sig", 1.82}},
       {"join", Join{"studio"}},
       {"set_avatar", SetAvatar{"mannequin"}},
       {"calibrate with arm span", Calibrate{1.75, 1.7}},
@@ -274,12 +293,20 @@ json client_error_vectors() {
       {"type not a string", "{\"type\":5}"},
       {"unknown type", "{\"type\":\"teleport\"}"},
       {"hello without name", "{\"type\":\"hello\",\"protocol\":1,\"room\":\"a\",\"avatar\":\"b\"}"},
-      {"hello protocol 2", "{\"type\":\"hello\",\"protocol\":2,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\"}"},
-      {"hello protocol a string", "{\"type\":\"hello\",\"protocol\":\"1\",\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\"}"},
-      {"hello name 65 bytes", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"" + std::string(65, 'n') + "\",\"room\":\"a\",\"avatar\":\"b\"}"},
-      {"hello room with a space", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a b\",\"avatar\":\"b\"}"},
-      {"hello height 3", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\",\"height\":3}"},
-      {"hello empty token", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\",\"token\":\"\"}"},
+      {"hello protocol 2",
+       "{\"type\":\"hello\",\"protocol\":2,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\"}"},
+      {"hello protocol a string",
+       "{\"type\":\"hello\",\"protocol\":\"1\",\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\"}"},
+      {"hello name 65 bytes", "{\"type\":\"hello\",\"protocol\":1,\"name\":\"" +
+                                  std::string(65, 'n') + "\",\"room\":\"a\",\"avatar\":\"b\"}"},
+      {"hello room with a space",
+       "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a b\",\"avatar\":\"b\"}"},
+      {"hello height 3",
+       "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\","
+       "\"height\":3}"},
+      {"hello empty token",
+       "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\","
+       "\"token\":\"\"}"},
       {"join room empty", "{\"type\":\"join\",\"room\":\"\"}"},
       {"set_avatar avatar a number", "{\"type\":\"set_avatar\",\"avatar\":7}"},
       {"calibrate without height", "{\"type\":\"calibrate\"}"},
@@ -290,7 +317,9 @@ json client_error_vectors() {
   for (const auto& [name, text] : cases) {
     auto r = parse_client_message(text);
     if (r) throw std::runtime_error(name + " parsed");
-    out.push_back(json{{"name", name}, {"text", text}, {"code", wire_code(r.error().code)},
+    out.push_back(json{{"name", name},
+                       {"text", text},
+                       {"code", wire_code(r.error().code)},
                        {"message", r.error().message}});
   }
   return out;
@@ -299,11 +328,13 @@ json client_error_vectors() {
 json server_message_vectors() {
   std::vector<std::pair<std::string, ServerMessage>> cases = {
       {"welcome, alone", Welcome{1, 7, "lobby", 72, {}}},
-      {"welcome, two peers", Welcome{1, 9, "studio", 90, {{3, "Ada", "sample-robot"}, {4, "Bo \"B\"", "mannequin"}}}},
+      {"welcome, two peers",
+       Welcome{1, 9, "studio", 90, {{3, "Ada", "sample-robot"}, {4, "Bo \"B\"", "mannequin"}}}},
       {"peer_joined", PeerJoined{{12, "Cy", "vrm/alicia"}}},
       {"peer_left", PeerLeft{12}},
       {"peer_avatar", PeerAvatar{12, "mannequin"}},
-      {"error, not fatal", to_message(Error{protocol_error::name_too_long, "hello.name: longer than 64 bytes"})},
+      {"error, not fatal",
+       to_message(Error{protocol_error::name_too_long, "hello.name: longer than 64 bytes"})},
       {"error, fatal", to_message(Error{protocol_error::stalled, "no write completed for 5 s"})},
       {"pong", Pong{12345.625, 1765584000123.5}},
       {"redirect", Redirect{"wss://node-b.example:8443/ws"}},
@@ -333,10 +364,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   json doc;
-  doc["about"] = "Golden vectors of Embody wire protocol v1, generated once by "
-                 "tests/protocol/make_golden.cpp from the C++ codec; checked by "
-                 "tests/protocol/golden_test.cpp and tests/protocol/js/codec.test.mjs. Floats are "
-                 "float32 values written as exact decimals; hex is the frame's bytes in order.";
+  doc["about"] =
+      "Golden vectors of Embody wire protocol v1, generated once by "
+      "tests/protocol/make_golden.cpp from the C++ codec; checked by "
+      "tests/protocol/golden_test.cpp and tests/protocol/js/codec.test.mjs. Floats are "
+      "float32 values written as exact decimals; hex is the frame's bytes in order.";
   doc["protocol"] = kProtocolVersion;
   doc["quats"] = quat_vectors();
   doc["poses"] = pose_vectors();

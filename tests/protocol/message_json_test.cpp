@@ -17,14 +17,16 @@ TEST(MessageJson, ServerMessagesExactText) {
             R"({"type":"peer_joined","peer":{"id":4,"name":"Bo","avatar":"m"}})");
   EXPECT_EQ(to_json(PeerLeft{4}), R"({"type":"peer_left","id":4})");
   EXPECT_EQ(to_json(PeerAvatar{4, "m2"}), R"({"type":"peer_avatar","id":4,"avatar":"m2"})");
-  EXPECT_EQ(to_json(Pong{5, 1765584000123.5}), R"({"type":"pong","t":5,"server_time":1765584000123.5})");
+  EXPECT_EQ(to_json(Pong{5, 1765584000123.5}),
+            R"({"type":"pong","t":5,"server_time":1765584000123.5})");
   EXPECT_EQ(to_json(Redirect{"ws://b:8080/ws"}), R"({"type":"redirect","url":"ws://b:8080/ws"})");
 }
 
 TEST(MessageJson, ErrorFromARefusal) {
   const Error e{protocol_error::hello_required, "join: before hello"};
-  EXPECT_EQ(to_json(e),
-            R"({"type":"error","code":"hello_required","message":"join: before hello","fatal":true})");
+  EXPECT_EQ(
+      to_json(e),
+      R"({"type":"error","code":"hello_required","message":"join: before hello","fatal":true})");
   EXPECT_EQ(to_json(to_message(Error{protocol_error::room_full, "join.room: full"})),
             R"({"type":"error","code":"room_full","message":"join.room: full","fatal":false})");
 }
@@ -35,7 +37,8 @@ TEST(MessageJson, StringsAreEscaped) {
             R"({"type":"peer_avatar","id":1,"avatar":"a\"b\\c\n\u0001"})");
   // Invalid UTF-8 is replaced, never thrown: the error path must not fail.
   EXPECT_EQ(to_json(ErrorMessage{"internal", "bad \xff byte", true}),
-            "{\"type\":\"error\",\"code\":\"internal\",\"message\":\"bad \xEF\xBF\xBD byte\",\"fatal\":true}");
+            "{\"type\":\"error\",\"code\":\"internal\",\"message\":\"bad \xEF\xBF\xBD "
+            "byte\",\"fatal\":true}");
 }
 
 TEST(MessageJson, IntegralNumbersHaveNoFraction) {
@@ -61,7 +64,8 @@ TEST(MessageJson, ClientMessagesRoundTrip) {
     ASSERT_TRUE(back) << text << ": " << back.error().message;
     EXPECT_EQ(*back, m) << text;
     EXPECT_EQ(type_name(*back), type_name(m));
-    EXPECT_NE(text.find(std::string("\"type\":\"") + std::string(type_name(m)) + "\""), std::string::npos);
+    EXPECT_NE(text.find(std::string("\"type\":\"") + std::string(type_name(m)) + "\""),
+              std::string::npos);
   }
 }
 

@@ -57,7 +57,8 @@ INSTANTIATE_TEST_SUITE_P(
         Refusal{"bad_utf8", "{\"type\":\"hello\",\"name\":\"\xff\"}", protocol_error::bad_json,
                 "message: parse error at line 1, column 25: "},
         Refusal{"array", "[]", protocol_error::not_an_object, "message: not a JSON object"},
-        Refusal{"string", R"("hello")", protocol_error::not_an_object, "message: not a JSON object"},
+        Refusal{"string", R"("hello")", protocol_error::not_an_object,
+                "message: not a JSON object"},
         Refusal{"deep", R"({"type":"bye","x":[[[[[[[[]]]]]]]]})", protocol_error::json_too_deep,
                 "message: nested deeper than 8"},
         Refusal{"no_type", R"({"t":1})", protocol_error::missing_field, "message.type: missing"},
@@ -77,7 +78,8 @@ INSTANTIATE_TEST_SUITE_P(
                 protocol_error::bad_field, "hello.name: expected a string"},
         Refusal{"hello_name_empty", kHelloHead + R"("name":"","room":"a","avatar":"b"})",
                 protocol_error::bad_field, "hello.name: empty"},
-        Refusal{"hello_name_long", kHelloHead + R"("name":")" + n65 + R"(","room":"a","avatar":"b"})",
+        Refusal{"hello_name_long",
+                kHelloHead + R"("name":")" + n65 + R"(","room":"a","avatar":"b"})",
                 protocol_error::name_too_long, "hello.name: longer than 64 bytes"},
         Refusal{"hello_name_control", kHelloHead + R"("name":"a\nb","room":"a","avatar":"b"})",
                 protocol_error::bad_field, "hello.name: has control characters"},
@@ -85,12 +87,15 @@ INSTANTIATE_TEST_SUITE_P(
                 protocol_error::missing_field, "hello.room: missing"},
         Refusal{"hello_room_slash", kHelloHead + R"("name":"n","room":"a/b","avatar":"b"})",
                 protocol_error::bad_room_name, "hello.room: characters outside [A-Za-z0-9._-]"},
-        Refusal{"hello_room_long", kHelloHead + R"("name":"n","room":")" + std::string(65, 'r') + R"(","avatar":"b"})",
+        Refusal{"hello_room_long",
+                kHelloHead + R"("name":"n","room":")" + std::string(65, 'r') + R"(","avatar":"b"})",
                 protocol_error::bad_room_name, "hello.room: longer than 64 bytes"},
         Refusal{"hello_no_avatar", kHelloHead + R"("name":"n","room":"a"})",
                 protocol_error::missing_field, "hello.avatar: missing"},
-        Refusal{"hello_avatar_long", kHelloHead + R"("name":"n","room":"a","avatar":")" + std::string(129, 'v') + R"("})",
-                protocol_error::bad_field, "hello.avatar: longer than 128 bytes"},
+        Refusal{
+            "hello_avatar_long",
+            kHelloHead + R"("name":"n","room":"a","avatar":")" + std::string(129, 'v') + R"("})",
+            protocol_error::bad_field, "hello.avatar: longer than 128 bytes"},
         Refusal{"hello_token_number", kHelloHead + hello_ok_tail + R"(,"token":1})",
                 protocol_error::bad_field, "hello.token: expected a string"},
         Refusal{"hello_token_empty", kHelloHead + hello_ok_tail + R"(,"token":""})",
@@ -115,7 +120,8 @@ INSTANTIATE_TEST_SUITE_P(
                 "calibrate.height: 2.6 outside 0.5..2.5"},
         Refusal{"calibrate_arm_span", R"({"type":"calibrate","height":1.7,"arm_span":-1})",
                 protocol_error::bad_field, "calibrate.arm_span: -1 outside (0..3]"},
-        Refusal{"ping_no_t", R"({"type":"ping"})", protocol_error::missing_field, "ping.t: missing"},
+        Refusal{"ping_no_t", R"({"type":"ping"})", protocol_error::missing_field,
+                "ping.t: missing"},
         Refusal{"ping_t_bool", R"({"type":"ping","t":true})", protocol_error::bad_field,
                 "ping.t: expected a number"}),
     [](const testing::TestParamInfo<Refusal>& info) { return info.param.name; });
@@ -149,7 +155,8 @@ TEST(ParseClientMessage, NameLimitCountsBytesNotCharacters) {
   std::string name;
   for (int i = 0; i < 32; ++i) name += "ë";  // 2 bytes each: 64 bytes
   parse_as<Hello>(kHelloHead + R"("name":")" + name + R"(","room":"a","avatar":"b"})");
-  auto r = parse_client_message(kHelloHead + R"("name":")" + name + R"(x","room":"a","avatar":"b"})");
+  auto r =
+      parse_client_message(kHelloHead + R"("name":")" + name + R"(x","room":"a","avatar":"b"})");
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, protocol_error::name_too_long);
 }
@@ -176,7 +183,8 @@ TEST(ParseClientMessage, SizeLimitIsCheckedFirst) {
   EXPECT_EQ(r.error().message, "message: 21 bytes, over 16");
   EXPECT_TRUE(parse_client_message(text, ParseLimits{}));
   // Garbage over the limit is still json_too_large: the parser never runs.
-  EXPECT_EQ(parse_client_message(std::string(17, '['), limits).error().code, protocol_error::json_too_large);
+  EXPECT_EQ(parse_client_message(std::string(17, '['), limits).error().code,
+            protocol_error::json_too_large);
 }
 
 TEST(ParseClientMessage, DepthLimit) {
@@ -217,8 +225,9 @@ TEST(JsonDepth, Counts) {
 }
 
 TEST(ParseServerMessage, FieldErrorsNameThePlace) {
-  auto r = parse_server_message(R"({"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,)"
-                                R"("peers":[{"id":2,"name":"x","avatar":"y"},{"id":3,"avatar":"y"}]})");
+  auto r =
+      parse_server_message(R"({"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,)"
+                           R"("peers":[{"id":2,"name":"x","avatar":"y"},{"id":3,"avatar":"y"}]})");
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, protocol_error::missing_field);
   EXPECT_EQ(r.error().message, "welcome.peers[1].name: missing");

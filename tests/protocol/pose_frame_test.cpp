@@ -74,7 +74,8 @@ TEST(PoseFrame, HeaderBytesAreLittleEndian) {
 
 TEST(PoseFrame, WrongSize) {
   const auto b = encode_pose(sample());
-  expect_error(std::span(b).first(95), protocol_error::bad_frame_size, "pose: 95 bytes, expected 96");
+  expect_error(std::span(b).first(95), protocol_error::bad_frame_size,
+               "pose: 95 bytes, expected 96");
   std::vector<uint8_t> longer(b.begin(), b.end());
   longer.push_back(0);
   expect_error(longer, protocol_error::bad_frame_size, "pose: 97 bytes, expected 96");
@@ -97,18 +98,24 @@ TEST(PoseFrame, NonFiniteValuesNameThePose) {
   const auto b = encode_pose(sample());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
-  expect_error(with_float(b, kLeft + 4, nan), protocol_error::pose_invalid, "pose.left.position: not finite");
-  expect_error(with_float(b, kHead + 8, -inf), protocol_error::pose_invalid, "pose.head.position: not finite");
-  expect_error(with_float(b, kHead + 24, inf), protocol_error::pose_invalid, "pose.head.rotation: not finite");
-  expect_error(with_float(b, kRight + 12, nan), protocol_error::pose_invalid, "pose.right.rotation: not finite");
+  expect_error(with_float(b, kLeft + 4, nan), protocol_error::pose_invalid,
+               "pose.left.position: not finite");
+  expect_error(with_float(b, kHead + 8, -inf), protocol_error::pose_invalid,
+               "pose.head.position: not finite");
+  expect_error(with_float(b, kHead + 24, inf), protocol_error::pose_invalid,
+               "pose.head.rotation: not finite");
+  expect_error(with_float(b, kRight + 12, nan), protocol_error::pose_invalid,
+               "pose.right.rotation: not finite");
 }
 
 TEST(PoseFrame, UnnormalisedQuaternion) {
   PoseFrame p = sample();
   p.right.rotation = {0, 0, 0.6f * 1.02f, 0.8f * 1.02f};
-  expect_error(encode_pose(p), protocol_error::pose_invalid, "pose.right.rotation: not a unit quaternion");
+  expect_error(encode_pose(p), protocol_error::pose_invalid,
+               "pose.right.rotation: not a unit quaternion");
   p.right.rotation = {0, 0, 0, 0};
-  expect_error(encode_pose(p), protocol_error::pose_invalid, "pose.right.rotation: not a unit quaternion");
+  expect_error(encode_pose(p), protocol_error::pose_invalid,
+               "pose.right.rotation: not a unit quaternion");
   // The tolerance is configurable.
   p.right.rotation = {0, 0, 0.6f * 1.02f, 0.8f * 1.02f};
   EXPECT_TRUE(decode_pose(encode_pose(p), PoseLimits{50.0f, 0.05f}));
@@ -129,7 +136,8 @@ TEST(PoseFrame, PositionRadius) {
   p.head.position = {3.0f, 4.0f, 0.0f};  // 5 m from the origin
   EXPECT_TRUE(decode_pose(encode_pose(p), PoseLimits{5.0f, 0.01f}));
   expect_error(encode_pose(p), protocol_error::pose_invalid,
-               "pose.head.position: farther from the room origin than the limit", PoseLimits{4.99f, 0.01f});
+               "pose.head.position: farther from the room origin than the limit",
+               PoseLimits{4.99f, 0.01f});
   p.head.position = {0, 1.6f, 0};
   p.right.position = {0, 0, -51.0f};
   expect_error(encode_pose(p), protocol_error::pose_invalid,

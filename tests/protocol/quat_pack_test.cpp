@@ -46,7 +46,7 @@ TEST(QuatPack, EndpointsOfTheRange) {
   EXPECT_EQ(w >> 30, 0u);
   EXPECT_EQ(w & 0x3ff, 0u);  // w = -h stays -h (x is already positive)
   const uint32_t v = pack_quat({-h, 0, 0, h});
-  EXPECT_EQ(v >> 30, 0u);    // negated so x is positive: w becomes -h
+  EXPECT_EQ(v >> 30, 0u);  // negated so x is positive: w becomes -h
   EXPECT_EQ(v & 0x3ff, 0u);
   const uint32_t u = pack_quat({0, 0, h, h});
   EXPECT_EQ(u >> 30, 2u);
@@ -75,7 +75,8 @@ TEST(QuatPack, UnpackAlwaysGivesAUnitQuaternion) {
         for (uint32_t c : {0u, 300u, 1023u}) {
           const Quat q = unpack_quat((idx << 30) | (a << 20) | (b << 10) | c);
           EXPECT_NEAR(norm(q), 1.0, 1e-6) << idx << " " << a << " " << b << " " << c;
-          EXPECT_TRUE(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z) && std::isfinite(q.w));
+          EXPECT_TRUE(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z) &&
+                      std::isfinite(q.w));
         }
 }
 
@@ -92,14 +93,18 @@ TEST(QuatPack, MaxErrorOverRandomRotations) {
     const Quat q = random_unit(rng);
     const Quat r = unpack_quat(pack_quat(q));
     const double angle = quat_angle(q, r);
-    const double sign = (double(q.x) * r.x + double(q.y) * r.y + double(q.z) * r.z + double(q.w) * r.w) < 0 ? -1 : 1;
-    max_component = std::max({max_component, std::fabs(q.x - sign * r.x), std::fabs(q.y - sign * r.y),
-                              std::fabs(q.z - sign * r.z), std::fabs(q.w - sign * r.w)});
+    const double sign =
+        (double(q.x) * r.x + double(q.y) * r.y + double(q.z) * r.z + double(q.w) * r.w) < 0 ? -1
+                                                                                            : 1;
+    max_component =
+        std::max({max_component, std::fabs(q.x - sign * r.x), std::fabs(q.y - sign * r.y),
+                  std::fabs(q.z - sign * r.z), std::fabs(q.w - sign * r.w)});
     max_angle = std::max(max_angle, angle);
     sum_angle += angle;
   }
-  std::printf("smallest-three 10-bit: max angle %.6f rad (%.4f deg), mean %.6f rad, max component %.6f\n",
-              max_angle, max_angle * 180 / 3.14159265358979, sum_angle / kSamples, max_component);
+  std::printf(
+      "smallest-three 10-bit: max angle %.6f rad (%.4f deg), mean %.6f rad, max component %.6f\n",
+      max_angle, max_angle * 180 / 3.14159265358979, sum_angle / kSamples, max_component);
   RecordProperty("max_angle_rad", std::to_string(max_angle));
   RecordProperty("max_component", std::to_string(max_component));
   EXPECT_LT(max_angle, 0.005);

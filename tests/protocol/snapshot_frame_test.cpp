@@ -28,7 +28,8 @@ SnapshotEntry entry(uint32_t id, size_t bones) {
   e.scale = 1.125f;
   e.hips_translation = {0.01f, 0.95f, -0.02f};
   e.bone_count = static_cast<uint8_t>(bones);
-  for (size_t i = 0; i < bones; ++i) e.bones[i] = axis_angle(1, 0.5, double(i), 0.05 * i + 0.01 * id);
+  for (size_t i = 0; i < bones; ++i)
+    e.bones[i] = axis_angle(1, 0.5, double(i), 0.05 * i + 0.01 * id);
   e.buttons = {uint8_t(id), 10, 20, 30};
   return e;
 }
@@ -86,8 +87,8 @@ TEST(SnapshotFrame, ByteLayout) {
   const SnapshotEntry e = entry(0x01020304, 2);
   const auto b = encode(0xaabbccdd, {e});
   ASSERT_EQ(b.size(), 8u + 44 + 8);
-  EXPECT_EQ(b[0], 2);     // kind
-  EXPECT_EQ(b[1], 0);     // reserved
+  EXPECT_EQ(b[0], 2);  // kind
+  EXPECT_EQ(b[1], 0);  // reserved
   EXPECT_EQ(le::get_u16(&b[2]), 1);
   EXPECT_EQ(le::get_u32(&b[4]), 0xaabbccddu);
   EXPECT_EQ(b[4], 0xdd);  // little-endian
@@ -95,7 +96,7 @@ TEST(SnapshotFrame, ByteLayout) {
   EXPECT_EQ(p[0], 0x04);
   EXPECT_EQ(le::get_u32(p + 0), 0x01020304u);
   EXPECT_EQ(le::get_u16(p + 4), e.ack_seq);
-  EXPECT_EQ(p[6], 2);     // bone_count
+  EXPECT_EQ(p[6], 2);  // bone_count
   EXPECT_EQ(p[7], e.flags);
   EXPECT_EQ(le::get_f32(p + 8), e.root_position.x);
   EXPECT_EQ(le::get_f32(p + 16), e.root_position.z);
@@ -155,7 +156,8 @@ TEST(SnapshotFrame, WriterMisuse) {
   ASSERT_TRUE(w.add(entry(1, 21)));
   EXPECT_EQ(w.finish().error().message, "snapshot writer: 1 entries added, begin said 2");
   ASSERT_TRUE(w.add(entry(2, 21)));
-  EXPECT_EQ(w.add(entry(3, 21)).error().message, "snapshot writer: more entries than begin's count");
+  EXPECT_EQ(w.add(entry(3, 21)).error().message,
+            "snapshot writer: more entries than begin's count");
   EXPECT_TRUE(w.finish());
 
   ASSERT_TRUE(w.begin(2, 1));
