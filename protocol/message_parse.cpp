@@ -208,7 +208,8 @@ std::optional<Error> parse_object(std::string_view text, size_t max_depth, json&
     return Error{E::json_too_deep, "message: nested deeper than " + std::to_string(max_depth)};
   try {
     out = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
+    // parse_error for syntax and UTF-8, out_of_range for a number like 1e309: both bad_json.
     // what() is "[json.exception.parse_error.101] parse error at line 1, column 5: ..."; the
     // bracketed id means nothing to a client.
     std::string_view what = e.what();

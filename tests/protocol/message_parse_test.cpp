@@ -56,6 +56,8 @@ INSTANTIATE_TEST_SUITE_P(
                 "message: parse error at line 1, column 1: "},
         Refusal{"bad_utf8", "{\"type\":\"hello\",\"name\":\"\xff\"}", protocol_error::bad_json,
                 "message: parse error at line 1, column 25: "},
+        Refusal{"number_overflow", R"({"type":"ping","t":1e309})", protocol_error::bad_json,
+                "message: number overflow parsing '1e309'"},
         Refusal{"array", "[]", protocol_error::not_an_object, "message: not a JSON object"},
         Refusal{"string", R"("hello")", protocol_error::not_an_object,
                 "message: not a JSON object"},
