@@ -165,8 +165,11 @@ BvhResult parse_bvh(std::string_view text, float units) {
     } else if (t.text == "}") {
       if (stack.empty()) return fail(t.line, "unexpected '}'");
       stack.pop_back();
+    } else if ((t.text == "OFFSET" || t.text == "CHANNELS") && pending >= 0) {
+      return fail(t.line, "expected '{' after joint '" + clip.joints[pending].name + "'");
+    } else if ((t.text == "OFFSET" || t.text == "CHANNELS") && stack.empty()) {
+      return fail(t.line, std::string(t.text) + " outside a joint");
     } else if (t.text == "OFFSET") {
-      if (stack.empty()) return fail(t.line, "OFFSET outside a joint");
       vec3 o;
       for (int k = 0; k < 3; ++k) {
         Token v;
@@ -175,7 +178,6 @@ BvhResult parse_bvh(std::string_view text, float units) {
       }
       clip.joints[stack.back()].offset = o * units;
     } else if (t.text == "CHANNELS") {
-      if (stack.empty()) return fail(t.line, "CHANNELS outside a joint");
       BvhJoint& j = clip.joints[stack.back()];
       if (j.end_site) return fail(t.line, "End Site cannot have CHANNELS");
       if (!j.channels.empty()) return fail(t.line, "second CHANNELS for '" + j.name + "'");
@@ -212,9 +214,18 @@ BvhResult parse_bvh(std::string_view text, float units) {
   int line_no = 0;
   while (frames < 0 || frame_time <= 0.0f) {
     if (!lex.next_line(line, line_no)) return fail(lex.line(), "file ends before 'Frames:' and 'Frame Time:'");
-    std::string_view s = line;
-    while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
-    while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+    // Runs of blanks count as one space ("Frame\tTime:" is seen in the wild).
+    std::string collapsed;
+    for (char ch : line) {
+      bool blank = ch == ' ' || ch == '\t' || ch == '\r';
+      if (blank) {
+        if (!collapsed.empty() && collapsed.back() != ' ') collapsed.push_back(' ');
+      } else {
+        collapsed.push_back(ch);
+      }
+    }
+    while (!collapsed.empty() && collapsed.back() == ' ') collapsed.pop_back();
+    std::string_view s = collapsed;
     if (s.empty()) continue;
     auto value_after = [&](std::string_view key, std::string_view& v) {
       if (s.substr(0, key.size()) != key) return false;

@@ -48,14 +48,14 @@ void write_rest(const IkRig& rig, float scale, const vec3& position, float yaw, 
 }
 
 HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, const vec3& head_joint,
-                       const quat& body_yaw, float scale, float dt, IkState::Hand& hs) {
+                       const quat& head_yaw, const quat& body_yaw, float scale, float dt, IkState::Hand& hs) {
   constexpr float kHold = 0.5f, kRelax = 1.0f;  // seconds
   HandTarget t;
   if (pose.valid) {
     hs.ever_valid = true;
     hs.lost_for = 0.0f;
-    hs.held_position = conj(body_yaw) * (pose.position - head_joint);
-    hs.held_rotation = conj(body_yaw) * pose.rotation;
+    hs.held_position = conj(head_yaw) * (pose.position - head_joint);
+    hs.held_rotation = conj(head_yaw) * pose.rotation;
     t.position = pose.position;
     t.rotation = pose.rotation;
     t.tracked = true;
@@ -71,10 +71,10 @@ HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, cons
   arm_dir = glm::length(arm_dir) > 1e-8f ? glm::normalize(arm_dir) : vec3(0, -1, 0);
   quat relaxed_rot = glm::normalize(rotation_between(arm_dir, vec3(0, -1, 0)) * rig.hand_frame_[side]);
   float w = hs.ever_valid ? smoothstep01((hs.lost_for - kHold) / kRelax) : 1.0f;
-  vec3 rel = hs.ever_valid ? glm::mix(hs.held_position, relaxed_pos, w) : relaxed_pos;
-  quat rot = hs.ever_valid ? glm::slerp(hs.held_rotation, relaxed_rot, w) : relaxed_rot;
-  t.position = head_joint + body_yaw * rel;
-  t.rotation = glm::normalize(body_yaw * rot);
+  // Held: where it was relative to the head (it follows the user walking and turning);
+  // relaxed: hanging at the body's side.
+  t.position = head_joint + glm::mix(head_yaw * hs.held_position, body_yaw * relaxed_pos, w);
+  t.rotation = glm::normalize(glm::slerp(head_yaw * hs.held_rotation, body_yaw * relaxed_rot, w));
   return t;
 }
 

@@ -75,8 +75,9 @@ struct HandTarget {
   quat rotation{1, 0, 0, 0};  // controller frame in room space
   bool tracked = false;
 };
+// `head_yaw` is the frame a held pose stays in, `body_yaw` the one the relaxed arm hangs in.
 HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, const vec3& head_joint,
-                       const quat& body_yaw, float scale, float dt, IkState::Hand& hs);
+                       const quat& head_yaw, const quat& body_yaw, float scale, float dt, IkState::Hand& hs);
 
 void solve_baseline(const IkRig& rig, const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
 void solve_full(const IkRig& rig, const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);

@@ -286,7 +286,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   // 5. Arms.
   for (int side = 0; side < 2; ++side) {
     const TrackedPose& tp = side == 0 ? tf.left : tf.right;
-    HandTarget t = hand_target(rig, side, tp, head_t, w.yaw, s, dt, st.hands[side]);
+    HandTarget t = hand_target(rig, side, tp, head_t, yaw_quat(head_yaw), w.yaw, s, dt, st.hands[side]);
     solve_arm(rig, w, side, t, st.hands[side], dt);
   }
 

@@ -62,8 +62,8 @@ struct IkState {
   struct Hand {
     bool ever_valid = false;
     float lost_for = 0.0f;                    // seconds since the controller went missing
-    vec3 held_position{0.0f};                 // body-relative (yaw removed, from the head)
-    quat held_rotation{1, 0, 0, 0};           // body-relative
+    vec3 held_position{0.0f};                 // head-relative (head yaw removed, from the head)
+    quat held_rotation{1, 0, 0, 0};           // head-yaw-relative
     vec3 pole{0.0f};                          // smoothed elbow direction, room space
   };
   std::array<Hand, 2> hands{};

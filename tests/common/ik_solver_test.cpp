@@ -1,0 +1,409 @@
+#include "ik_solver.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <type_traits>
+
+#include "classifier.hpp"
+#include "gltf_loader.hpp"
+#include "ik_apply.hpp"
+#include "ik_rig.hpp"
+#include "ik_test_rigs.hpp"
+#include "test_paths.hpp"
+#include "tracking_validation.hpp"
+#include "two_bone_ik.hpp"
+
+namespace embody {
+namespace {
+
+static_assert(std::is_trivially_copyable_v<IkState>, "IkState must be a fixed-size value (no heap)");
+
+vec3 pos_of(const std::vector<mat4>& w, int node) { return vec3(w[node][3]); }
+quat rot_of(const std::vector<mat4>& w, int node) { return decompose(w[node]).rotation; }
+float quat_angle(const quat& a, const quat& b) { return 2.0f * std::acos(std::min(1.0f, std::abs(glm::dot(a, b)))); }
+
+// A headset and controllers for a user standing at the origin facing -Z (yaw), hands at `l`/`r`.
+TrackingFrame standing_frame(const IkRig& rig, float scale, float yaw, vec3 l, vec3 r) {
+  TrackingFrame f;
+  f.head.valid = true;
+  f.head.rotation = glm::angleAxis(yaw, vec3(0, 1, 0));
+  f.head.position = vec3(0, rig.eye_height() * scale, 0);
+  f.left.valid = f.right.valid = true;
+  f.left.position = l;
+  f.right.position = r;
+  // Palms facing each other, fingers forward.
+  f.left.rotation = f.head.rotation * glm::angleAxis(-0.5f, vec3(0, 0, 1));
+  f.right.rotation = f.head.rotation * glm::angleAxis(0.5f, vec3(0, 0, 1));
+  return f;
+}
+
+struct Checker {
+  const Skeleton& sk;
+  const IkRig& rig;
+  std::vector<mat4> world;
+
+  // Every present slot's bone keeps its rest length (times the scale); returns the worst ratio error.
+  float bone_error(const IkOutput& out) {
+    apply_ik_output(sk, rig, out, world);
+    float worst = 0.0f;
+    for (size_t s = 1; s < kBodySlotCount; ++s) {
+      int ps = rig.parent_slot(slot_at(s));
+      if (!rig.has(slot_at(s)) || ps < 0) continue;
+      float rest = glm::length(rig.rest_position(slot_at(s)) - rig.rest_position(slot_at(ps))) * out.scale;
+      if (rest < 1e-5f) continue;
+      float now = glm::length(pos_of(world, rig.node(slot_at(s))) - pos_of(world, rig.node(slot_at(ps))));
+      worst = std::max(worst, std::abs(now / rest - 1.0f));
+    }
+    return worst;
+  }
+};
+
+void expect_unit_finite(const IkOutput& out) {
+  for (const quat& q : out.local_rotation) {
+    ASSERT_TRUE(is_finite(q));
+    ASSERT_NEAR(glm::length(glm::vec4(q.x, q.y, q.z, q.w)), 1.0f, 1e-4f);
+  }
+  ASSERT_TRUE(is_finite(out.hips_translation));
+  ASSERT_TRUE(is_finite(out.root_position));
+  ASSERT_TRUE(is_finite(out.root_rotation));
+  ASSERT_TRUE(std::isfinite(out.scale) && out.scale > 0.0f);
+}
+
+// Reach: random reachable hand targets land within 1 mm, hands take the controller's rotation,
+// the head its headset pose; bones keep their lengths. Returns how many targets were checked.
+int check_reach(const Skeleton& sk, const IkRig& rig, unsigned seed, int trials, const char* what) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  Calibration cal;
+  cal.height = 1.75f;
+  IkState st;
+  IkOutput out;
+  Checker ck{sk, rig, {}};
+  int checked = 0;
+  for (int t = 0; t < trials; ++t) {
+    float scale = cal.height * kEyeHeightRatio / rig.eye_height();
+    float arm = (rig.upper_arm_length(0) + rig.forearm_length(0)) * scale;
+    vec3 chest(0.0f, rig.eye_height() * scale * 0.8f, 0.0f);
+    TrackingFrame f = standing_frame(rig, scale, 0.3f * u(rng), chest + arm * vec3(0.4f + 0.5f * u(rng), 0.5f * u(rng), -0.5f + 0.4f * u(rng)),
+                                     chest + arm * vec3(-0.4f + 0.5f * u(rng), 0.5f * u(rng), -0.5f + 0.4f * u(rng)));
+    f.left.rotation = glm::normalize(quat(u(rng), u(rng), u(rng), u(rng)) + quat(1.5f, 0, 0, 0));
+    f.right.rotation = glm::normalize(quat(u(rng), u(rng), u(rng), u(rng)) + quat(1.5f, 0, 0, 0));
+    solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+    expect_unit_finite(out);
+    EXPECT_LT(ck.bone_error(out), 1e-4f) << what;
+    const auto& w = ck.world;
+    // Head: the headset a rigid tracker on the posed head would report is the one given.
+    TrackedPose hs = headset_from_head(rig, pos_of(w, rig.node(Slot::head)), rot_of(w, rig.node(Slot::head)), out.scale);
+    EXPECT_LT(glm::length(hs.position - f.head.position), 1e-3f) << what;
+    EXPECT_LT(quat_angle(hs.rotation, f.head.rotation), 2e-3f) << what;
+    for (int side = 0; side < 2; ++side) {
+      const TrackedPose& target = side == 0 ? f.left : f.right;
+      int hand = rig.node(side == 0 ? Slot::leftHand : Slot::rightHand);
+      int ua = rig.node(side == 0 ? Slot::leftUpperArm : Slot::rightUpperArm);
+      float reach = (rig.upper_arm_length(side) + rig.forearm_length(side)) * out.scale;
+      float d = glm::length(target.position - pos_of(w, ua));
+      TrackedPose c = controller_from_hand(rig, side, pos_of(w, hand), rot_of(w, hand));
+      EXPECT_LT(quat_angle(c.rotation, target.rotation), 2e-3f) << what << " side " << side;
+      if (d <= 0.98f * reach) {
+        EXPECT_LT(glm::length(pos_of(w, hand) - target.position), 1e-3f) << what << " side " << side << " trial " << t;
+        ++checked;
+      }
+    }
+  }
+  return checked;
+}
+
+TEST(TwoBoneIk, ReachesReachableTargetsAndSoftensFullExtension) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int i = 0; i < 10000; ++i) {
+    float a = 0.2f + 0.2f * (u(rng) + 1.0f), b = 0.2f + 0.2f * (u(rng) + 1.0f);
+    vec3 root(u(rng), u(rng), u(rng));
+    vec3 dir = glm::normalize(vec3(u(rng), u(rng), u(rng)) + vec3(0, 0, 1e-3f));
+    float d = (std::abs(a - b) + 0.01f) + (a + b) * 0.97f * (0.5f * (u(rng) + 1.0f)) * (1.0f - (std::abs(a - b) + 0.01f) / (a + b));
+    vec3 target = root + dir * d;
+    TwoBoneResult r = solve_two_bone(root, target, a, b, vec3(u(rng), u(rng), u(rng)), vec3(0, -1, 0), 0.02f);
+    ASSERT_NEAR(glm::length(r.mid - root), a, 1e-4f);
+    ASSERT_NEAR(glm::length(r.end - r.mid), b, 1e-4f);
+    if (d < 0.98f * (a + b)) ASSERT_LT(glm::length(r.end - target), 1e-4f);
+  }
+  // Soft limit: continuous, monotonic, never past full length.
+  float prev = 0.0f;
+  for (float d = 0.0f; d < 2.0f; d += 0.001f) {
+    float s = soft_reach(d, 1.0f, 0.02f);
+    EXPECT_GE(s, prev - 1e-6f);
+    EXPECT_LE(s, 1.0f);
+    EXPECT_LT(s - prev, 0.0011f);
+    prev = s;
+  }
+}
+
+// One test per rig convention: all must reach, keep bones and face where the headset faces.
+struct Convention {
+  const char* name;
+  test::RigOptions options;
+};
+
+class IkConvention : public ::testing::TestWithParam<Convention> {};
+
+TEST_P(IkConvention, ReachesTargetsKeepsBonesStandsOnTheFloor) {
+  test::TestRig r = test::make_test_rig(GetParam().options);
+  IkRig rig(r.skeleton, r.map);
+  ASSERT_TRUE(rig.valid()) << rig.error();
+  EXPECT_GT(check_reach(r.skeleton, rig, 7, 200, GetParam().name), 200);
+
+  // Standing still facing -Z: the feet are on the floor, the toes point where the head looks,
+  // the hips sit under the head.
+  Calibration cal;
+  cal.height = 1.8f;
+  IkState st;
+  IkOutput out;
+  float scale = cal.height * kEyeHeightRatio / rig.eye_height();
+  TrackingFrame f = standing_frame(rig, scale, 0.0f, vec3(-0.25f, 1.0f, -0.3f), vec3(0.25f, 1.0f, -0.3f));
+  for (int i = 0; i < 20; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  std::vector<mat4> w;
+  apply_ik_output(r.skeleton, rig, out, w);
+  vec3 head = pos_of(w, rig.node(Slot::head)), hips = pos_of(w, rig.node(Slot::hips));
+  EXPECT_NEAR(head.x, hips.x, 0.05f);
+  EXPECT_GT(head.y, hips.y + 0.3f);
+  for (Slot foot : {Slot::leftFoot, Slot::rightFoot}) {
+    vec3 p = pos_of(w, rig.node(foot));
+    EXPECT_NEAR(p.y, (rig.rest_position(foot).y - rig.floor_height()) * scale, 0.01f) << GetParam().name;
+  }
+  // Anatomical left on the user's left (-X when facing -Z) whatever the names say.
+  EXPECT_LT(pos_of(w, rig.node(Slot::leftUpperLeg)).x, pos_of(w, rig.node(Slot::rightUpperLeg)).x) << GetParam().name;
+  EXPECT_LT(pos_of(w, rig.node(Slot::leftHand)).x, pos_of(w, rig.node(Slot::rightHand)).x) << GetParam().name;
+  // The elbows point down and back, not up.
+  for (Slot lower : {Slot::leftLowerArm, Slot::rightLowerArm})
+    EXPECT_LT(pos_of(w, rig.node(lower)).y, 1.0f + 0.05f) << GetParam().name;
+  // Knees bend forward when crouching.
+  f.head.position.y -= 0.3f;
+  for (int i = 0; i < 40; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  apply_ik_output(r.skeleton, rig, out, w);
+  for (int side = 0; side < 2; ++side) {
+    vec3 knee = pos_of(w, rig.node(side == 0 ? Slot::leftLowerLeg : Slot::rightLowerLeg));
+    vec3 ankle = pos_of(w, rig.node(side == 0 ? Slot::leftFoot : Slot::rightFoot));
+    EXPECT_LT(knee.z, ankle.z - 0.05f) << GetParam().name << " knee " << side;  // forward is -Z
+  }
+}
+
+test::RigOptions opts(void (*f)(test::RigOptions&)) {
+  test::RigOptions o;
+  f(o);
+  return o;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Rigs, IkConvention,
+    ::testing::Values(Convention{"t_pose", {}}, Convention{"a_pose", opts([](test::RigOptions& o) { o.a_pose = true; })},
+                      Convention{"bone_roll", opts([](test::RigOptions& o) { o.bone_roll = true; })},
+                      Convention{"mirrored", opts([](test::RigOptions& o) { o.mirrored = true; o.bone_roll = true; })},
+                      Convention{"z_up", opts([](test::RigOptions& o) { o.z_up = true; })},
+                      Convention{"centimetres", opts([](test::RigOptions& o) { o.centimetres = true; o.a_pose = true; })},
+                      Convention{"minimal", opts([](test::RigOptions& o) { o.no_shoulders = o.no_neck = o.no_toes = o.no_chest = true; })},
+                      Convention{"small_rolled_zup_cm",
+                                 opts([](test::RigOptions& o) { o.size = 0.6f; o.bone_roll = o.z_up = o.centimetres = true; o.seed = 9; })}),
+    [](const ::testing::TestParamInfo<Convention>& i) { return std::string(i.param.name); });
+
+// A million random inputs: unit quaternions out, bone lengths kept, nothing non-finite.
+TEST(IkProperty, MillionRandomInputs) {
+  std::vector<test::TestRig> rigs;
+  rigs.push_back(test::make_test_rig({}));
+  rigs.push_back(test::make_test_rig(opts([](test::RigOptions& o) { o.bone_roll = o.mirrored = true; o.seed = 4; })));
+  rigs.push_back(test::make_test_rig(opts([](test::RigOptions& o) { o.z_up = o.centimetres = o.a_pose = true; o.no_neck = true; })));
+  std::vector<IkRig> iks;
+  for (auto& r : rigs) iks.emplace_back(r.skeleton, r.map);
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  auto rq = [&] { return glm::normalize(quat(u(rng), u(rng), u(rng), u(rng)) + quat(1e-6f, 0, 0, 0)); };
+  const int kInputs = 1000000;
+  int checked_bones = 0;
+  float worst = 0.0f;
+  for (size_t ri = 0; ri < iks.size(); ++ri) {
+    const IkRig& rig = iks[ri];
+    ASSERT_TRUE(rig.valid());
+    Checker ck{rigs[ri].skeleton, rig, {}};
+    IkState st;
+    IkOutput out;
+    Calibration cal;
+    const int n = kInputs / static_cast<int>(iks.size()) + 1;
+    for (int i = 0; i < n; ++i) {
+      if (i % 5000 == 0) cal.height = 1.2f + 0.8f * (u(rng) + 1.0f) * 0.5f;  // recalibration now and then
+      TrackingFrame f;
+      f.head.valid = u(rng) > -0.9f;
+      f.head.position = vec3(3.0f * u(rng), 1.1f + 1.0f * u(rng), 3.0f * u(rng));
+      f.head.rotation = rq();
+      TrackedPose* hands[2] = {&f.left, &f.right};
+      for (TrackedPose* h : hands) {
+        h->valid = u(rng) > -0.8f;
+        float reach = u(rng) > 0.9f ? 3.0f : 0.9f;  // sometimes far out of reach
+        h->position = f.head.position + reach * vec3(u(rng), u(rng), u(rng));
+        h->rotation = rq();
+      }
+      float dt = u(rng) > 0.98f ? 0.5f : (1.0f / 72.0f) * (1.0f + 0.5f * u(rng));
+      solve(rig, i % 7 == 0 ? Solver::baseline : Solver::full, cal, f, st, dt, out);
+      for (const quat& q : out.local_rotation) {
+        ASSERT_TRUE(is_finite(q)) << "input " << i;
+        ASSERT_NEAR(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w, 1.0f, 1e-4f) << "input " << i;
+      }
+      ASSERT_TRUE(is_finite(out.hips_translation) && is_finite(out.root_position) && is_finite(out.root_rotation));
+      if (i % 64 == 0) {
+        worst = std::max(worst, ck.bone_error(out));
+        ++checked_bones;
+      }
+    }
+  }
+  EXPECT_GT(checked_bones, 15000);
+  EXPECT_LT(worst, 1e-4f);
+}
+
+TEST(IkSolver, LostControllerHoldsThenRelaxes) {
+  test::TestRig r = test::make_test_rig({});
+  IkRig rig(r.skeleton, r.map);
+  Calibration cal;
+  IkState st;
+  IkOutput out;
+  std::vector<mat4> w;
+  float scale = cal.height * kEyeHeightRatio / rig.eye_height();
+  TrackingFrame f = standing_frame(rig, scale, 0.0f, vec3(-0.25f, 1.5f, -0.3f), vec3(0.25f, 1.3f, -0.3f));
+  for (int i = 0; i < 10; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  apply_ik_output(r.skeleton, rig, out, w);
+  vec3 held = pos_of(w, rig.node(Slot::leftHand));
+  f.left.valid = false;
+  for (int i = 0; i < 20; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);  // 0.28 s: holding
+  apply_ik_output(r.skeleton, rig, out, w);
+  EXPECT_LT(glm::length(pos_of(w, rig.node(Slot::leftHand)) - held), 0.01f);
+  for (int i = 0; i < 200; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);  // 3 s: relaxed
+  apply_ik_output(r.skeleton, rig, out, w);
+  vec3 hand = pos_of(w, rig.node(Slot::leftHand)), shoulder = pos_of(w, rig.node(Slot::leftUpperArm));
+  EXPECT_LT(hand.y, shoulder.y - 0.35f) << "a lost arm hangs down";
+  EXPECT_GT(held.y, shoulder.y);  // it was raised before
+  // The right hand still tracks.
+  float reach = (rig.upper_arm_length(1) + rig.forearm_length(1)) * out.scale;
+  ASSERT_LT(glm::length(f.right.position - pos_of(w, rig.node(Slot::rightUpperArm))), 0.98f * reach);
+  EXPECT_LT(glm::length(pos_of(w, rig.node(Slot::rightHand)) - f.right.position), 1e-3f);
+}
+
+TEST(IkSolver, CalibrationScalesEyeHeightAndStaysStable) {
+  test::TestRig r = test::make_test_rig(opts([](test::RigOptions& o) { o.centimetres = true; }));
+  IkRig rig(r.skeleton, r.map);
+  Calibration cal;
+  cal.height = 1.6f;
+  IkState st;
+  IkOutput out;
+  TrackingFrame f = standing_frame(rig, 1.0f, 0.0f, vec3(-0.3f, 1.0f, -0.3f), vec3(0.3f, 1.0f, -0.3f));
+  solve(rig, Solver::full, cal, f, st, 0.0f, out);
+  EXPECT_NEAR(out.scale * rig.eye_height(), 1.6f * kEyeHeightRatio, 1e-4f);
+  float s0 = out.scale;
+  f.head.position.y -= 0.5f;  // crouching does not rescale
+  for (int i = 0; i < 50; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  EXPECT_EQ(out.scale, s0);
+  cal.height = 1.9f;  // recalibration
+  solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  EXPECT_NEAR(out.scale * rig.eye_height(), 1.9f * kEyeHeightRatio, 1e-4f);
+}
+
+TEST(IkSolver, BodyYawHasADeadZoneAndFollowsPastIt) {
+  test::TestRig r = test::make_test_rig({});
+  IkRig rig(r.skeleton, r.map);
+  Calibration cal;
+  IkState st;
+  IkOutput out;
+  float scale = cal.height * kEyeHeightRatio / rig.eye_height();
+  TrackingFrame f = standing_frame(rig, scale, 0.0f, vec3(-0.2f, 1.0f, -0.3f), vec3(0.2f, 1.0f, -0.3f));
+  f.left.valid = f.right.valid = false;
+  for (int i = 0; i < 10; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  f.head.rotation = glm::angleAxis(0.25f, vec3(0, 1, 0));  // a glance: inside the dead zone
+  solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  EXPECT_LT(std::abs(st.body_yaw), 0.05f);
+  f.head.rotation = glm::angleAxis(1.2f, vec3(0, 1, 0));  // a real turn
+  for (int i = 0; i < 144; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  EXPECT_GT(st.body_yaw, 0.7f);
+  EXPECT_LE(st.body_yaw, 1.2f + 1e-3f);
+}
+
+TEST(IkSolver, InvalidRigWritesIdentityWithoutCrashing) {
+  Skeleton sk;
+  HumanoidMap m;  // not a humanoid
+  IkRig rig(sk, m);
+  EXPECT_FALSE(rig.valid());
+  EXPECT_FALSE(rig.error().empty());
+  IkState st;
+  IkOutput out;
+  solve(rig, Solver::full, {}, {}, st, 0.01f, out);
+  for (const quat& q : out.local_rotation) EXPECT_EQ(q, quat(1, 0, 0, 0));
+}
+
+TEST(TrackingValidation, RejectsBadPosesAndSaysWhy) {
+  TrackingFrame f;
+  f.head = {true, vec3(0, 1.6f, 0), quat(1, 0, 0, 0)};
+  f.left = {true, vec3(NAN, 1, 0), quat(1, 0, 0, 0)};
+  f.right = {true, vec3(0.3f, 1, 0), quat(2, 0, 0, 0)};
+  TrackingCheck c = validate_tracking(f);
+  EXPECT_FALSE(c.ok());
+  EXPECT_EQ(c.reason[0], TrackingReject::none);
+  EXPECT_EQ(c.reason[1], TrackingReject::non_finite);
+  EXPECT_EQ(c.reason[2], TrackingReject::unnormalised);
+  EXPECT_TRUE(f.head.valid);
+  EXPECT_FALSE(f.left.valid);
+  EXPECT_FALSE(f.right.valid);
+  TrackedPart part;
+  TrackingReject why;
+  ASSERT_TRUE(c.first_rejected(part, why));
+  EXPECT_EQ(part_name(part), "left");
+  EXPECT_EQ(reject_name(why), "non_finite");
+
+  TrackingFrame g;
+  g.head = {true, vec3(0, 1.6f, 0), quat(1.01f, 0, 0, 0)};  // slightly off: accepted, normalised
+  g.left = {true, vec3(0, 1.6f, 5.0f), quat(1, 0, 0, 0)};    // 5 m from the head
+  g.right = {true, vec3(0, 1, 0), quat(INFINITY, 0, 0, 0)};
+  c = validate_tracking(g);
+  EXPECT_EQ(c.reason[0], TrackingReject::none);
+  EXPECT_FLOAT_EQ(g.head.rotation.w, 1.0f);
+  EXPECT_EQ(c.reason[1], TrackingReject::too_far);
+  EXPECT_EQ(c.reason[2], TrackingReject::non_finite);
+  TrackingFrame h;
+  h.head = {true, vec3(1000, 1.6f, 0), quat(1, 0, 0, 0)};
+  EXPECT_EQ(validate_tracking(h).reason[0], TrackingReject::too_far);
+  TrackingFrame ok;
+  ok.head = {true, vec3(0, 1.6f, 0), quat(1, 0, 0, 0)};
+  EXPECT_TRUE(validate_tracking(ok).ok());
+}
+
+// The corpus avatars the classifier accepts and the project's default avatars: every one reaches.
+void check_avatar_folder(const std::filesystem::path& dir) {
+  int humanoids = 0;
+  for (const auto& file : test::avatar_files(dir)) {
+    Skeleton sk;
+    try {
+      sk = load_skeleton(file.string());
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << e.what();
+      continue;
+    }
+    HumanoidMap map = classify(sk, Strategy::full);
+    if (!map.humanoid) continue;
+    ++humanoids;
+    IkRig rig(sk, map);
+    ASSERT_TRUE(rig.valid()) << file << ": " << rig.error();
+    EXPECT_GT(check_reach(sk, rig, 11, 80, file.filename().string().c_str()), 10) << file;
+  }
+  EXPECT_GT(humanoids, 0) << dir;
+}
+
+TEST(IkCorpus, EveryCorpusHumanoidReachesAndKeepsBones) {
+  auto corpus = test::corpus_dir();
+  if (!corpus) GTEST_SKIP() << test::corpus_missing_message();
+  check_avatar_folder(*corpus / "avatars");
+}
+
+TEST(IkCorpus, DefaultAvatarsReachAndKeepBones) {
+  auto dir = test::source_dir() / "assets" / "avatars";
+  if (!std::filesystem::is_directory(dir) || test::avatar_files(dir).empty()) GTEST_SKIP() << "no default avatars in " << dir;
+  check_avatar_folder(dir);
+}
+
+}  // namespace
+}  // namespace embody
