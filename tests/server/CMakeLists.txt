@@ -1,1 +1,9 @@
-# server tests (issue 5)
+add_library(embody_ws_test_client STATIC ws_test_client.cpp)
+target_include_directories(embody_ws_test_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(embody_ws_test_client PUBLIC Boost::headers Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
+
+add_executable(server_tests server_test.cpp)
+target_link_libraries(server_tests PRIVATE embody_ws_test_client embody_common embody_protocol embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(server_tests embody-server)
+gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

@@ -1,0 +1,58 @@
+// A blocking WebSocket (and HTTP) client for integration tests: real sockets, timeouts on every
+// wait, so a broken server fails a test instead of hanging it.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace embody::test {
+
+struct WsMessage {
+  bool binary = false;
+  std::string data;
+  std::span<const uint8_t> bytes() const {
+    return {reinterpret_cast<const uint8_t*>(data.data()), data.size()};
+  }
+};
+
+struct HttpResult {
+  int status = 0;
+  std::string content_type;
+  std::string body;
+};
+
+HttpResult http_get(uint16_t port, const std::string& target, const std::string& origin = "");
+
+class WsClient {
+ public:
+  WsClient();
+  ~WsClient();
+  // Connects to ws://127.0.0.1:port/ws; throws on failure.
+  void connect(uint16_t port, const std::string& target = "/ws", const std::string& origin = "");
+  void send_text(const std::string& text);
+  void send_binary(std::span<const uint8_t> bytes);
+  // The next message within `timeout`, or nullopt (timeout or closed; see closed()).
+  std::optional<WsMessage> read(std::chrono::milliseconds timeout = std::chrono::seconds(3));
+  // Reads until `pred` holds for a message (returned) or the timeout passes (nullopt).
+  std::optional<WsMessage> read_until(const std::function<bool(const WsMessage&)>& pred,
+                                      std::chrono::milliseconds timeout = std::chrono::seconds(3));
+  // The next text message whose "type" is `type` (others are skipped).
+  std::optional<std::string> read_type(const std::string& type, std::chrono::milliseconds timeout = std::chrono::seconds(3));
+  bool closed() const;
+  uint16_t close_code() const;     // after closed(): the code the server sent (0: none)
+  void close();
+  // Stops reading without closing: the server's writes back up (slow-consumer tests).
+  void drop_without_close();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace embody::test
