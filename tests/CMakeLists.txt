@@ -12,3 +12,5 @@ target_compile_definitions(embody_test_support INTERFACE
 add_subdirectory(common)
 add_subdirectory(protocol)
 add_subdirectory(server)
+add_subdirectory(browser)
+add_subdirectory(sim)

@@ -1,0 +1,1 @@
+# embody-sim (issue 7)
