@@ -73,13 +73,12 @@ IkEvalResult evaluate_ik(const BvhClip& clip, const Skeleton& skeleton, const Hu
     ++first;
   }
   r.skipped = first;
-  // 2. The floor: a low percentile of the lowest point (joints and end sites) per frame.
+  // 2. The floor: where the solver plants ankles, i.e. a low percentile of the lower ankle per
+  //    frame minus the rig's rest ankle height (the clip's own ground is not in the file).
   std::vector<float> lows;
-  for (size_t f = first; f < clip.frame_count; ++f) {
-    float lo = 1e30f;
-    for (const vec3& p : cp[f]) lo = std::min(lo, p.y);
-    lows.push_back(lo);
-  }
+  const int foot_node[2] = {rig.node(Slot::leftFoot), rig.node(Slot::rightFoot)};
+  const float ankle = std::min(rig.rest_position(Slot::leftFoot).y, rig.rest_position(Slot::rightFoot).y) - rig.floor_height();
+  for (size_t f = first; f < clip.frame_count; ++f) lows.push_back(std::min(cp[f][foot_node[0]].y, cp[f][foot_node[1]].y) - ankle);
   std::sort(lows.begin(), lows.end());
   const float floor = lows[lows.size() / 20];
   r.floor = floor;

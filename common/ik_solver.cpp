@@ -20,8 +20,11 @@ struct Tuning {
   float yaw_max_twist = 1.0f;         // body never further than this from the head's heading
   float hand_yaw_bias = 0.35f;        // share of the hands' heading in the body's heading
   float hand_yaw_bias_max = 0.5f;
-  float lean_per_pitch = 0.8f;        // torso lean per radian of head pitch beyond the threshold
-  float lean_pitch_start = 0.3f;
+  float crouch_share_level = 0.85f;   // of a head drop taken by the knees, head level
+  float crouch_share_looking_down = 0.4f;  // ... looking at the floor (the rest is a stoop)
+  float stoop_pitch_start = 0.15f;    // radians of head pitch
+  float stoop_pitch_full = 0.9f;
+  float stoop_min_drop = 0.15f;       // of the torso length
   float lean_max = 1.4f;
   std::array<float, 4> lean_share{0.55f, 0.8f, 1.0f, 1.0f};   // hips, spine, chest, neck
   std::array<float, 4> twist_share{0.0f, 0.3f, 0.65f, 0.85f};
@@ -33,11 +36,20 @@ struct Tuning {
   float pole_smoothing = 0.04f;       // seconds
   float pole_chest_weight = 0.35f;
   float forearm_twist = 0.5f;
-  float step_threshold = 0.16f;       // of leg length
+  float step_threshold = 0.15f;       // of leg length, standing
+  float step_threshold_per_speed = 0.3f;  // seconds: moving, feet stay planted this much longer
   float step_turn = 0.6f;             // radians
-  float step_time = 0.38f;
-  float step_lift = 0.07f;            // of leg length
-  float step_lead = 0.25f;            // seconds of velocity added beyond the landing time
+  float step_time = 0.45f;            // swing duration standing, shorter when walking fast
+  float step_time_per_speed = 0.1f;
+  float step_time_min = 0.3f;
+  float step_lift = 0.1f;             // of leg length
+  float step_lead = 0.29f;            // seconds of velocity the foot lands ahead of the body
+  float max_lead = 0.5f;              // of leg length
+  float walk_narrowing = 0.5f;        // share of the stance width lost when walking
+  float walk_speed = 1.0f;            // m/s where the narrowing is complete
+  float sway_min_speed = 0.4f;        // m/s: gait sway only read while walking
+  float sway_min_velocity = 0.03f;    // m/s sideways
+  float sway_smoothing = 0.04f;
   float support_head_share = 0.3f;    // feet under hips + this share of the hips->head offset
   float velocity_smoothing = 0.12f;
 };
@@ -122,12 +134,18 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
 void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float body_yaw, IkState& st, float dt) {
   const size_t hips = index(Slot::hips);
-  const float leg = 0.5f * (rig.leg_a_[0] + rig.leg_b_[0]) * w.scale + 0.5f * (rig.leg_a_[1] + rig.leg_b_[1]) * w.scale;
-  const float leg_len = 0.5f * leg;
+  // Average leg length (hip joint to ankle), metres.
+  const float leg = 0.5f * (rig.leg_a_[0] + rig.leg_b_[0] + rig.leg_a_[1] + rig.leg_b_[1]) * w.scale;
+  const vec3 vel = horizontal(st.hips_velocity);
+  const float speed = glm::length(vel);
+  // Gait narrows the base of support: feet under the hip joints standing, near the midline walking.
+  const float width = 1.0f - kT.walk_narrowing * std::clamp(speed / kT.walk_speed, 0.0f, 1.0f);
   vec3 support = horizontal(w.p[hips]) + kT.support_head_share * horizontal(head - w.p[hips]);
   std::array<vec3, 2> desired;
   for (int s = 0; s < 2; ++s) {
-    desired[s] = support + w.yaw * (rig.stance_[s] * w.scale);
+    vec3 stance = rig.stance_[s] * w.scale;
+    stance.x *= width;
+    desired[s] = support + w.yaw * stance;
     desired[s].y = rig.ankle_height_[s] * w.scale;
   }
   if (!st.initialised) {
@@ -138,34 +156,48 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
     }
     return;
   }
+  // Where a foot should land: ahead of where the body will be, by the gait's lead.
+  auto lead_for = [&](float seconds) {
+    vec3 lead = vel * seconds;
+    float ll = glm::length(lead);
+    return ll > kT.max_lead * leg ? lead * (kT.max_lead * leg / ll) : lead;
+  };
+  const float step_time = std::max(kT.step_time_min, kT.step_time - kT.step_time_per_speed * speed);
   bool stepping = false;
   for (int s = 0; s < 2; ++s) {
     auto& f = st.feet[s];
     if (f.step_t < 1.0f) {
-      f.step_t = std::min(1.0f, f.step_t + dt / kT.step_time);
+      f.step_t = std::min(1.0f, f.step_t + dt / step_time);
       // Re-aim the landing while in the air (the body keeps moving).
-      vec3 lead = horizontal(st.hips_velocity) * (kT.step_time * (1.0f - f.step_t) + kT.step_lead);
-      float ll = glm::length(lead);
-      if (ll > 0.5f * leg_len) lead *= 0.5f * leg_len / ll;
-      vec3 aim = desired[s] + lead;
+      vec3 aim = desired[s] + lead_for(step_time * (1.0f - f.step_t) + kT.step_lead);
       f.to = glm::mix(f.to, aim, std::min(1.0f, dt * 6.0f));
       f.to_yaw = f.to_yaw + wrap_angle(body_yaw - f.to_yaw) * std::min(1.0f, dt * 6.0f);
       float e = smootherstep01(f.step_t);
+      float lift = std::sin(kPi * f.step_t);
       f.planted = glm::mix(f.from, f.to, e);
-      f.planted.y = glm::mix(f.from.y, f.to.y, e) + kT.step_lift * leg_len * std::sin(kPi * f.step_t) * std::sin(kPi * f.step_t);
+      f.planted.y = glm::mix(f.from.y, f.to.y, e) + kT.step_lift * leg * lift * lift;
       f.planted_yaw = f.from_yaw + wrap_angle(f.to_yaw - f.from_yaw) * e;
       if (f.step_t < 1.0f) stepping = true;
     }
   }
   if (stepping) return;
-  // Which foot is furthest from where it should be, and does it need a step?
+  // Which foot is furthest from where it should be, and does it need a step? Moving, a foot
+  // stays planted longer (it lands ahead and is left behind).
+  const float threshold = kT.step_threshold * leg + kT.step_threshold_per_speed * speed;
   int pick = -1;
   float worst = 0.0f;
   for (int s = 0; s < 2; ++s) {
     const auto& f = st.feet[s];
-    float e = glm::length(horizontal(f.planted - desired[s])) / (kT.step_threshold * leg_len);
+    float e = glm::length(horizontal(f.planted - desired[s])) / threshold;
     e = std::max(e, std::abs(wrap_angle(f.planted_yaw - body_yaw)) / kT.step_turn);
+    const float reach = (rig.leg_a_[s] + rig.leg_b_[s]) * w.scale;
+    if (glm::length(f.planted - w.p[leg_slot(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);
     if (s != st.last_step) e *= 1.15f;  // alternate feet when both want to go
+    // Walking, the head sways toward the foot that bears the weight: that foot stays down.
+    if (speed > kT.sway_min_speed) {
+      const float toward = glm::dot(st.head_velocity, w.yaw * vec3(s == 0 ? -1.0f : 1.0f, 0, 0));
+      if (toward > kT.sway_min_velocity) e *= 0.5f;
+    }
     if (e > worst) {
       worst = e;
       pick = s;
@@ -175,10 +207,7 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
   auto& f = st.feet[pick];
   f.from = f.planted;
   f.from_yaw = f.planted_yaw;
-  vec3 lead = horizontal(st.hips_velocity) * (kT.step_time + kT.step_lead);
-  float ll = glm::length(lead);
-  if (ll > 0.5f * leg_len) lead *= 0.5f * leg_len / ll;
-  f.to = desired[pick] + lead;
+  f.to = desired[pick] + lead_for(step_time + kT.step_lead);
   f.to_yaw = body_yaw;
   f.step_t = 0.0f;
   st.last_step = pick;
@@ -245,17 +274,43 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   w.yaw = yaw_quat(yaw);
   const quat d_head = glm::normalize(hmd_q * conj(w.yaw));
 
-  // 3. Torso lean: from the head's pitch, limited by how far the head has dropped (straight legs
-  //    cannot lift the hips above standing); the rest of a drop is a crouch.
+  // 3. Torso: a head that drops is shared between a crouch (hips down) and a stoop (torso
+  //    leaning forward); looking down favours the stoop. The hips' height follows from the share,
+  //    the lean from the spine's geometry (a few Newton steps on its vertical extent).
   const size_t hips = index(Slot::hips), head = index(Slot::head);
   const int top = rig.node_[index(Slot::neck)] >= 0 ? static_cast<int>(index(Slot::neck)) : static_cast<int>(head);
   const float hips_stand = rig.hips_stand_ * s;
-  const float torso_v = std::max(1e-6f, (rig.rest_pos_[top].y - rig.rest_pos_[hips].y) * s);
+  const float head_stand = hips_stand + (rig.rest_pos_[head].y - rig.rest_pos_[hips].y) * s;
   const float top_y = head_t.y - (rig.rest_pos_[head].y - rig.rest_pos_[top].y) * s;
-  float lean_room = std::clamp((top_y - hips_stand) / torso_v, -1.0f, 1.0f);
-  float lean_max = std::acos(lean_room);
-  float pitch = std::asin(std::clamp(-(hmd_q * vec3(0, 0, -1)).y, -1.0f, 1.0f));
-  float lean = std::min({kT.lean_per_pitch * std::max(0.0f, pitch - kT.lean_pitch_start), lean_max, kT.lean_max});
+  const float pitch = std::asin(std::clamp(-(hmd_q * vec3(0, 0, -1)).y, -1.0f, 1.0f));
+  const float stoop = smoothstep01((pitch - kT.stoop_pitch_start) / (kT.stoop_pitch_full - kT.stoop_pitch_start));
+  const float crouch_share = kT.crouch_share_level + (kT.crouch_share_looking_down - kT.crouch_share_level) * stoop;
+  // Small drops (posture, soft knees) are the knees' alone: leaning only pays off further down.
+  const float drop = std::max(0.0f, head_stand - head_t.y);
+  const float stoop_drop = (1.0f - crouch_share) * std::max(0.0f, drop - kT.stoop_min_drop * rig.torso_length_ * s);
+  const float hips_y = hips_stand - (drop - stoop_drop);
+  float lean = 0.0f;
+  {
+    const size_t segs[3] = {hips, index(Slot::spine), index(Slot::chest)};
+    float len[3] = {0, 0, 0};
+    for (int k = 0; k < 3; ++k)
+      if (rig.node_[segs[k]] >= 0) len[k] = rig.bone_[segs[k]].y * s;
+    const float want = top_y - hips_y;
+    float total = len[0] + len[1] + len[2];
+    if (want < total) {
+      lean = std::acos(std::clamp(want / std::max(total, 1e-6f), -1.0f, 1.0f));
+      for (int it = 0; it < 3; ++it) {
+        float f = -want, df = 0.0f;
+        for (int k = 0; k < 3; ++k) {
+          f += len[k] * std::cos(kT.lean_share[k] * lean);
+          df -= len[k] * kT.lean_share[k] * std::sin(kT.lean_share[k] * lean);
+        }
+        if (std::abs(df) < 1e-6f) break;
+        lean = std::clamp(lean - f / df, 0.0f, kT.lean_max);
+      }
+    }
+    lean = std::min(lean, kT.lean_max);
+  }
   const float head_rel = wrap_angle(head_yaw - yaw);
   const vec3 right = w.yaw * vec3(1, 0, 0);
   auto torso_delta = [&](int k) {
@@ -297,6 +352,12 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
     st.hips_velocity = glm::mix(st.hips_velocity, v, 1.0f - std::exp(-dt / kT.velocity_smoothing));
   }
   st.last_hips = w.p[hips];
+  if (st.initialised && dt > 0.0f) {
+    vec3 v = (head_t - st.last_head) / dt;
+    if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
+    st.head_velocity = glm::mix(st.head_velocity, v, 1.0f - std::exp(-dt / kT.sway_smoothing));
+  }
+  st.last_head = head_t;
   update_feet(rig, w, head_t, yaw, st, dt);
   for (int side = 0; side < 2; ++side) solve_leg(rig, w, side, st.feet[side]);
 

@@ -78,6 +78,8 @@ struct IkState {
   int last_step = 1;                          // the foot that stepped last
   vec3 last_hips{0.0f};                       // hips position last tick (room)
   vec3 hips_velocity{0.0f};                   // smoothed, room space
+  vec3 last_head{0.0f};                       // head joint last tick (room)
+  vec3 head_velocity{0.0f};                   // lightly smoothed: the gait's side-to-side sway
 
   void reset() { *this = IkState{}; }
 };
