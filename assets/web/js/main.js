@@ -1,0 +1,461 @@
+// Embody web client: wires the connection, the room's avatars, input (VR or desktop), the HUD and
+// window.embody (the room state for tests and people debugging) together.
+import * as THREE from 'three';
+import { Connection, describeError } from './connection.js';
+import { AvatarLibrary } from './avatars.js';
+import { SnapshotClock, EntryBuffer } from './interpolation.js';
+import { XRInput, placePose } from './xr-input.js';
+import { DesktopControls } from './desktop.js';
+import { JoinScreen } from './join-screen.js';
+import { makeNameplate, placeNameplate } from './nameplates.js';
+import { StatusLine } from './status.js';
+import { createWorld, spawnPoint } from './scene.js';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const INTERPOLATION_DELAY_TICKS = 2.5;
+
+const status = new StatusLine($('status'), $('banner'));
+const world = createWorld($('view'));
+const { renderer, scene, camera, rig, mirror, mirrorGroup } = world;
+const xr = new XRInput(renderer, world.low);
+const desktop = new DesktopControls($('view'));
+const clock = new SnapshotClock();
+
+// Room state.
+const room = {
+  id: null,            // own user id (welcome.id)
+  name: null,
+  tickRate: 72,
+  peers: new Map(),    // id -> {id, name, avatar}, the others
+  users: new Map(),    // id -> user record (own included): {id, name, avatar, instance, buffer, ...}
+  latencyMs: null,
+  mirror: params.get('mirror') !== '0',
+  spawned: false,
+};
+let connection = null;
+let library = null;
+let joinScreen = null;
+let me = null;  // {name, room, avatar}
+
+// ---- users and their avatars ----
+
+function userRecord(id) {
+  let u = room.users.get(id);
+  if (!u) {
+    const peer = room.peers.get(id);
+    u = {
+      id,
+      self: id === room.id,
+      name: id === room.id ? me.name : peer?.name ?? `user ${id}`,
+      avatar: id === room.id ? me.avatar : peer?.avatar ?? '',
+      instance: null,
+      loadingAvatar: null,
+      buffer: new EntryBuffer(),
+      latest: null,
+      latestTick: null,
+      plate: null,
+      hands: { left: null, right: null },
+    };
+    room.users.set(id, u);
+  }
+  ensureInstance(u);
+  return u;
+}
+
+function ensureInstance(u) {
+  const want = library.info(u.avatar)?.id;
+  if (!want || u.instance?.id === want || u.loadingAvatar === want) return;
+  u.loadingAvatar = want;
+  library.instantiate(want).then((inst) => {
+    if (room.users.get(u.id) !== u || u.loadingAvatar !== want) return;
+    u.loadingAvatar = null;
+    u.instance?.dispose();
+    u.instance = inst;
+    inst.root.visible = false;  // until its first entry
+    inst.hideHead(u.self);
+    scene.add(inst.root);
+    if (!u.self && !u.plate) {
+      u.plate = makeNameplate(u.name);
+      scene.add(u.plate);
+    }
+  }).catch((e) => {
+    u.loadingAvatar = null;
+    status.message(`Could not load avatar ${want}: ${e.message}`);
+  });
+}
+
+function removeUser(id) {
+  const u = room.users.get(id);
+  if (!u) return;
+  u.instance?.dispose();
+  u.plate?.removeFromParent();
+  room.users.delete(id);
+}
+
+function clearRoom() {
+  for (const id of [...room.users.keys()]) removeUser(id);
+  room.peers.clear();
+}
+
+// ---- connection ----
+
+function wsUrl() {
+  const override = params.get('ws');
+  if (override) return override;
+  return `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws`;
+}
+
+function join({ name, room: roomName, avatar }) {
+  me = { name, room: roomName, avatar: library.info(avatar)?.id ?? library.defaultId };
+  try { localStorage.setItem('embody.join', JSON.stringify(me)); } catch { /* private mode */ }
+  const q = new URLSearchParams(location.search);
+  q.set('room', me.room);
+  q.set('name', me.name);
+  q.set('avatar', me.avatar);
+  history.replaceState(null, '', `${location.pathname}?${q}`);
+  joinScreen?.hide();
+  $('hud').hidden = false;
+  $('hud-avatar').value = me.avatar;
+  const height = Number(params.get('height')) || undefined;
+  connection = new Connection({ url: wsUrl(), name: me.name, room: me.room, avatar: me.avatar, token: params.get('token') || undefined, height });
+  connection.addEventListener('state', (ev) => onState(ev.detail));
+  connection.addEventListener('welcome', (ev) => onWelcome(ev.detail));
+  connection.addEventListener('snapshot', (ev) => onSnapshot(ev.detail.snapshot, ev.detail.received));
+  connection.addEventListener('peer_joined', (ev) => {
+    const p = ev.detail.peer;
+    room.peers.set(p.id, p);
+    status.message(`${p.name} joined`);
+  });
+  connection.addEventListener('peer_left', (ev) => {
+    const p = room.peers.get(ev.detail.id);
+    room.peers.delete(ev.detail.id);
+    removeUser(ev.detail.id);
+    if (p) status.message(`${p.name} left`);
+  });
+  connection.addEventListener('peer_avatar', (ev) => {
+    const { id, avatar } = ev.detail;
+    const p = room.peers.get(id);
+    if (p) p.avatar = avatar;
+    if (id === room.id) me.avatar = avatar;
+    const u = room.users.get(id);
+    if (u) {
+      u.avatar = avatar;
+      u.buffer = new EntryBuffer();  // a new body: do not blend across bone layouts
+      ensureInstance(u);
+    }
+  });
+  connection.addEventListener('server-error', (ev) => {
+    const e = ev.detail;
+    if (e.code === 'pose_rate' || e.code === 'pose_invalid') console.warn('embody:', e.code, e.message);
+    else status.message(describeError(e.code, e.message), e.fatal);
+  });
+  connection.addEventListener('disconnected', (ev) => {
+    if (ev.detail.wasConnected) status.message(`Connection lost (${ev.detail.code}); reconnecting...`, true);
+  });
+  connection.start();
+}
+
+function onState({ state, attempt, retryInMs, code, message, final }) {
+  if (state === 'connecting') {
+    status.set('connecting', attempt ? `reconnecting (attempt ${attempt}${retryInMs ? `, in ${(retryInMs / 1000).toFixed(1)} s` : ''})...` : 'connecting...');
+  } else if (state === 'connected') {
+    status.message('');
+    updateStatus();
+  } else if (state === 'error') {
+    const text = describeError(code, message);
+    status.set('error', `error: ${text}`);
+    status.message(text, true);
+    if (final && !room.id) {
+      // Refused before joining: back to the join screen with the reason.
+      $('hud').hidden = true;
+      joinScreen?.show(text);
+    }
+  }
+}
+
+function onWelcome(w) {
+  const sameRoom = room.name === w.room;
+  clearRoom();
+  room.id = w.id;
+  room.name = w.room;
+  room.tickRate = w.tick_rate || 72;
+  room.latencyMs = null;
+  clock.reset(room.tickRate);
+  for (const p of w.peers) room.peers.set(p.id, p);
+  userRecord(room.id);
+  if (!room.spawned || !sameRoom) {
+    const s = spawnPoint(w.peers.length);
+    desktop.place(s.x, s.z, s.yaw);
+    room.spawned = true;
+  }
+  updateStatus();
+}
+
+// Send times of our pose frames by seq, for the latency from ack_seq.
+const sentAt = new Float64Array(65536);
+let lastAck = -1;
+
+function onSnapshot(snap, received) {
+  clock.observe(snap.tick, received);
+  for (const e of snap.entries) {
+    if (!room.users.has(e.id) && !room.peers.has(e.id) && e.id !== room.id) continue;  // not announced yet
+    const u = userRecord(e.id);
+    u.buffer.push(snap.tick, e);
+    u.latest = e;
+    u.latestTick = snap.tick;
+    if (u.self && e.ack_seq !== lastAck && e.ack_seq !== 0) {
+      lastAck = e.ack_seq;
+      const t = sentAt[e.ack_seq];
+      if (t > 0) {
+        const ms = received - t;
+        room.latencyMs = room.latencyMs === null ? ms : room.latencyMs * 0.8 + ms * 0.2;
+      }
+    }
+  }
+}
+
+function updateStatus() {
+  if (connection?.state !== 'connected') return;
+  status.connected({
+    room: room.name, users: room.peers.size + 1, latencyMs: room.latencyMs, tickRate: room.tickRate,
+    mode: xr.presenting ? 'VR' : 'desktop',
+  });
+}
+setInterval(updateStatus, 300);
+
+// ---- input, sending at most tick_rate frames a second ----
+
+let seq = 0;
+let lastSend = -Infinity;
+const sendPose = { head: null, left: null, right: null, buttons: null, seq: 0, client_time_ms: 0 };
+const placed = { head: {}, left: {}, right: {} };
+
+function sendInput(now, pose, placement) {
+  if (!connection || connection.state !== 'connected') return;
+  const interval = 1000 / room.tickRate;
+  if (now - lastSend < interval * 0.9) return;
+  for (const k of ['head', 'left', 'right']) {
+    if (!pose.valid[k]) sendPose[k] = null;
+    else sendPose[k] = placement ? placePose(placement, pose[k], placed[k]) : pose[k];
+  }
+  sendPose.buttons = pose.buttons;
+  seq = (seq + 1) & 0xffff;
+  if (seq === 0) seq = 1;
+  sendPose.seq = seq;
+  sendPose.client_time_ms = Math.floor(now) >>> 0;
+  if (connection.sendPose(sendPose)) {
+    sentAt[seq] = now;
+    lastSend = now;
+  }
+}
+
+// ---- render loop ----
+
+// The own head is hidden in first person but shown in the mirror: the mirror is drawn first
+// (renderOrder -1) and renders the scene itself, with the head, just before its own draw.
+const mirrorBeforeRender = mirror.onBeforeRender;
+mirror.onBeforeRender = function (...args) {
+  const inst = room.users.get(room.id)?.instance;
+  if (inst) {
+    inst.setHeadScale(1);
+    inst.refreshSkin();
+  }
+  mirrorBeforeRender.apply(this, args);
+  if (inst) {
+    inst.hideHead(true);
+    inst.refreshSkin();
+  }
+};
+
+let lastFrame = performance.now();
+const _v = new THREE.Vector3();
+
+function frame(time, xrFrame) {
+  const now = performance.now();
+  const dt = Math.min(0.1, (now - lastFrame) / 1000);
+  lastFrame = now;
+
+  if (xr.presenting) {
+    const pose = xr.read(xrFrame);
+    rig.updateMatrixWorld(true);
+    if (pose) sendInput(now, pose, rig.matrixWorld);
+  } else if (room.id !== null) {
+    const pose = desktop.update(dt, camera);
+    camera.position.fromArray(pose.head.position);
+    camera.quaternion.fromArray(pose.head.rotation);
+    sendInput(now, pose, null);
+  }
+
+  const t = clock.renderTick(now, INTERPOLATION_DELAY_TICKS);
+  for (const u of room.users.values()) {
+    if (!u.instance) continue;
+    const e = u.buffer.sample(t);
+    if (!e) continue;
+    u.instance.apply(e);
+    u.instance.root.visible = true;
+    u.hands.left = u.instance.worldOf('leftHand', _v)?.toArray() ?? null;
+    u.hands.right = u.instance.worldOf('rightHand', _v)?.toArray() ?? null;
+    if (u.plate) placeNameplate(u.plate, u.instance);
+  }
+  mirrorGroup.visible = room.mirror;
+  renderer.render(scene, camera);
+}
+renderer.setAnimationLoop(frame);
+
+// ---- HUD ----
+
+function setMirror(on) {
+  room.mirror = !!on;
+  $('mirror-toggle').textContent = `Mirror: ${room.mirror ? 'on' : 'off'}`;
+  $('mirror-toggle').setAttribute('aria-pressed', String(room.mirror));
+}
+$('mirror-toggle').addEventListener('click', () => setMirror(!room.mirror));
+addEventListener('keydown', (e) => {
+  if (e.code === 'KeyM' && !(e.target instanceof HTMLInputElement)) setMirror(!room.mirror);
+});
+setMirror(room.mirror);
+
+$('enter-vr').addEventListener('click', async () => {
+  try {
+    if (xr.presenting) {
+      await xr.exit();
+      return;
+    }
+    // The tracking space starts where the desktop body stands, turned the same way.
+    rig.position.set(desktop.position.x, 0, desktop.position.z);
+    rig.rotation.set(0, desktop.yaw, 0);
+    camera.position.set(0, 1.6, 0);
+    camera.quaternion.identity();
+    await xr.enter();
+  } catch (e) {
+    status.message(`Could not enter VR: ${e.message}`);
+  }
+});
+xr.addEventListener('start', () => {
+  $('enter-vr').textContent = 'Exit VR';
+  updateStatus();
+});
+xr.addEventListener('end', () => {
+  $('enter-vr').textContent = 'Enter VR';
+  rig.position.set(0, 0, 0);
+  rig.rotation.set(0, 0, 0);
+  world.resize();
+  updateStatus();
+});
+
+$('leave').addEventListener('click', () => {
+  connection?.stop();
+  connection = null;
+  clearRoom();
+  room.id = null;
+  room.name = null;
+  room.spawned = false;
+  $('hud').hidden = true;
+  status.set('connecting', 'not connected');
+  joinScreen.show();
+});
+
+// ---- window.embody: the room state for tests and debugging ----
+
+function bonesBySlot(u) {
+  const e = u.latest;
+  const order = library.info(u.avatar)?.bone_order ?? [];
+  if (!e) return null;
+  const out = {};
+  order.forEach((slot, i) => { if (e.bones[i]) out[slot] = e.bones[i]; });
+  return out;
+}
+
+window.embody = {
+  get status() { return document.body.dataset.embodyStatus; },
+  get id() { return room.id; },
+  get room() { return room.name; },
+  get tickRate() { return room.tickRate; },
+  get latencyMs() { return room.latencyMs; },
+  get mode() { return xr.presenting ? 'vr' : 'desktop'; },
+  get xrSupported() { return xr.supported; },
+  get mirror() { return room.mirror; },
+  set mirror(on) { setMirror(on); },
+  get lastError() { return connection?.lastError ?? null; },
+  get peers() { return [...room.peers.values()].map((p) => ({ ...p })); },
+  get avatars() {
+    const out = {};
+    for (const u of room.users.values()) {
+      out[u.id] = {
+        id: u.id, name: u.name, avatar: u.avatar, self: u.self, loaded: !!u.instance,
+        visible: !!u.instance?.root.visible, tick: u.latestTick, ack_seq: u.latest?.ack_seq ?? null,
+        flags: u.latest?.flags ?? null, root_position: u.latest?.root_position ?? null,
+        scale: u.latest?.scale ?? null, bones: bonesBySlot(u),
+        hands: { left: u.hands.left, right: u.hands.right },
+        headHidden: !!u.instance?.headHidden,
+      };
+    }
+    return out;
+  },
+  // Everything above as one plain object (page.evaluate returns it whole).
+  state() {
+    const { status: s, id, room: r, tickRate, latencyMs, mode, xrSupported, mirror: m, lastError, peers, avatars } = this;
+    return { status: s, id, room: r, tickRate, latencyMs, mode, xrSupported, mirror: m, lastError, peers, avatars };
+  },
+  // World point -> CSS pixels in the current view (null when behind the camera).
+  project(p) {
+    const cam = xr.presenting ? renderer.xr.getCamera() : camera;
+    const v = new THREE.Vector3(p[0], p[1], p[2]).project(cam.isArrayCamera && cam.cameras.length ? cam.cameras[0] : cam);
+    if (v.z > 1) return null;
+    return [(v.x + 1) / 2 * innerWidth, (1 - v.y) / 2 * innerHeight];
+  },
+  // For tests: the three.js scene objects.
+  three: { scene, camera, renderer, rig, THREE },
+};
+
+// ---- start ----
+
+async function main() {
+  let catalog;
+  try {
+    const r = await fetch('/api/avatars');
+    if (!r.ok) throw new Error(`HTTP ${r.status}`);
+    catalog = await r.json();
+  } catch (e) {
+    status.set('error', `error: cannot load the avatar catalog (${e.message})`);
+    return;
+  }
+  library = new AvatarLibrary(catalog);
+  const sel = $('hud-avatar');
+  for (const info of catalog) {
+    const o = document.createElement('option');
+    o.value = info.id;
+    o.textContent = info.name || info.id;
+    sel.append(o);
+  }
+  sel.addEventListener('change', () => connection?.setAvatar(sel.value));
+  if (await xr.probe()) $('enter-vr').hidden = false;
+  $('help').hidden = false;
+
+  let saved = {};
+  try { saved = JSON.parse(localStorage.getItem('embody.join') ?? '{}'); } catch { /* none */ }
+  const defaults = {
+    name: params.get('name') ?? saved.name ?? '',
+    room: params.get('room') ?? saved.room ?? 'lobby',
+    avatar: params.get('avatar') ?? saved.avatar ?? pickAvatar(catalog, params.get('name') ?? ''),
+  };
+  joinScreen = new JoinScreen({ form: $('join'), library, defaults, onJoin: join });
+  if (params.get('room') && params.get('name')) {
+    const avatar = params.get('avatar');
+    if (avatar && !library.catalog.has(avatar)) status.message(`Unknown avatar "${avatar}": using ${library.defaultId}.`);
+    join({ name: params.get('name'), room: params.get('room'), avatar: defaults.avatar });
+  } else {
+    status.set('connecting', 'not connected');
+    joinScreen.show();
+  }
+}
+
+// Without a choice, people get different avatars (stable per name).
+function pickAvatar(catalog, name) {
+  let h = 0;
+  for (const c of name) h = (h * 31 + c.codePointAt(0)) >>> 0;
+  return catalog[h % catalog.length]?.id;
+}
+
+main();

@@ -1,0 +1,108 @@
+// WebXR: the "Enter VR" session and, on every XR frame, the headset and both controllers (grip
+// space: at the wrist, -Z along the fingers) with grip/trigger, in the tracking space
+// (local-floor). main.js places that space in the room and sends at most tick_rate frames a second.
+import * as THREE from 'three';
+
+export class XRInput extends EventTarget {
+  constructor(renderer, lowQuality = false) {
+    super();
+    this.renderer = renderer;
+    this.session = null;
+    this.supported = false;
+    renderer.xr.enabled = true;
+    renderer.xr.setReferenceSpaceType('local-floor');
+    if (lowQuality) renderer.xr.setFramebufferScaleFactor(0.5);
+    this.pose = {
+      head: { position: [0, 1.6, 0], rotation: [0, 0, 0, 1] },
+      left: { position: [0, 0, 0], rotation: [0, 0, 0, 1] },
+      right: { position: [0, 0, 0], rotation: [0, 0, 0, 1] },
+      buttons: { left_grip: 0, left_trigger: 0, right_grip: 0, right_trigger: 0 },
+      valid: { head: false, left: false, right: false },
+    };
+  }
+
+  async probe() {
+    try {
+      this.supported = !!(navigator.xr && (await navigator.xr.isSessionSupported('immersive-vr')));
+    } catch {
+      this.supported = false;
+    }
+    return this.supported;
+  }
+
+  get presenting() {
+    return !!this.session;
+  }
+
+  async enter() {
+    if (this.session) return this.session;
+    const session = await navigator.xr.requestSession('immersive-vr', {
+      requiredFeatures: ['local-floor'],
+      optionalFeatures: ['bounded-floor', 'hand-tracking'],
+    });
+    session.addEventListener('end', () => {
+      this.session = null;
+      this.dispatchEvent(new Event('end'));
+    });
+    await this.renderer.xr.setSession(session);
+    this.session = session;
+    this.dispatchEvent(new Event('start'));
+    return session;
+  }
+
+  async exit() {
+    if (this.session) await this.session.end();
+  }
+
+  // Reads this XR frame's poses into this.pose; returns it (null without a viewer pose).
+  read(frame) {
+    const ref = this.renderer.xr.getReferenceSpace();
+    if (!frame || !ref) return null;
+    const viewer = frame.getViewerPose(ref);
+    const p = this.pose;
+    p.valid.head = !!viewer;
+    if (viewer) copyTransform(viewer.transform, p.head);
+    p.valid.left = false;
+    p.valid.right = false;
+    for (const source of frame.session.inputSources) {
+      const side = source.handedness;
+      if (side !== 'left' && side !== 'right') continue;
+      const space = source.gripSpace ?? source.targetRaySpace;
+      const pose = space && frame.getPose(space, ref);
+      if (!pose) continue;
+      copyTransform(pose.transform, p[side]);
+      p.valid[side] = true;
+      const buttons = source.gamepad?.buttons ?? [];
+      p.buttons[`${side}_trigger`] = toByte(buttons[0]?.value);
+      p.buttons[`${side}_grip`] = toByte(buttons[1]?.value);
+    }
+    return viewer ? p : null;
+  }
+}
+
+function copyTransform(t, out) {
+  out.position[0] = t.position.x;
+  out.position[1] = t.position.y;
+  out.position[2] = t.position.z;
+  out.rotation[0] = t.orientation.x;
+  out.rotation[1] = t.orientation.y;
+  out.rotation[2] = t.orientation.z;
+  out.rotation[3] = t.orientation.w;
+}
+
+function toByte(v) {
+  return Math.max(0, Math.min(255, Math.round((v ?? 0) * 255)));
+}
+
+// Places a tracking-space pose in the room: world = placement * tracked.
+const _m = new THREE.Matrix4();
+const _p = new THREE.Vector3();
+const _q = new THREE.Quaternion();
+const _s = new THREE.Vector3(1, 1, 1);
+export function placePose(placement, tracked, out) {
+  _m.compose(_p.fromArray(tracked.position), _q.fromArray(tracked.rotation), _s).premultiply(placement);
+  _m.decompose(_p, _q, _s);
+  out.position = _p.toArray(out.position ?? []);
+  out.rotation = _q.toArray(out.rotation ?? []);
+  return out;
+}
