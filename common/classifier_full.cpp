@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <initializer_list>
+#include <optional>
 
 #include "body_geometry.hpp"
 #include "classifier_internal.hpp"
@@ -54,6 +55,132 @@ int named_in_branch(const RigGraph& g, int root, Parts parts, int depth_limit) {
 
 float height_of(const RigGraph& g, int n, const vec3& up) { return glm::dot(g.pos(n), up); }
 
+// The mean position of a branch: its root and every bone below it.
+vec3 branch_centroid(const RigGraph& g, int root) {
+  vec3 sum = g.pos(root);
+  int n = 1;
+  for (int d : g.subtree(root)) sum += g.pos(d), ++n;
+  return sum / float(n);
+}
+
+constexpr std::initializer_list<BonePart> kSpineWords = {BonePart::spine, BonePart::chest, BonePart::neck,
+                                                         BonePart::head};
+constexpr std::initializer_list<BonePart> kLegWords = {BonePart::thigh, BonePart::leg, BonePart::calf,
+                                                       BonePart::foot, BonePart::hip_bone};
+constexpr std::initializer_list<BonePart> kArmWords = {BonePart::shoulder, BonePart::upper_arm,
+                                                       BonePart::lower_arm, BonePart::hand};
+
+struct PelvisSplit {
+  int node = -1, spine = -1;
+  int legs[2] = {-1, -1};
+  vec3 up{0, 1, 0};    // the up it was found with
+  float score = 0.0f;  // the shortest of the three branches
+};
+
+// Whether `n` is where a spine and two legs part: it carries most of the body (a hand whose
+// fingers branch far from the wrist has three long branches too, but few bones), the spine is the
+// branch with the most bones (arms and head included; a spine name wins), the legs the two
+// longest others (leg names win); along `up` (nullopt: the way the spine starts) both legs drop
+// (their ends below, or on the ground) and the spine rises.
+std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::optional<vec3>& up) {
+  const int total = *std::max_element(g.count.begin(), g.count.end());
+  if (!g.member[n] || g.kids[n].size() < 3 || g.count[n] * 2 < total) return std::nullopt;
+  std::vector<int> branches = g.kids_by_reach(n);
+  PelvisSplit p;
+  p.node = n;
+  p.spine = *std::max_element(branches.begin(), branches.end(), [&](int a, int b) {
+    bool na = named_in_branch(g, a, kSpineWords, 3) > 0, nb = named_in_branch(g, b, kSpineWords, 3) > 0;
+    if (na != nb) return nb;
+    return g.count[a] < g.count[b];
+  });
+  std::vector<int> legs;
+  for (int b : branches)
+    if (b != p.spine) legs.push_back(b);
+  std::stable_sort(legs.begin(), legs.end(), [&](int a, int b) {
+    bool na = named_in_branch(g, a, kLegWords, 3) > 0, nb = named_in_branch(g, b, kLegWords, 3) > 0;
+    if (na != nb) return na;
+    return g.branch_reach(n, a) > g.branch_reach(n, b);
+  });
+  if (legs.size() < 2) return std::nullopt;
+  // Up: the file's own (glTF is +Y up), else the way the spine starts (the first bone of its
+  // main chain clearly away from `n`).
+  vec3 along(0.0f);
+  if (up) {
+    along = *up;
+  } else {
+    for (int c : g.main_chain(p.spine))
+      if (g.dist(n, c) >= 0.05f * g.scale) {
+        along = glm::normalize(g.pos(c) - g.pos(n));
+        break;
+      }
+    if (glm::length(along) < 0.5f) return std::nullopt;
+  }
+  float body_low = 1e30f, body_high = -1e30f;
+  for (size_t d = 0; d < g.sk.nodes.size(); ++d) {
+    if (!g.member[d] || g.cut[d]) continue;
+    body_low = std::min(body_low, height_of(g, static_cast<int>(d), along));
+    body_high = std::max(body_high, height_of(g, static_cast<int>(d), along));
+  }
+  p.up = along;
+  const float here = height_of(g, n, along);
+  float spine_top = height_of(g, p.spine, along);
+  for (int d : g.subtree(p.spine)) spine_top = std::max(spine_top, height_of(g, d, along));
+  for (int i = 0; i < 2; ++i) {
+    p.legs[i] = legs[i];
+    vec3 leg_dir = glm::normalize(g.pos(g.main_chain(legs[i]).back()) - g.pos(n) + vec3(1e-12f));
+    float leg_low = height_of(g, legs[i], along);
+    for (int d : g.subtree(legs[i])) leg_low = std::min(leg_low, height_of(g, d, along));
+    // A leg in a stride leans away from straight down, but its foot still touches the ground.
+    bool down = glm::dot(leg_dir, along) < -0.3f;
+    bool grounded = leg_low - body_low <= 0.05f * (body_high - body_low);
+    // The spine rises at least half as far as the legs drop (a chest with hanging arms has only
+    // a short neck and head above it).
+    bool rises = spine_top - here >= 0.5f * (here - leg_low);
+    bool drops = here - leg_low >= 0.15f * (body_high - body_low);
+    if ((!down && !grounded) || !rises || !drops) return std::nullopt;
+  }
+  p.score = std::min({g.branch_reach(n, p.spine), g.branch_reach(n, p.legs[0]), g.branch_reach(n, p.legs[1])});
+  return p;
+}
+
+struct ChestSplit {
+  int node = -1, head = -1;
+  int arms[2] = {-1, -1};
+  float score = 0.0f;
+};
+
+// Whether `n` is where the arms and the head part: the head is the branch that rises highest (a
+// neck/head name wins), the arms the two longest others (arm names with sides win, and named
+// arms outscore a longer unnamed pair such as hair or a cape).
+std::optional<ChestSplit> chest_split(const RigGraph& g, int n, const vec3& up) {
+  if (g.kids[n].size() < 3) return std::nullopt;
+  ChestSplit c;
+  c.node = n;
+  float best = -1e30f;
+  for (int k : g.kids[n]) {
+    float top = height_of(g, k, up);
+    for (int d : g.subtree(k)) top = std::max(top, height_of(g, d, up));
+    if (named_in_branch(g, k, {BonePart::neck, BonePart::head}, 2) > 0) top += 1e6f;
+    if (top > best) best = top, c.head = k;
+  }
+  auto named_arm = [&](int k) { return named_in_branch(g, k, kArmWords, 2) > 0 && g.names[k].side != NameSide::none; };
+  std::vector<int> arms;
+  for (int k : g.kids_by_reach(n))
+    if (k != c.head) arms.push_back(k);
+  std::stable_sort(arms.begin(), arms.end(), [&](int a, int b) { return named_arm(a) && !named_arm(b); });
+  c.arms[0] = arms[0];
+  c.arms[1] = arms[1];
+  c.score = std::min(g.branch_reach(n, arms[0]), g.branch_reach(n, arms[1])) *
+            (named_arm(arms[0]) && named_arm(arms[1]) ? 4.0f : 1.0f);
+  return c;
+}
+
+// Upper and lower bone of a limb are of about the same length (0.55 to 1.8 times).
+bool plausible_limb(const RigGraph& g, int upper, int lower, int end) {
+  float a = g.dist(upper, lower), b = g.dist(lower, end);
+  return a > 1e-6f && b >= 0.55f * a && b <= 1.8f * a;
+}
+
 struct Arm {
   int shoulder = -1, upper = -1, lower = -1, hand = -1;
   std::vector<int> chain;  // pickable, root first
@@ -94,6 +221,11 @@ Arm find_arm(const RigGraph& g, int root) {
     else if (nu >= 1) a.shoulder = c[nu - 1];
     return a;
   }
+  // A short last bone (a wrist and then a hand bone) is no forearm: the forearm is about as long
+  // as the upper arm, so step back while the bone before the hand is far shorter.
+  while (hand >= 3 && !plausible_limb(g, c[hand - 2], c[hand - 1], c[hand]) &&
+         plausible_limb(g, c[hand - 3], c[hand - 2], c[hand - 1]))
+    --hand;
   if (hand >= 2) {
     a.hand = c[hand], a.lower = c[hand - 1], a.upper = c[hand - 2];
     if (hand >= 3) a.shoulder = c[hand - 3];
@@ -112,12 +244,21 @@ Leg find_leg(const RigGraph& g, int root, const vec3& up) {
   float low = height_of(g, all.front(), up);
   for (int n : all) low = std::min(low, height_of(g, n, up));
   const float top = height_of(g, c.front(), up) - low;
+  // The ankle: the first bone in the lower third of the leg after which the chain turns forward
+  // (toes), or the first one right at the ground.
   int foot = -1;
-  for (size_t i = 2; i < c.size(); ++i)
-    if (height_of(g, c[i], up) - low <= 0.15f * top) {
-      foot = static_cast<int>(i);
-      break;
+  for (size_t i = 2; i < c.size() && foot < 0; ++i) {
+    float h = height_of(g, c[i], up) - low;
+    if (h <= 0.12f * top) foot = static_cast<int>(i);
+    auto at = std::find(all.begin(), all.end(), c[i]);
+    if (h <= 0.35f * top && at + 1 != all.end()) {
+      vec3 out = g.pos(*(at + 1)) - g.pos(c[i]);
+      if (glm::length(out) > 1e-6f && std::abs(glm::dot(glm::normalize(out), up)) < 0.8f) foot = static_cast<int>(i);
     }
+  }
+  while (foot >= 3 && !plausible_limb(g, c[foot - 2], c[foot - 1], c[foot]) &&
+         plausible_limb(g, c[foot - 3], c[foot - 2], c[foot - 1]))
+    --foot;
   // Names: thigh ("leg" may be one), calf ("leg" may be one), foot (ankle first), toes ("foot"
   // after an ankle is the ball of the foot).
   int nt = find_named(g, c, 0, {BonePart::thigh, BonePart::leg});
@@ -332,21 +473,19 @@ HumanoidMap classify_full(const Skeleton& sk) {
   if (std::none_of(g.member.begin(), g.member.end(), [](char c) { return c != 0; }))
     return refuse(m, "no rig: the file has no joints");
 
-  // 2. Guess Hips: the bone with three long branches below it (two legs and the spine); its
-  //    pelvis-named parent when the legs hang from the first spine bone (3ds Max Biped).
-  //    The pelvis carries most of the body: a hand whose fingers branch far from the wrist has
-  //    three long branches too, but few bones below it.
-  int split = -1;
-  float best = 0.0f;
-  const int total = *std::max_element(g.count.begin(), g.count.end());
-  for (size_t i = 0; i < sk.nodes.size(); ++i) {
-    int n = static_cast<int>(i);
-    if (!g.member[n] || g.kids[n].size() < 3 || g.count[n] * 2 < total) continue;
-    auto k = g.kids_by_reach(n);
-    float third = g.branch_reach(n, k[2]);
-    if (third > best * 1.0001f) best = third, split = n;
+  // 2. Guess Hips: the bone with a spine and two legs below it (pelvis_split); its pelvis-named
+  //    parent when the legs hang from the first spine bone (3ds Max Biped).
+  //    First with glTF's +Y up, then (a file that ignores it) with no up assumed.
+  std::optional<PelvisSplit> best_split;
+  for (std::optional<vec3> up : {std::optional<vec3>(vec3(0, 1, 0)), std::optional<vec3>()}) {
+    for (size_t i = 0; i < sk.nodes.size(); ++i)
+      if (auto p = pelvis_split(g, static_cast<int>(i), up); p && (!best_split || p->score > best_split->score * 1.0001f))
+        best_split = p;
+    if (best_split) break;
   }
-  if (split < 0 || best < 0.1f * g.scale) return refuse(m, "no pelvis: no bone has a spine and two legs below it");
+  if (!best_split || best_split->score < 0.1f * g.scale)
+    return refuse(m, "no pelvis: no bone has a spine above it and two legs below it");
+  const int split = best_split->node;
   int hips = split;
   if (g.names[split].part != BonePart::hips) {
     int p = sk.nodes[split].parent;
@@ -354,62 +493,24 @@ HumanoidMap classify_full(const Skeleton& sk) {
   }
   m.nodes[index(Slot::hips)] = hips;
 
-  // 3. Guess the spine branch (the one with the most bones, arms and head included) and the two
-  //    leg branches (named legs first, then the longest).
-  std::vector<int> branches = g.kids_by_reach(split);
-  int spine_root = *std::max_element(branches.begin(), branches.end(), [&](int a, int b) {
-    int na = named_in_branch(g, a, {BonePart::spine, BonePart::chest, BonePart::neck, BonePart::head}, 3);
-    int nb = named_in_branch(g, b, {BonePart::spine, BonePart::chest, BonePart::neck, BonePart::head}, 3);
-    if ((na > 0) != (nb > 0)) return nb > 0;
-    return g.count[a] < g.count[b];
-  });
-  std::vector<int> leg_roots;
-  for (int b : branches)
-    if (b != spine_root) leg_roots.push_back(b);
-  Parts leg_words = {BonePart::thigh, BonePart::leg, BonePart::calf, BonePart::foot, BonePart::hip_bone};
-  std::stable_sort(leg_roots.begin(), leg_roots.end(), [&](int a, int b) {
-    bool na = named_in_branch(g, a, leg_words, 3) > 0, nb = named_in_branch(g, b, leg_words, 3) > 0;
-    if (na != nb) return na;
-    return g.branch_reach(split, a) > g.branch_reach(split, b);
-  });
-  if (leg_roots.size() < 2) return refuse(m, "fewer than two legs below the pelvis");
-  leg_roots.resize(2);
+  // 3. The spine branch and the two leg branches come with the split.
+  const int spine_root = best_split->spine;
+  const int leg_roots[2] = {best_split->legs[0], best_split->legs[1]};
 
-  // 4. Guess Chest: the bone of the spine branch with two long branches (the arms) and a third.
-  int chest = -1;
-  best = 0.0f;
+  // 4. Guess Chest: the bone of the spine branch with a head above it and two long side branches
+  //    (the arms).
+  std::optional<ChestSplit> best_chest;
+  vec3 up_guess = best_split->up;
   std::vector<int> spine_nodes = g.subtree(spine_root);
   spine_nodes.insert(spine_nodes.begin(), spine_root);
-  Parts arm_words = {BonePart::shoulder, BonePart::upper_arm, BonePart::lower_arm, BonePart::hand};
-  for (int n : spine_nodes) {
-    if (g.kids[n].size() < 3) continue;
-    auto k = g.kids_by_reach(n);
-    float second = g.branch_reach(n, k[1]);
-    // Named arms beat a longer unnamed pair (hair chains in the head, a cape).
-    int named_arms = 0;
-    for (int c : g.kids[n]) named_arms += named_in_branch(g, c, arm_words, 2) > 0 && g.names[c].side != NameSide::none;
-    float score = second * (named_arms >= 2 ? 4.0f : 1.0f);
-    if (score > best * 1.0001f) best = score, chest = n;
-  }
-  if (chest < 0) return refuse(m, "no chest: no spine bone carries two arms and a head");
-  std::vector<int> chest_kids = g.kids_by_reach(chest);
-  std::stable_sort(chest_kids.begin(), chest_kids.end(), [&](int a, int b) {
-    bool na = named_in_branch(g, a, arm_words, 2) > 0 && g.names[a].side != NameSide::none;
-    bool nb = named_in_branch(g, b, arm_words, 2) > 0 && g.names[b].side != NameSide::none;
-    return na && !nb;
-  });
-  int arm_roots[2] = {chest_kids[0], chest_kids[1]};
-  const vec3 up_guess = glm::normalize(g.pos(chest) - g.pos(split) + vec3(1e-9f));
-  int head_root = -1;
-  float head_score = -1e9f;
-  for (size_t i = 2; i < chest_kids.size(); ++i) {
-    int k = chest_kids[i];
-    vec3 d = g.pos(g.main_chain(k).back()) - g.pos(chest);
-    float s = glm::dot(glm::normalize(d + vec3(1e-9f)), up_guess) +
-              (named_in_branch(g, k, {BonePart::neck, BonePart::head}, 2) > 0 ? 2.0f : 0.0f);
-    if (s > head_score) head_score = s, head_root = k;
-  }
-  if (head_root < 0) return refuse(m, "no head above the chest");
+  for (int n : spine_nodes)
+    if (auto c = chest_split(g, n, up_guess); c && (!best_chest || c->score > best_chest->score * 1.0001f))
+      best_chest = c;
+  if (!best_chest) return refuse(m, "no chest: no spine bone carries two arms and a head");
+  const int chest = best_chest->node;
+  const int arm_roots[2] = {best_chest->arms[0], best_chest->arms[1]};
+  const int head_root = best_chest->head;
+  up_guess = glm::normalize(g.pos(chest) - g.pos(split) + up_guess * 1e-3f * g.scale);
 
   // 5. Guess Spine and Chest slots along the path from the pelvis to the chest.
   std::vector<int> spine_path = pickable_only(g, g.path(spine_root, chest));

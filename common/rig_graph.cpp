@@ -65,7 +65,10 @@ RigGraph::RigGraph(const Skeleton& skeleton) : sk(skeleton) {
     const auto& node = sk.nodes[i];
     bool leaf = kids[i].empty();
     if (leaf && node.is_joint && node.weighted == 0) continue;
-    if (leaf && node.parent >= 0 && glm::length(pos(static_cast<int>(i)) - pos(node.parent)) < 1e-4f * scale) continue;
+    // (A BVH joint at its parent's place keeps its length in an End Site child: not a duplicate.)
+    if (leaf && node.children.empty() && node.parent >= 0 &&
+        glm::length(pos(static_cast<int>(i)) - pos(node.parent)) < 1e-4f * scale)
+      continue;
     pickable[i] = 1;
   }
 }
