@@ -36,6 +36,15 @@ inline float view_yaw(const quat& q) {
   return std::atan2(-v.x, -v.z);
 }
 inline quat conj(const quat& q) { return quat(q.w, -q.x, -q.y, -q.z); }
+// Normalised linear blend of two rotations (shortest way): slerp's path without its trig; for
+// blending weights, where constant angular speed does not matter.
+inline quat nlerp(const quat& a, quat b, float t) {
+  if (glm::dot(a, b) < 0.0f) b = quat(-b.w, -b.x, -b.y, -b.z);
+  quat q(a.w + (b.w - a.w) * t, a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t, a.z + (b.z - a.z) * t);
+  return glm::normalize(q);
+}
+// 1 - exp(-dt / tau) without exp: the same first-order filter gain, exact as dt -> 0.
+inline float filter_gain(float dt, float tau) { return dt / (tau + dt); }
 inline float smoothstep01(float t) {
   t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
   return t * t * (3.0f - 2.0f * t);

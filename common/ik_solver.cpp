@@ -85,7 +85,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
         quat q = rotation_between(glm::normalize(from), glm::normalize(to));
         float angle = 2.0f * std::acos(std::clamp(std::abs(q.w), 0.0f, 1.0f));
         float want = std::min(angle * 0.3f * k, kT.clavicle_max * k);
-        if (angle > 1e-5f) w.d[sh] = glm::normalize(glm::slerp(quat(1, 0, 0, 0), q, want / angle) * w.d[sh]);
+        if (angle > 1e-5f) w.d[sh] = glm::normalize(nlerp(quat(1, 0, 0, 0), q, want / angle) * w.d[sh]);
       }
     }
   }
@@ -111,7 +111,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   if (glm::dot(hs.pole, hs.pole) < 0.5f) {
     hs.pole = pole;
   } else {
-    float alpha = 1.0f - std::exp(-dt / kT.pole_smoothing);
+    float alpha = filter_gain(dt, kT.pole_smoothing);
     vec3 p = glm::mix(hs.pole, pole, alpha);
     hs.pole = glm::dot(p, p) > 1e-8f ? glm::normalize(p) : pole;
   }
@@ -125,7 +125,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   // Forearm takes part of the hand's twist about the forearm axis.
   quat rel = conj(d_lower) * d_hand;
   quat tw = twist_about(rel, w.yaw * f0);
-  w.d[la] = glm::normalize(d_lower * glm::slerp(quat(1, 0, 0, 0), tw, kT.forearm_twist));
+  w.d[la] = glm::normalize(d_lower * nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist));
   w.p[la] = r.mid;
   // 4. Hand: the controller's orientation through the hand's own axes.
   w.d[ha] = d_hand;
@@ -328,7 +328,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   }
   if (rig.node_[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
   quat d_upper = rig.node_[index(Slot::chest)] >= 0 ? w.d[index(Slot::chest)] : w.d[index(Slot::spine)];
-  if (rig.node_[index(Slot::neck)] >= 0) w.d[index(Slot::neck)] = glm::normalize(glm::slerp(d_upper, d_head, kT.neck_share));
+  if (rig.node_[index(Slot::neck)] >= 0) w.d[index(Slot::neck)] = glm::normalize(nlerp(d_upper, d_head, kT.neck_share));
   w.d[head] = d_head;
   w.p[hips] = vec3(0.0f);
   for (size_t sl : {index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
@@ -349,13 +349,13 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   if (st.initialised && dt > 0.0f) {
     vec3 v = (w.p[hips] - st.last_hips) / dt;
     if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
-    st.hips_velocity = glm::mix(st.hips_velocity, v, 1.0f - std::exp(-dt / kT.velocity_smoothing));
+    st.hips_velocity = glm::mix(st.hips_velocity, v, filter_gain(dt, kT.velocity_smoothing));
   }
   st.last_hips = w.p[hips];
   if (st.initialised && dt > 0.0f) {
     vec3 v = (head_t - st.last_head) / dt;
     if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
-    st.head_velocity = glm::mix(st.head_velocity, v, 1.0f - std::exp(-dt / kT.sway_smoothing));
+    st.head_velocity = glm::mix(st.head_velocity, v, filter_gain(dt, kT.sway_smoothing));
   }
   st.last_head = head_t;
   update_feet(rig, w, head_t, yaw, st, dt);

@@ -41,14 +41,24 @@ TwoBoneResult solve_two_bone(const vec3& root, const vec3& target, float a, floa
 }
 
 quat align_frames(const vec3& dir0, const vec3& hinge0, const vec3& dir1, const vec3& hinge1) {
-  vec3 h0 = hinge0 - dir0 * glm::dot(hinge0, dir0);
+  // Swing dir0 onto dir1, then turn about dir1 until the carried hinge meets hinge1's
+  // perpendicular part. Two shortest arcs, no matrix: this runs a dozen times per solve.
+  const quat swing = rotation_between(dir0, dir1);
+  vec3 h0 = swing * hinge0;
+  h0 -= dir1 * glm::dot(h0, dir1);
   vec3 h1 = hinge1 - dir1 * glm::dot(hinge1, dir1);
-  if (glm::dot(h0, h0) < 1e-12f || glm::dot(h1, h1) < 1e-12f) return rotation_between(dir0, dir1);
-  h0 = glm::normalize(h0);
-  h1 = glm::normalize(h1);
-  glm::mat3 f0(dir0, h0, glm::cross(dir0, h0));
-  glm::mat3 f1(dir1, h1, glm::cross(dir1, h1));
-  return glm::normalize(glm::quat_cast(f1 * glm::transpose(f0)));
+  const float l0 = glm::dot(h0, h0), l1 = glm::dot(h1, h1);
+  if (l0 < 1e-12f || l1 < 1e-12f) return swing;
+  h0 *= 1.0f / std::sqrt(l0);
+  h1 *= 1.0f / std::sqrt(l1);
+  const float c = glm::dot(h0, h1);
+  const float sn = glm::dot(glm::cross(h0, h1), dir1);
+  // Half-angle quaternion about dir1 from cos/sin of the full angle.
+  float hw = std::sqrt(std::max(0.0f, 0.5f * (1.0f + c)));
+  float hs = std::sqrt(std::max(0.0f, 0.5f * (1.0f - c)));
+  if (sn < 0.0f) hs = -hs;
+  const quat turn(hw, dir1.x * hs, dir1.y * hs, dir1.z * hs);
+  return glm::normalize(turn * swing);
 }
 
 quat twist_about(const quat& q, const vec3& axis) {
