@@ -80,13 +80,14 @@ std::array<uint8_t, kPoseFrameSize> encode_pose(const PoseFrame& pose) {
 }
 
 Result<PoseFrame> decode_pose(std::span<const uint8_t> frame, const PoseLimits& limits) {
+  // Kind before length: a frame of another kind is reported as that, whatever its size.
+  if (!frame.empty() && frame[0] != static_cast<uint8_t>(FrameKind::pose))
+    return make_error(protocol_error::bad_frame_kind,
+                      "pose.kind: " + std::to_string(frame[0]) + ", expected 1");
   if (frame.size() != kPoseFrameSize)
     return make_error(protocol_error::bad_frame_size,
                       "pose: " + std::to_string(frame.size()) + " bytes, expected 96");
   const uint8_t* p = frame.data();
-  if (p[0] != static_cast<uint8_t>(FrameKind::pose))
-    return make_error(protocol_error::bad_frame_kind,
-                      "pose.kind: " + std::to_string(p[0]) + ", expected 1");
   PoseFrame out;
   out.flags = le::get_u8(p + 1);
   if (out.flags & ~pose_flags_known)

@@ -50,7 +50,7 @@ void encode_pose(const PoseFrame& pose, std::span<uint8_t, kPoseFrameSize> out);
 std::array<uint8_t, kPoseFrameSize> encode_pose(const PoseFrame& pose);
 
 // Validates and decodes. Errors, each message naming the field ("pose.left.rotation: ..."):
-//   bad_frame_size (length != 96), bad_frame_kind (first byte != 1),
+//   bad_frame_kind (first byte != 1, checked first), bad_frame_size (length != 96),
 //   pose_invalid (reserved flag bits, non-finite value, |q| off 1 by more than the tolerance,
 //   position farther than max_radius). Rotations of valid poses are returned normalised; poses
 //   whose flag is clear are not checked and come back as origin + identity. Does not allocate

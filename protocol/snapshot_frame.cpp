@@ -86,13 +86,13 @@ Result<std::span<const uint8_t>> SnapshotWriter::finish() {
 }
 
 Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
+  if (!frame.empty() && frame[0] != static_cast<uint8_t>(FrameKind::snapshot))
+    return make_error(protocol_error::bad_frame_kind,
+                      "snapshot.kind: " + std::to_string(frame[0]) + ", expected 2");
   if (frame.size() < kSnapshotHeaderSize)
     return make_error(protocol_error::bad_frame_size, "snapshot: " + std::to_string(frame.size()) +
                                                           " bytes, shorter than the header");
   const uint8_t* p = frame.data();
-  if (p[0] != static_cast<uint8_t>(FrameKind::snapshot))
-    return make_error(protocol_error::bad_frame_kind,
-                      "snapshot.kind: " + std::to_string(p[0]) + ", expected 2");
   if (p[1] != 0) return make_error(protocol_error::bad_field, "snapshot.reserved: not zero");
   const size_t count = le::get_u16(p + 2);
   out.tick = le::get_u32(p + 4);

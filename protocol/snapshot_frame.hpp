@@ -84,7 +84,7 @@ class SnapshotWriter {
   bool open_ = false;
 };
 
-// Validates and decodes a whole snapshot. Errors: bad_frame_kind (first byte != 2),
+// Validates and decodes a whole snapshot. Errors: bad_frame_kind (first byte != 2, checked first),
 // bad_frame_size (shorter or longer than its entries say), bad_field (reserved byte not zero,
 // bone_count > 21), each message naming the place ("snapshot.entries[3].bone_count: ...").
 Result<Snapshot> decode_snapshot(std::span<const uint8_t> frame);

@@ -189,8 +189,9 @@ export function encodePose(pose, out = new Uint8Array(POSE_FRAME_SIZE)) {
 // normalised; poses whose flag is clear come back as origin + identity.
 export function decodePose(input, limits = DEFAULT_POSE_LIMITS) {
   const bytes = bytesOf(input);
+  // Kind before length, as pose_frame.cpp: a frame of another kind is reported as that.
+  if (bytes.length && bytes[0] !== FRAME_KIND.POSE) fail('bad_frame_kind', `pose.kind: ${bytes[0]}, expected 1`);
   if (bytes.length !== POSE_FRAME_SIZE) fail('bad_frame_size', `pose: ${bytes.length} bytes, expected 96`);
-  if (bytes[0] !== FRAME_KIND.POSE) fail('bad_frame_kind', `pose.kind: ${bytes[0]}, expected 1`);
   const v = viewOf(bytes);
   const flags = bytes[1];
   if (flags & ~POSE_FLAGS.KNOWN) fail('pose_invalid', 'pose.flags: reserved bits set');
@@ -275,9 +276,9 @@ export function encodeSnapshot(snapshot) {
 // Validates and decodes a snapshot (decode_snapshot in snapshot_frame.cpp, same errors).
 export function decodeSnapshot(input) {
   const bytes = bytesOf(input);
+  if (bytes.length && bytes[0] !== FRAME_KIND.SNAPSHOT) fail('bad_frame_kind', `snapshot.kind: ${bytes[0]}, expected 2`);
   if (bytes.length < SNAPSHOT_HEADER_SIZE)
     fail('bad_frame_size', `snapshot: ${bytes.length} bytes, shorter than the header`);
-  if (bytes[0] !== FRAME_KIND.SNAPSHOT) fail('bad_frame_kind', `snapshot.kind: ${bytes[0]}, expected 2`);
   if (bytes[1] !== 0) fail('bad_field', 'snapshot.reserved: not zero');
   const v = viewOf(bytes);
   const count = v.getUint16(2, true);

@@ -86,6 +86,9 @@ TEST(PoseFrame, WrongKind) {
   auto b = encode_pose(sample());
   b[0] = 2;
   expect_error(b, protocol_error::bad_frame_kind, "pose.kind: 2, expected 1");
+  // The kind is checked before the length: a short snapshot sent by a client is a kind error.
+  const uint8_t snapshot_header[8] = {2, 0, 0, 0, 1, 0, 0, 0};
+  expect_error(snapshot_header, protocol_error::bad_frame_kind, "pose.kind: 2, expected 1");
 }
 
 TEST(PoseFrame, ReservedFlagBits) {

@@ -39,8 +39,8 @@ void fuzz_pose(std::span<const uint8_t> bytes) {
   if (!p) return;
   for (const TrackedPose* t : {&p->head, &p->left, &p->right}) {
     const Quat& q = t->rotation;
-    const double n = std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z +
-                               double(q.w) * q.w);
+    const double n =
+        std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z + double(q.w) * q.w);
     check(std::fabs(n - 1.0) < 1e-6);
     check(std::isfinite(t->position.x) && std::isfinite(t->position.y) &&
           std::isfinite(t->position.z));

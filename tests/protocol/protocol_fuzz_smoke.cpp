@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
   const long iterations = std::stol(argv[2]);
   std::mt19937 rng(1234);
   auto pick = [&](size_t n) { return std::uniform_int_distribution<size_t>(0, n - 1)(rng); };
-  const char* json_bits[] = {"{", "}", "[", "]", "\"", ":", ",", "\\", "null", "1e309", "-0", "\xff"};
+  const char* json_bits[] = {"{", "}",  "[",    "]",     "\"", ":",
+                             ",", "\\", "null", "1e309", "-0", "\xff"};
   for (long i = 0; i < iterations; ++i) {
     std::vector<uint8_t> b = seeds[pick(seeds.size())];
     const size_t edits = 1 + pick(4);
@@ -59,7 +60,8 @@ int main(int argc, char** argv) {
         }
         case 5:  // a float's bytes become NaN, infinity or huge
           if (b.size() >= 12) {
-            const uint32_t specials[] = {0x7fc00000u, 0x7f800000u, 0xff800000u, 0x7f7fffffu, 0x80000000u};
+            const uint32_t specials[] = {0x7fc00000u, 0x7f800000u, 0xff800000u, 0x7f7fffffu,
+                                         0x80000000u};
             const uint32_t v = specials[pick(std::size(specials))];
             const size_t at = 8 + 4 * pick((b.size() - 8) / 4);
             for (int j = 0; j < 4 && at + j < b.size(); ++j) b[at + j] = uint8_t(v >> (8 * j));

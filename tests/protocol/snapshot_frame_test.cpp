@@ -197,6 +197,8 @@ TEST(SnapshotFrame, DecodeErrorsNameThePlace) {
   auto b = good;
   b[0] = 1;
   expect_error(b, protocol_error::bad_frame_kind, "snapshot.kind: 1, expected 2");
+  const auto pose_like = std::vector<uint8_t>{1, 7, 0};
+  expect_error(pose_like, protocol_error::bad_frame_kind, "snapshot.kind: 1, expected 2");
   b = good;
   b[1] = 9;
   expect_error(b, protocol_error::bad_field, "snapshot.reserved: not zero");
