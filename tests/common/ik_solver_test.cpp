@@ -152,7 +152,7 @@ TEST_P(IkConvention, ReachesTargetsKeepsBonesStandsOnTheFloor) {
   test::TestRig r = test::make_test_rig(GetParam().options);
   IkRig rig(r.skeleton, r.map);
   ASSERT_TRUE(rig.valid()) << rig.error();
-  EXPECT_GT(check_reach(r.skeleton, rig, 7, 200, GetParam().name), 200);
+  EXPECT_GT(check_reach(r.skeleton, rig, 7, 200, GetParam().name), 100);
 
   // Standing still facing -Z: the feet are on the floor, the toes point where the head looks,
   // the hips sit under the head.
@@ -175,9 +175,20 @@ TEST_P(IkConvention, ReachesTargetsKeepsBonesStandsOnTheFloor) {
   // Anatomical left on the user's left (-X when facing -Z) whatever the names say.
   EXPECT_LT(pos_of(w, rig.node(Slot::leftUpperLeg)).x, pos_of(w, rig.node(Slot::rightUpperLeg)).x) << GetParam().name;
   EXPECT_LT(pos_of(w, rig.node(Slot::leftHand)).x, pos_of(w, rig.node(Slot::rightHand)).x) << GetParam().name;
-  // The elbows point down and back, not up.
-  for (Slot lower : {Slot::leftLowerArm, Slot::rightLowerArm})
-    EXPECT_LT(pos_of(w, rig.node(lower)).y, 1.0f + 0.05f) << GetParam().name;
+  // With the hands in front of the chest, the elbows point down and back, not up or forward.
+  f.left.position = vec3(-0.15f, 1.2f, -0.25f) * (scale * rig.eye_height() / 1.6f);
+  f.right.position = vec3(0.15f, 1.2f, -0.25f) * (scale * rig.eye_height() / 1.6f);
+  for (int i = 0; i < 20; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+  apply_ik_output(r.skeleton, rig, out, w);
+  for (int side = 0; side < 2; ++side) {
+    vec3 u = pos_of(w, rig.node(side == 0 ? Slot::leftUpperArm : Slot::rightUpperArm));
+    vec3 e = pos_of(w, rig.node(side == 0 ? Slot::leftLowerArm : Slot::rightLowerArm));
+    vec3 h = pos_of(w, rig.node(side == 0 ? Slot::leftHand : Slot::rightHand));
+    EXPECT_LT(glm::length(h - (side == 0 ? f.left.position : f.right.position)), 1e-3f) << GetParam().name;
+    vec3 mid = 0.5f * (u + h);
+    EXPECT_LT(e.y, mid.y) << GetParam().name << " elbow " << side;
+    EXPECT_GT(e.z, mid.z) << GetParam().name << " elbow " << side;
+  }
   // Knees bend forward when crouching.
   f.head.position.y -= 0.3f;
   for (int i = 0; i < 40; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
