@@ -2,6 +2,7 @@
 
 add_executable(protocol_tests
   protocol_error_test.cpp
+  byte_io_test.cpp
   quat_pack_test.cpp
   pose_frame_test.cpp
   snapshot_frame_test.cpp
