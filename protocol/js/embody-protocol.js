@@ -195,9 +195,10 @@ export function decodePose(input, limits = DEFAULT_POSE_LIMITS) {
   const v = viewOf(bytes);
   const flags = bytes[1];
   if (flags & ~POSE_FLAGS.KNOWN) fail('pose_invalid', 'pose.flags: reserved bits set');
-  // The C++ limits are float32: compare against the same values.
-  const radius = Math.fround(limits.max_radius);
-  const tolerance = Math.fround(limits.quat_norm_tolerance);
+  // Missing limits take the defaults; the C++ limits are float32: compare against the same values.
+  const l = { ...DEFAULT_POSE_LIMITS, ...limits };
+  const radius = Math.fround(l.max_radius);
+  const tolerance = Math.fround(l.quat_norm_tolerance);
   const out = { flags, seq: v.getUint16(2, true), client_time_ms: v.getUint32(4, true) };
   POSE_NAMES.forEach((name, i) => {
     if (!(flags & POSE_BITS[i])) {

@@ -145,6 +145,15 @@ test('packing error over random rotations stays under 0.005 rad', () => {
   assert.ok(worst < 0.005 && worst > 0.0005, `worst ${worst}`);
 });
 
+test('decodePose limits are configurable and partial limits keep the other defaults', () => {
+  const frame = codec.encodePose({ head: { position: [3, 4, 0], rotation: [0, 0, 0.6 * 1.02, 0.8 * 1.02] } });
+  assert.throws(() => codec.decodePose(frame, { max_radius: 4.99 }),
+    (e) => e.code === 'pose_invalid' && e.message === 'pose.head.position: farther from the room origin than the limit');
+  assert.throws(() => codec.decodePose(frame, { max_radius: 5 }),
+    (e) => e.message === 'pose.head.rotation: not a unit quaternion');
+  assert.equal(codec.decodePose(frame, { max_radius: 5, quat_norm_tolerance: 0.05 }).flags, 1);
+});
+
 test('seqNewer wraps like seq_newer', () => {
   assert.equal(codec.seqNewer(0, 65535), true);
   assert.equal(codec.seqNewer(65530, 10), false);
