@@ -1,1 +1,36 @@
-# browser tests (issue 6)
+# Browser tests (issue 6): the web client in Debian's Chromium (headless, driven by playwright-core,
+# IWER emulating a Meta Quest 3), each test against its own real embody-server on an ephemeral port.
+# Screenshots land in ${CMAKE_BINARY_DIR}/browser/. Skipped (not failed) without node, Chromium or
+# node_modules (scripts/setup installs them).
+find_program(NODE_EXECUTABLE node)
+find_program(CHROMIUM_EXECUTABLE NAMES chromium chromium-browser)
+
+set(_browser_tests vr desktop reconnect)
+set(_skip_reason "")
+if(NOT NODE_EXECUTABLE)
+  set(_skip_reason "node not found (apt-get install nodejs)")
+elseif(NOT CHROMIUM_EXECUTABLE)
+  set(_skip_reason "chromium not found (apt-get install chromium)")
+endif()
+if(_skip_reason)
+  message(STATUS "browser tests will be skipped: ${_skip_reason}")
+endif()
+
+foreach(_t IN LISTS _browser_tests)
+  if(_skip_reason)
+    add_test(NAME browser_${_t}
+             COMMAND /bin/sh -c "echo 'SKIPPED browser_${_t}: ${_skip_reason}'; exit 77")
+    set_tests_properties(browser_${_t} PROPERTIES SKIP_RETURN_CODE 77 LABELS browser)
+  else()
+    add_test(NAME browser_${_t}
+             COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run.mjs ${_t}.test.mjs
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(browser_${_t} PROPERTIES
+      SKIP_RETURN_CODE 77
+      TIMEOUT 120
+      LABELS browser
+      RESOURCE_LOCK embody_browser
+      PROCESSORS 2
+      ENVIRONMENT "EMBODY_SERVER_BIN=$<TARGET_FILE:embody-server>;EMBODY_CHROMIUM=${CHROMIUM_EXECUTABLE};EMBODY_BROWSER_OUT=${CMAKE_BINARY_DIR}/browser")
+  endif()
+endforeach()

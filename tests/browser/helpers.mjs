@@ -6,7 +6,9 @@ import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { setTimeout as sleep } from 'node:timers/promises';
+import assert from 'node:assert/strict';
 import { chromium } from 'playwright-core';
+import { decodePng, colourCounts } from './png.mjs';
 
 export const REPO = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
 export const SERVER_BIN = process.env.EMBODY_SERVER_BIN || path.join(REPO, 'build/bin/embody-server');
@@ -83,7 +85,10 @@ export async function launchBrowser() {
       const context = await browser.newContext({ viewport });
       const page = await context.newPage();
       page.on('pageerror', (e) => console.error(`[page error] ${e.message}`));
-      page.on('console', (m) => { if (m.type() === 'error') console.error(`[console] ${m.text()}`); });
+      page.on('console', (m) => {
+        // Refused connections while the server is down are expected (the reconnect test).
+        if (m.type() === 'error' && !/ERR_CONNECTION_REFUSED/.test(m.text())) console.error(`[console] ${m.text()}`);
+      });
       if (emulateQuest) await page.addInitScript({ content: iwerScript() });
       return page;
     },
@@ -151,4 +156,17 @@ export function outPath(name) {
 
 export function roomName(prefix) {
   return `${prefix}-${process.pid}-${Date.now() % 100000}`;
+}
+
+// Saves a screenshot of the page and checks that it is not blank and shows the body colour of
+// each avatar in `ids` (the HUD's rectangles left out).
+export async function assertShowsTwoAvatars(page, file, ids) {
+  await page.screenshot({ path: file });
+  const hud = await page.evaluate(() => [...document.querySelectorAll('#hud > *:not([hidden])')]
+    .map((e) => e.getBoundingClientRect()).map((r) => ({ x: r.x, y: r.y, width: r.width, height: r.height })));
+  const { counts, notBackground, total } = colourCounts(decodePng(readFileSync(file)), hud);
+  const msg = `${file}: ${JSON.stringify(counts)}, ${notBackground}/${total} pixels not background`;
+  assert.ok(notBackground > total * 0.1, `blank screenshot? ${msg}`);
+  for (const id of ids) assert.ok(counts[id] > 100, `avatar ${id} not visible in ${msg}`);
+  return { counts, notBackground };
 }

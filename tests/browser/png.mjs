@@ -76,11 +76,14 @@ function hsv(r, g, b) {
   return [h, max ? d / max : 0, max / 255];
 }
 
-// The body colours of the default avatars (assets/avatars/generate_avatars.py): blue, red, green.
+// The body colours of the default avatars (assets/avatars/generate_avatars.py) as they render
+// (lit, and paler in the mirror): hue range in degrees (red wraps below 0) and least saturation
+// (the room's background and floor are a grey blue of saturation up to 0.35).
+// The skin tones are paler (saturation under 0.2) or more yellow (hue above 20) than the bodies.
 export const BODY_HUES = {
-  embody_mixamo_t: [200, 235],
-  embody_blender_a: [0, 20],
-  embody_compact_zup: [105, 150],
+  embody_mixamo_t: [195, 235, 0.45],
+  embody_blender_a: [-10, 16, 0.28],
+  embody_compact_zup: [100, 150, 0.3],
 };
 
 // Counts, per avatar id, the strongly coloured pixels of its body hue, skipping `exclude`
@@ -97,8 +100,9 @@ export function colourCounts(img, exclude = []) {
       const r = img.data[i], g = img.data[i + 1], b = img.data[i + 2];
       if (Math.abs(r - bg[0]) + Math.abs(g - bg[1]) + Math.abs(b - bg[2]) > 30) notBackground++;
       const [h, s, v] = hsv(r, g, b);
-      if (s < 0.45 || v < 0.25) continue;
-      for (const [id, [lo, hi]] of Object.entries(BODY_HUES)) if (h >= lo && h <= hi) counts[id]++;
+      if (v < 0.3) continue;
+      const hh = h > 340 ? h - 360 : h;
+      for (const [id, [lo, hi, smin]] of Object.entries(BODY_HUES)) if (hh >= lo && hh <= hi && s >= smin) counts[id]++;
     }
   }
   return { counts, notBackground, total: img.width * img.height };

@@ -56,14 +56,14 @@ export class JoinScreen {
     if (this.renderer) return;
     const renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: true, alpha: true });
     renderer.setPixelRatio(Math.min(devicePixelRatio, 2));
-    renderer.setSize(this.canvas.clientWidth || 240, this.canvas.clientHeight || 300, false);
+    renderer.setSize(this.canvas.clientWidth || 180, this.canvas.clientHeight || 220, false);
     renderer.outputColorSpace = THREE.SRGBColorSpace;
     const scene = new THREE.Scene();
     scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 2.0));
     const light = new THREE.DirectionalLight(0xffffff, 1.5);
     light.position.set(1, 3, 2);
     scene.add(light);
-    const camera = new THREE.PerspectiveCamera(35, 240 / 300, 0.1, 20);
+    const camera = new THREE.PerspectiveCamera(35, 180 / 220, 0.1, 20);
     camera.position.set(0, 0.95, 3.4);
     camera.lookAt(0, 0.85, 0);
     this.scene = scene;

@@ -9,7 +9,7 @@ import { DesktopControls } from './desktop.js';
 import { JoinScreen } from './join-screen.js';
 import { makeNameplate, placeNameplate } from './nameplates.js';
 import { StatusLine } from './status.js';
-import { createWorld, spawnPoint } from './scene.js';
+import { createWorld, spawnPoint, simplifyMaterials } from './scene.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -73,6 +73,7 @@ function ensureInstance(u) {
     u.instance?.dispose();
     u.instance = inst;
     inst.root.visible = false;  // until its first entry
+    if (world.low) simplifyMaterials(inst.root);
     inst.hideHead(u.self);
     scene.add(inst.root);
     if (!u.self && !u.plate) {

@@ -2,7 +2,7 @@
 import * as THREE from 'three';
 import { Reflector } from 'three/addons/objects/Reflector.js';
 
-export const MIRROR_Z = -2.4;
+export const MIRROR_Z = -1.7;
 
 // Software GL (SwiftShader, llvmpipe: machines without a GPU, headless test browsers) is slow:
 // there the page renders fewer pixels, without antialiasing, and a smaller mirror image.
@@ -47,7 +47,7 @@ export function createWorld(canvas) {
 
   const floor = new THREE.Mesh(
     new THREE.CircleGeometry(12, 48).rotateX(-Math.PI / 2),
-    new THREE.MeshStandardMaterial({ color: 0x59606e, roughness: 0.95 }),
+    low ? new THREE.MeshLambertMaterial({ color: 0x59606e }) : new THREE.MeshStandardMaterial({ color: 0x59606e, roughness: 0.95 }),
   );
   floor.name = 'floor';
   scene.add(floor);
@@ -61,7 +61,7 @@ export function createWorld(canvas) {
   const mirror = new Reflector(new THREE.PlaneGeometry(5, 2.4), {
     textureWidth: low ? 384 : 1024,
     textureHeight: low ? 192 : 512,
-    color: 0xb8bcc4,
+    color: 0xd8dce4,
     multisample: low ? 0 : 4,
   });
   // 8-bit colour is plenty for a mirror and much cheaper than half floats in software GL.
@@ -71,7 +71,7 @@ export function createWorld(canvas) {
   mirrorGroup.add(mirror);
   const frame = new THREE.Mesh(
     new THREE.BoxGeometry(5.2, 2.6, 0.06),
-    new THREE.MeshStandardMaterial({ color: 0x2a2420, roughness: 0.6 }),
+    new THREE.MeshLambertMaterial({ color: 0x2a2420 }),
   );
   frame.position.set(0, 1.25, MIRROR_Z - 0.04);
   mirrorGroup.add(frame);
@@ -86,6 +86,20 @@ export function createWorld(canvas) {
   addEventListener('resize', resize);
 
   return { renderer, scene, camera, rig, mirror, mirrorGroup, resize, low };
+}
+
+// Software GL: a cheaper material with the same colour for every mesh of a model.
+export function simplifyMaterials(object) {
+  const cache = new Map();
+  object.traverse((o) => {
+    if (!o.isMesh) return;
+    const swap = (m) => {
+      if (!m || m.isMeshLambertMaterial) return m;
+      if (!cache.has(m)) cache.set(m, new THREE.MeshLambertMaterial({ color: m.color, map: m.map ?? null, name: m.name }));
+      return cache.get(m);
+    };
+    o.material = Array.isArray(o.material) ? o.material.map(swap) : swap(o.material);
+  });
 }
 
 // Where the n-th user of a room starts: side by side in front of the mirror, turned a little
