@@ -36,7 +36,7 @@ struct Tuning {
   float pole_smoothing = 0.04f;       // seconds
   float pole_chest_weight = 0.35f;
   float forearm_twist = 0.5f;
-  float step_threshold = 0.15f;       // of leg length, standing
+  float step_threshold = 0.2f;       // of leg length, standing
   float step_threshold_per_speed = 0.3f;  // seconds: moving, feet stay planted this much longer
   float step_turn = 0.6f;             // radians
   float step_time = 0.45f;            // swing duration standing, shorter when walking fast
@@ -47,11 +47,14 @@ struct Tuning {
   float max_lead = 0.5f;              // of leg length
   float walk_narrowing = 0.5f;        // share of the stance width lost when walking
   float walk_speed = 1.0f;            // m/s where the narrowing is complete
-  float sway_min_speed = 0.4f;        // m/s: gait sway only read while walking
+  float sway_min_speed = 0.6f;        // m/s: gait sway only read while walking
   float sway_min_velocity = 0.03f;    // m/s sideways
   float sway_smoothing = 0.04f;
+  float bob_min_period = 0.25f;       // seconds between the head's low points while walking
+  float bob_max_period = 1.0f;
+  float bob_swing_share = 0.8f;       // of the bob period a foot is in the air
   float support_head_share = 0.3f;    // feet under hips + this share of the hips->head offset
-  float velocity_smoothing = 0.12f;
+  float velocity_smoothing = 0.25f;
 };
 constexpr Tuning kT{};
 
@@ -136,7 +139,7 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
   const size_t hips = index(Slot::hips);
   // Average leg length (hip joint to ankle), metres.
   const float leg = 0.5f * (rig.leg_a_[0] + rig.leg_b_[0] + rig.leg_a_[1] + rig.leg_b_[1]) * w.scale;
-  const vec3 vel = horizontal(st.hips_velocity);
+  const vec3 vel = horizontal(st.body_velocity);
   const float speed = glm::length(vel);
   // Gait narrows the base of support: feet under the hip joints standing, near the midline walking.
   const float width = 1.0f - kT.walk_narrowing * std::clamp(speed / kT.walk_speed, 0.0f, 1.0f);
@@ -162,14 +165,46 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
     float ll = glm::length(lead);
     return ll > kT.max_lead * leg ? lead * (kT.max_lead * leg / ll) : lead;
   };
-  const float step_time = std::max(kT.step_time_min, kT.step_time - kT.step_time_per_speed * speed);
+  float step_time = std::max(kT.step_time_min, kT.step_time - kT.step_time_per_speed * speed);
+  // Gait clock: walking, the head is lowest when a foot lands and the other lifts.
+  const float vy = st.head_velocity.y;
+  const bool bob_low = st.head_vy_prev < 0.0f && vy >= 0.0f && st.since_bob > kT.bob_min_period;
+  st.head_vy_prev = vy;
+  st.since_bob += dt;
+  if (bob_low) {
+    if (st.since_bob < kT.bob_max_period)
+      st.bob_period = st.bob_period > 0.0f ? 0.5f * (st.bob_period + st.since_bob) : st.since_bob;
+    st.since_bob = 0.0f;
+  }
+  if (st.since_bob > kT.bob_max_period) st.bob_period = 0.0f;
+  const bool walking = speed > kT.sway_min_speed && st.bob_period > 0.0f;
+  if (walking) step_time = std::clamp(kT.bob_swing_share * st.bob_period, kT.step_time_min, kT.step_time);
+  if (walking && bob_low) {
+    // Land whatever is in the air, lift the foot that is further behind.
+    for (auto& f : st.feet)
+      if (f.step_t < 1.0f) {
+        f.step_t = 1.0f;
+        f.planted = f.to;
+        f.planted_yaw = f.to_yaw;
+      }
+    int pick = glm::dot(st.feet[0].planted - desired[0], vel) < glm::dot(st.feet[1].planted - desired[1], vel) ? 0 : 1;
+    auto& f = st.feet[pick];
+    f.from = f.planted;
+    f.from_yaw = f.planted_yaw;
+    f.to = desired[pick] + lead_for(step_time + kT.step_lead);
+    f.to_yaw = body_yaw;
+    f.step_t = 0.0f;
+    f.duration = step_time;
+    st.last_step = pick;
+    return;
+  }
   bool stepping = false;
   for (int s = 0; s < 2; ++s) {
     auto& f = st.feet[s];
     if (f.step_t < 1.0f) {
-      f.step_t = std::min(1.0f, f.step_t + dt / step_time);
+      f.step_t = std::min(1.0f, f.step_t + dt / f.duration);
       // Re-aim the landing while in the air (the body keeps moving).
-      vec3 aim = desired[s] + lead_for(step_time * (1.0f - f.step_t) + kT.step_lead);
+      vec3 aim = desired[s] + lead_for(f.duration * (1.0f - f.step_t) + kT.step_lead);
       f.to = glm::mix(f.to, aim, std::min(1.0f, dt * 6.0f));
       f.to_yaw = f.to_yaw + wrap_angle(body_yaw - f.to_yaw) * std::min(1.0f, dt * 6.0f);
       float e = smootherstep01(f.step_t);
@@ -180,7 +215,7 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
       if (f.step_t < 1.0f) stepping = true;
     }
   }
-  if (stepping) return;
+  if (stepping || walking) return;
   // Which foot is furthest from where it should be, and does it need a step? Moving, a foot
   // stays planted longer (it lands ahead and is left behind).
   const float threshold = kT.step_threshold * leg + kT.step_threshold_per_speed * speed;
@@ -210,6 +245,7 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
   f.to = desired[pick] + lead_for(step_time + kT.step_lead);
   f.to_yaw = body_yaw;
   f.step_t = 0.0f;
+  f.duration = step_time;
   st.last_step = pick;
 }
 
@@ -346,16 +382,13 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   }
 
   // 6. Legs: feet planted on the floor, stepping when the body moved or turned away from them.
-  if (st.initialised && dt > 0.0f) {
-    vec3 v = (w.p[hips] - st.last_hips) / dt;
-    if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
-    st.hips_velocity = glm::mix(st.hips_velocity, v, filter_gain(dt, kT.velocity_smoothing));
-  }
-  st.last_hips = w.p[hips];
+  //    The body's travel is the head's, smoothed over a step (nodding moves the solved hips
+  //    more than walking does); the lightly smoothed head velocity carries sway and bob.
   if (st.initialised && dt > 0.0f) {
     vec3 v = (head_t - st.last_head) / dt;
     if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
     st.head_velocity = glm::mix(st.head_velocity, v, filter_gain(dt, kT.sway_smoothing));
+    st.body_velocity = glm::mix(st.body_velocity, v, filter_gain(dt, kT.velocity_smoothing));
   }
   st.last_head = head_t;
   update_feet(rig, w, head_t, yaw, st, dt);

@@ -73,13 +73,16 @@ struct IkState {
     vec3 from{0.0f}, to{0.0f};
     float from_yaw = 0.0f, to_yaw = 0.0f;
     float step_t = 1.0f;                      // 0..1 while stepping, 1 when planted
+    float duration = 0.45f;                   // of the current step, seconds
   };
   std::array<Foot, 2> feet{};
   int last_step = 1;                          // the foot that stepped last
-  vec3 last_hips{0.0f};                       // hips position last tick (room)
-  vec3 hips_velocity{0.0f};                   // smoothed, room space
+  vec3 body_velocity{0.0f};                   // the body's travel: head velocity smoothed over a step
   vec3 last_head{0.0f};                       // head joint last tick (room)
-  vec3 head_velocity{0.0f};                   // lightly smoothed: the gait's side-to-side sway
+  vec3 head_velocity{0.0f};                   // lightly smoothed: the gait's sway and bob
+  float head_vy_prev = 0.0f;
+  float since_bob = 0.0f;                     // seconds since the head's last low point
+  float bob_period = 0.0f;                    // seconds between low points while walking, 0 unknown
 
   void reset() { *this = IkState{}; }
 };
