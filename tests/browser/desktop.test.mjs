@@ -20,8 +20,20 @@ test('desktop mode: join screen, WASD, mouse hand, mirror, refusals', { timeout:
     const room = roomName('desk');
     step('Page A comes through');
     // Page A comes through the join screen: name, room, avatar from the catalog with a preview.
-    const a = await browser.newPage();
-    await a.goto(`${server.url}/`);
+    // The three pages load at once (software GL on a shared machine makes loading the slow part).
+    const [a, b, c] = [await browser.newPage(), await browser.newPage(), await browser.newPage()];
+    await Promise.all([
+      a.goto(`${server.url}/`),
+      b.goto(`${server.url}/?room=${room}&name=Bo&avatar=embody_blender_a`),
+      c.goto(`${server.url}/?room=${encodeURIComponent('no spaces!')}&name=Cy`),
+    ]);
+    // A refusal is a clear message and the error status, on the join screen.
+    await waitFor(() => c.evaluate(() => document.body.dataset.embodyStatus === 'error'), { timeout: 10000, what: 'error status' });
+    const msg = await c.textContent('#join-message');
+    assert.match(msg, /Room names are 1-64 letters.*bad_room_name/);
+    assert.equal(await c.isVisible('#join'), true);
+    await c.close();
+
     await a.waitForSelector('#join:not([hidden])');
     const options = await a.$$eval('#join-avatar option', (os) => os.map((o) => o.value));
     assert.deepEqual(options.sort(), ['embody_blender_a', 'embody_compact_zup', 'embody_mixamo_t']);
@@ -41,8 +53,6 @@ test('desktop mode: join screen, WASD, mouse hand, mirror, refusals', { timeout:
 
     step('Page B joins at once');
     // Page B joins at once from a shared link.
-    const b = await browser.newPage();
-    await b.goto(`${server.url}/?room=${room}&name=Bo&avatar=embody_blender_a`);
     const sb = await waitConnected(b);
     await waitAvatars(a, 2);
     await waitAvatars(b, 2);
@@ -95,15 +105,6 @@ test('desktop mode: join screen, WASD, mouse hand, mirror, refusals', { timeout:
     await assertShowsTwoAvatars(b, outPath('desktop-page-b.png'), ['embody_compact_zup', 'embody_blender_a']);
     await b.click('#mirror-toggle');
     assert.equal((await state(b)).mirror, false);
-
-    step('A refusal');
-    // A refusal is a clear message and the error status, on the join screen.
-    const c = await browser.newPage();
-    await c.goto(`${server.url}/?room=${encodeURIComponent('no spaces!')}&name=Cy`);
-    await waitFor(() => c.evaluate(() => document.body.dataset.embodyStatus === 'error'), { timeout: 10000, what: 'error status' });
-    const msg = await c.textContent('#join-message');
-    assert.match(msg, /Room names are 1-64 letters.*bad_room_name/);
-    assert.equal(await c.isVisible('#join'), true);
 
     step('Leaving');
     // Leaving: the others see the user go.

@@ -83,7 +83,7 @@ function hsv(r, g, b) {
 export const BODY_HUES = {
   embody_mixamo_t: [195, 235, 0.45],
   embody_blender_a: [-10, 16, 0.28],
-  embody_compact_zup: [100, 150, 0.3],
+  embody_compact_zup: [90, 160, 0.2],
 };
 
 // Counts, per avatar id, the strongly coloured pixels of its body hue, skipping `exclude`

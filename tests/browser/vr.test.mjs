@@ -40,9 +40,11 @@ test('VR (IWER Quest 3): B sees A\'s right hand move 30 cm within a second', { t
     const room = roomName('vr');
     const a = await browser.newPage({ emulateQuest: true });
     const b = await browser.newPage();
-    await a.goto(`${server.url}/?room=${room}&name=Alice&avatar=embody_mixamo_t`);
+    await Promise.all([
+      a.goto(`${server.url}/?room=${room}&name=Alice&avatar=embody_mixamo_t`),
+      b.goto(`${server.url}/?room=${room}&name=Bob&avatar=embody_blender_a`),
+    ]);
     const sa = await waitConnected(a);
-    await b.goto(`${server.url}/?room=${room}&name=Bob&avatar=embody_blender_a`);
     const sb = await waitConnected(b);
     assert.notEqual(sa.id, sb.id);
     await waitAvatars(a, 2);

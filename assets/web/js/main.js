@@ -431,7 +431,7 @@ async function main() {
     sel.append(o);
   }
   sel.addEventListener('change', () => connection?.setAvatar(sel.value));
-  if (await xr.probe()) $('enter-vr').hidden = false;
+  xr.probe().then((ok) => { $('enter-vr').hidden = !ok; });
   $('help').hidden = false;
 
   let saved = {};
