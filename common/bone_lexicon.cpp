@@ -361,6 +361,18 @@ BoneName analyze_bone_name(std::string_view raw) {
     else if (in(w, kFace) && out.role == BoneRole::body) out.role = BoneRole::face;
     if (!all_digits(w) && !in(w, kNoise)) joined += w;
   }
+  // Roles glued into one word ("handslot", "thightwist", "armHelper" in lower case).
+  if (out.role == BoneRole::body) {
+    static constexpr std::pair<std::string_view, BoneRole> kGlued[] = {
+        {"socket", BoneRole::socket}, {"slot", BoneRole::socket},   {"attach", BoneRole::socket},
+        {"twist", BoneRole::twist},   {"helper", BoneRole::helper}, {"target", BoneRole::control},
+        {"pole", BoneRole::control}};
+    for (auto [w, r] : kGlued)
+      if (joined.find(w) != std::string::npos) {
+        out.role = r;
+        break;
+      }
+  }
   // CJK words may carry a role inside ("左腕捩", "頭先").
   for (const auto& w : meaningful) {
     if (is_ascii_word(w)) continue;
@@ -414,6 +426,10 @@ BoneName analyze_bone_name(std::string_view raw) {
   bool informative = false;
   for (const auto& w : meaningful)
     if (!all_digits(w) && !looks_hex_id(w) && !in(w, kGeneric) && !in(w, kNoise)) informative = true;
+  std::string compact;  // the whole name as one word: a UUID or hash splits into letter/digit bits
+  for (char c : raw)
+    if (std::isalnum(static_cast<unsigned char>(c))) compact += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (compact.size() >= 16 && looks_hex_id(compact)) informative = false;
   out.says_nothing = !informative && out.side == NameSide::none;
   if (out.says_nothing) out.part = BonePart::unknown;
   out.words = std::move(meaningful);

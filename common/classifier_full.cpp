@@ -74,6 +74,7 @@ struct PelvisSplit {
   int node = -1, spine = -1;
   int legs[2] = {-1, -1};
   vec3 up{0, 1, 0};    // the up it was found with
+  bool grounded = false;  // both legs reach the lowest point of the body
   float score = 0.0f;  // the shortest of the three branches
 };
 
@@ -124,20 +125,24 @@ std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::opt
   p.up = along;
   const float here = height_of(g, n, along);
   float spine_top = height_of(g, p.spine, along);
-  for (int d : g.subtree(p.spine)) spine_top = std::max(spine_top, height_of(g, d, along));
+  for (int d : g.sk.descendants(p.spine))
+    if (!g.cut[d]) spine_top = std::max(spine_top, height_of(g, d, along));
   for (int i = 0; i < 2; ++i) {
     p.legs[i] = legs[i];
     vec3 leg_dir = glm::normalize(g.pos(g.main_chain(legs[i]).back()) - g.pos(n) + vec3(1e-12f));
+    // (End points outside the rig count: a leg bone's tail node marks where it ends.)
     float leg_low = height_of(g, legs[i], along);
-    for (int d : g.subtree(legs[i])) leg_low = std::min(leg_low, height_of(g, d, along));
+    for (int d : g.sk.descendants(legs[i]))
+      if (!g.cut[d]) leg_low = std::min(leg_low, height_of(g, d, along));
     // A leg in a stride leans away from straight down, but its foot still touches the ground.
     bool down = glm::dot(leg_dir, along) < -0.3f;
     bool grounded = leg_low - body_low <= 0.05f * (body_high - body_low);
-    // The spine rises at least half as far as the legs drop (a chest with hanging arms has only
-    // a short neck and head above it).
-    bool rises = spine_top - here >= 0.5f * (here - leg_low);
-    bool drops = here - leg_low >= 0.15f * (body_high - body_low);
+    // The spine rises at least a third as far as the legs drop (a chest with hanging arms has
+    // only a short neck and head above it).
+    bool rises = spine_top - here >= 0.35f * (here - leg_low);
+    bool drops = here - leg_low >= 0.08f * (body_high - body_low);
     if ((!down && !grounded) || !rises || !drops) return std::nullopt;
+    p.grounded = i == 0 ? grounded : p.grounded && grounded;
   }
   p.score = std::min({g.branch_reach(n, p.spine), g.branch_reach(n, p.legs[0]), g.branch_reach(n, p.legs[1])});
   return p;
@@ -175,10 +180,40 @@ std::optional<ChestSplit> chest_split(const RigGraph& g, int n, const vec3& up) 
   return c;
 }
 
+// The head on the path from the chest up to the highest bone, when no name says it: the first
+// bone where face or hair bones fan out (two kids or more: eyes), else the last bone unless that is
+// an end marker (a bone with at most one kid, reached by a segment much longer than the one
+// before it: the head top, not the short neck-to-head step).
+int head_on_path(const RigGraph& g, int chest, const std::vector<int>& p) {
+  for (size_t i = 0; i + 1 < p.size(); ++i) {
+    int fan = 0;
+    for (int k : g.kids[p[i]]) fan += g.pickable[k];
+    if (fan >= 2) return static_cast<int>(i);
+  }
+  int last = static_cast<int>(p.size()) - 1;
+  if (last >= 1 && g.kids[p[last]].size() <= 1) {
+    float step = g.dist(p[last - 1], p[last]);
+    float before = g.dist(last >= 2 ? p[last - 2] : chest, p[last - 1]);
+    if (step >= 1.5f * before) --last;
+  }
+  return last;
+}
+
 // Upper and lower bone of a limb are of about the same length (0.55 to 1.8 times).
 bool plausible_limb(const RigGraph& g, int upper, int lower, int end) {
   float a = g.dist(upper, lower), b = g.dist(lower, end);
   return a > 1e-6f && b >= 0.55f * a && b <= 1.8f * a;
+}
+
+// Whether c[k - 2] -> c[k - 1] -> c[k] looks like upper arm, forearm and hand: plausible lengths
+// (forearms may be twice the upper arm on stylised rigs), and one of the two among the longest
+// segments of the chain (not two finger bones).
+bool arm_like(const RigGraph& g, const std::vector<int>& c, int k) {
+  if (k < 2 || k >= static_cast<int>(c.size())) return false;
+  float a = g.dist(c[k - 2], c[k - 1]), b = g.dist(c[k - 1], c[k]);
+  float longest = 0.0f;
+  for (size_t i = 1; i < c.size(); ++i) longest = std::max(longest, g.dist(c[i - 1], c[i]));
+  return a > 1e-6f && b >= 0.55f * a && b <= 2.2f * a && std::max(a, b) >= 0.6f * longest;
 }
 
 struct Arm {
@@ -221,11 +256,15 @@ Arm find_arm(const RigGraph& g, int root) {
     else if (nu >= 1) a.shoulder = c[nu - 1];
     return a;
   }
-  // A short last bone (a wrist and then a hand bone) is no forearm: the forearm is about as long
-  // as the upper arm, so step back while the bone before the hand is far shorter.
-  while (hand >= 3 && !plausible_limb(g, c[hand - 2], c[hand - 1], c[hand]) &&
-         plausible_limb(g, c[hand - 3], c[hand - 2], c[hand - 1]))
-    --hand;
+  // Upper arm and forearm are the long bones of about equal length: when the bones before the
+  // hand found are not, the hand is the nearest bone back that makes them so (a wrist bone
+  // before a hand bone, fingers hanging from a long forearm without a hand bone).
+  if (!arm_like(g, c, hand))
+    for (int k = hand - 1; k >= 2; --k)
+      if (arm_like(g, c, k)) {
+        hand = k;
+        break;
+      }
   if (hand >= 2) {
     a.hand = c[hand], a.lower = c[hand - 1], a.upper = c[hand - 2];
     if (hand >= 3) a.shoulder = c[hand - 3];
@@ -282,8 +321,12 @@ Leg find_leg(const RigGraph& g, int root, const vec3& up) {
   if (foot >= 2) {
     l.foot = c[foot], l.calf = c[foot - 1], l.thigh = c[foot - 2];
     if (foot + 1 < static_cast<int>(c.size())) l.toes = c[foot + 1];
-  } else if (c.size() == 2 && foot < 0) {
-    l.thigh = c[0], l.calf = c[1];
+  } else if (c.size() >= 2 && foot < 0) {
+    // No bone of the chain reaches the ground: the foot is an end bone there, or lives elsewhere.
+    l.thigh = c[c.size() - 2], l.calf = c.back();
+    int end = all.back();
+    if (end != l.calf && g.names[end].role == BoneRole::body && height_of(g, end, up) - low <= 0.15f * top)
+      l.foot = end;
   }
   return l;
 }
@@ -473,13 +516,17 @@ HumanoidMap classify_full(const Skeleton& sk) {
   if (std::none_of(g.member.begin(), g.member.end(), [](char c) { return c != 0; }))
     return refuse(m, "no rig: the file has no joints");
 
-  // 2. Guess Hips: the bone with a spine and two legs below it (pelvis_split); its pelvis-named
-  //    parent when the legs hang from the first spine bone (3ds Max Biped).
+  // 2. Guess Hips: the bone with a spine and two legs below it (pelvis_split), legs that reach
+  //    the ground first (a chest with long hanging arms has such a shape too), then the one
+  //    whose shortest branch is longest; its pelvis-named parent when the legs hang from the
+  //    first spine bone (3ds Max Biped).
   //    First with glTF's +Y up, then (a file that ignores it) with no up assumed.
   std::optional<PelvisSplit> best_split;
   for (std::optional<vec3> up : {std::optional<vec3>(vec3(0, 1, 0)), std::optional<vec3>()}) {
     for (size_t i = 0; i < sk.nodes.size(); ++i)
-      if (auto p = pelvis_split(g, static_cast<int>(i), up); p && (!best_split || p->score > best_split->score * 1.0001f))
+      if (auto p = pelvis_split(g, static_cast<int>(i), up);
+          p && (!best_split || p->grounded > best_split->grounded ||
+                (p->grounded == best_split->grounded && p->score > best_split->score * 1.0001f)))
         best_split = p;
     if (best_split) break;
   }
@@ -525,7 +572,7 @@ HumanoidMap classify_full(const Skeleton& sk) {
   m.nodes[index(Slot::chest)] = spine_path.back();
 
   // 6. Guess Neck and Head: the path to the highest bone above the chest; "head" by name, else
-  //    the last bone that is not an end marker at the top of the mesh.
+  //    from the end (head_on_path).
   {
     std::vector<int> cand = g.subtree(head_root);
     cand.insert(cand.begin(), head_root);
@@ -533,19 +580,9 @@ HumanoidMap classify_full(const Skeleton& sk) {
     for (int n : cand)
       if (height_of(g, n, up_guess) > height_of(g, top, up_guess)) top = n;
     std::vector<int> p = pickable_only(g, g.path(head_root, top));
-    if (p.size() >= 2 && g.is_leaf(p.back()) && g.names[p.back()].part == BonePart::unknown && sk.bounds.valid) {
-      float mesh_top = -1e30f;
-      for (int c = 0; c < 8; ++c) {
-        vec3 corner((c & 1) ? sk.bounds.max.x : sk.bounds.min.x, (c & 2) ? sk.bounds.max.y : sk.bounds.min.y,
-                    (c & 4) ? sk.bounds.max.z : sk.bounds.min.z);
-        mesh_top = std::max(mesh_top, glm::dot(corner, up_guess));
-      }
-      float body = mesh_top - height_of(g, split, up_guess);
-      if (mesh_top - height_of(g, p.back(), up_guess) < 0.08f * body) p.pop_back();
-    }
     if (p.empty()) return refuse(m, "no head above the chest");
     int h = find_named(g, p, 0, {BonePart::head});
-    if (h < 0) h = static_cast<int>(p.size()) - 1;
+    if (h < 0) h = head_on_path(g, chest, p);
     m.nodes[index(Slot::head)] = p[h];
     if (neck_at_chest >= 0) m.nodes[index(Slot::neck)] = neck_at_chest;
     else if (h >= 1) m.nodes[index(Slot::neck)] = p[0];

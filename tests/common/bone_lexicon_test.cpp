@@ -59,7 +59,8 @@ TEST(BoneLexicon, PartsAndSidesAcrossToolChains) {
       {"ombro_esquerdo", BonePart::shoulder, NameSide::left},
       {"Oberschenkel_links", BonePart::thigh, NameSide::left},
       {"Cabe\xc3\xa7" "a", BonePart::head, NameSide::none},              // Cabeça
-      {"\xef\xbc\xac\xef\xbd\x85\xef\xbd\x87", BonePart::leg, NameSide::left},  // full-width "Leg" ... "L" folded
+      {"\xef\xbc\xac\xef\xbd\x85\xef\xbd\x86\xef\xbd\x94\xef\xbc\xac\xef\xbd\x85\xef\xbd\x87", BonePart::leg,
+       NameSide::left},  // full-width "LeftLeg"
       {"\xe5\xb7\xa6\xe8\x85\x95", BonePart::upper_arm, NameSide::left},        // 左腕
       {"\xe5\x8f\xb3\xe3\x81\xb2\xe3\x81\x98", BonePart::lower_arm, NameSide::right},  // 右ひじ
       {"\xe5\xb7\xa6\xe8\xb6\xb3\xe9\xa6\x96", BonePart::foot, NameSide::left},        // 左足首
