@@ -1,3 +1,7 @@
+find_package(PkgConfig REQUIRED)
+# Debian's hiredis CMake config is broken; pkg-config works.
+pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
+
 add_library(embody_server_core
   config.cpp
   metrics.cpp
@@ -11,11 +15,12 @@ add_library(embody_server_core
   websocket_session.cpp
   room.cpp
   logging.cpp
+  cluster_directory.cpp
 )
 target_include_directories(embody_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_server_core
   PUBLIC embody_common embody_protocol Boost::headers spdlog::spdlog Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
 
 add_executable(embody-server main.cpp)
 target_link_libraries(embody-server PRIVATE embody_server_core)

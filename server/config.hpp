@@ -35,7 +35,12 @@ struct Config {
   unsigned threads = 0;                  // 0: the number of cores
   std::string log_format = "text";       // text | json
   std::string log_level = "info";
-  std::string port_file;                 // write the bound port here once listening (tests, scripts)
+  std::string port_file;
+  // Cluster (empty redis: a single node).
+  std::string redis;                     // HOST:PORT of the room directory
+  std::string public_url;                // ws://host:port/ws other nodes send clients to
+  std::string node_id;                   // default: hostname-port
+  uint32_t lease_ms = 3000;                 // write the bound port here once listening (tests, scripts)
   Limits limits;
 };
 

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cluster_directory.hpp"
 #include "room_manager.hpp"
 #include "session_registry.hpp"
 #include "static_files.hpp"
@@ -56,11 +57,14 @@ Routed serve_file(const HttpRequest& req, const std::filesystem::path& file, boo
 }
 
 Routed health(const HttpRequest& req, ServerState& state) {
-  nlohmann::json j = {{"status", state.shutting_down ? "stopping" : "ok"},
+  // Degraded, not dead: without Redis a node still serves the rooms it has.
+  const bool degraded = state.cluster && !state.cluster->redis_up();
+  nlohmann::json j = {{"status", state.shutting_down ? "stopping" : degraded ? "degraded" : "ok"},
                       {"avatars", state.avatars.avatars().size()},
                       {"rooms", state.metrics.rooms.load()},
                       {"users", state.metrics.users.load()},
                       {"connections", state.metrics.connections.load()}};
+  if (state.cluster) j["redis"] = state.cluster->redis_up() ? "up" : "down";
   return text(req, state.shutting_down ? http::status::service_unavailable : http::status::ok, "application/json", j.dump());
 }
 

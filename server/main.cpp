@@ -6,6 +6,9 @@
 #include <thread>
 #include <vector>
 
+#include <unistd.h>
+
+#include "cluster_directory.hpp"
 #include "config.hpp"
 #include "listener.hpp"
 #include "logging.hpp"
@@ -59,6 +62,25 @@ int main(int argc, char** argv) {
     return 1;
   }
   listener->run();
+  if (!state.config.redis.empty()) {
+    ClusterConfig cc;
+    if (!parse_host_port(state.config.redis, cc.redis_host, cc.redis_port)) {
+      spdlog::error("--redis '{}' is not HOST:PORT", state.config.redis);
+      return 2;
+    }
+    const std::string host = state.config.host == "0.0.0.0" || state.config.host == "::" ? "127.0.0.1" : state.config.host;
+    cc.public_url = state.config.public_url.empty() ? "ws://" + host + ":" + std::to_string(listener->port()) + "/ws"
+                                                    : state.config.public_url;
+    char hostname[256] = "node";
+    gethostname(hostname, sizeof hostname - 1);
+    cc.node_id = state.config.node_id.empty() ? std::string(hostname) + "-" + std::to_string(listener->port())
+                                              : state.config.node_id;
+    cc.lease_ms = state.config.lease_ms;
+    state.metrics.redis_up = 0;
+    state.cluster = std::make_unique<ClusterDirectory>(cc, state.metrics);
+    state.cluster->start();
+    spdlog::info("cluster: node '{}' at {}, directory redis {}", cc.node_id, cc.public_url, state.config.redis);
+  }
   if (!state.config.port_file.empty()) {
     // Written whole under a temporary name, then renamed: a reader never sees half a number.
     const std::string tmp = state.config.port_file + ".tmp";
@@ -95,6 +117,7 @@ int main(int argc, char** argv) {
   for (unsigned i = 1; i < state.config.threads; ++i) threads.emplace_back([&] { ioc.run(); });
   ioc.run();
   for (auto& t : threads) t.join();
+  if (state.cluster) state.cluster->stop();
   spdlog::info("stopped");
   return 0;
 }

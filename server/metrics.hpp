@@ -45,6 +45,8 @@ struct Metrics {
   std::atomic<uint64_t> http_requests{0};
   std::atomic<int64_t> avatars{0};
   std::atomic<int64_t> avatars_refused{0};
+  std::atomic<int64_t> redis_up{-1};              // -1: no cluster configured
+  std::atomic<uint64_t> redirects{0};
   Histogram tick_seconds;
 
   void count_error(const std::string& code);

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "cluster_directory.hpp"
 #include "message_json.hpp"
 #include "room_manager.hpp"
 #include "server_state.hpp"
@@ -189,7 +190,13 @@ void RoomManager::remove_if_empty(const std::shared_ptr<Room>& room) {
   if (it != rooms_.end() && it->second == room) {
     rooms_.erase(it);
     state_.metrics.rooms.fetch_sub(1, std::memory_order_relaxed);
+    if (state_.cluster) state_.cluster->release(room->name());
   }
+}
+
+bool RoomManager::hosts(const std::string& name) const {
+  std::lock_guard lock(mutex_);
+  return rooms_.count(name) > 0;
 }
 
 size_t RoomManager::size() const {

@@ -23,6 +23,8 @@ class RoomManager {
   // Drops the room from the map if it is still empty; its tick stops by itself.
   void remove_if_empty(const std::shared_ptr<Room>& room);
   size_t size() const;
+  // Whether this node already hosts the room (then no directory look-up is needed).
+  bool hosts(const std::string& name) const;
 
  private:
   net::io_context& ioc_;

@@ -1,5 +1,6 @@
 #include "server_state.hpp"
 
+#include "cluster_directory.hpp"
 #include "room_manager.hpp"
 #include "session_registry.hpp"
 

@@ -11,6 +11,7 @@
 
 namespace embody::server {
 
+class ClusterDirectory;
 class RoomManager;
 class SessionRegistry;
 
@@ -23,6 +24,7 @@ struct ServerState {
   Metrics metrics;
   std::unique_ptr<RoomManager> rooms;
   std::unique_ptr<SessionRegistry> sessions;
+  std::unique_ptr<ClusterDirectory> cluster;   // null without --redis
   std::atomic<bool> shutting_down{false};
   std::atomic<uint32_t> next_user_id{1};
   double start_time = 0.0;               // steady clock, seconds

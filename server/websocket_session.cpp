@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "cluster_directory.hpp"
 #include "message_json.hpp"
 #include "message_parse.hpp"
 #include "pose_frame.hpp"
@@ -248,6 +249,29 @@ bool WebSocketSession::over_error_budget() {
 }
 
 void WebSocketSession::enter_room(const std::string& room_name) {
+  if (state_.cluster && !state_.rooms->hosts(room_name)) {
+    // Ask the directory who owns the room (off this strand: Redis is never waited on here).
+    join_pending_ = true;
+    state_.cluster->claim(room_name, [self = shared_from_this(), room_name](Claim claim) {
+      net::dispatch(self->ws_.get_executor(), [self, room_name, claim = std::move(claim)] {
+        self->join_pending_ = false;
+        if (self->closing_) return;
+        if (claim.outcome == ClaimOutcome::elsewhere) return self->redirect(claim.url);
+        self->join_local(room_name);
+      });
+    });
+    return;
+  }
+  join_local(room_name);
+}
+
+void WebSocketSession::redirect(const std::string& url) {
+  state_.metrics.redirects.fetch_add(1, std::memory_order_relaxed);
+  queue_text(std::make_shared<const std::string>(protocol::to_json(protocol::Redirect{url})));
+  start_close(websocket::close_code::normal, "redirect");
+}
+
+void WebSocketSession::join_local(const std::string& room_name) {
   auto room = state_.rooms->get_or_create(room_name);
   if (!room)
     return refuse(protocol::make_error(protocol_error::too_many_rooms,

@@ -51,6 +51,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void refuse(const protocol::Error& error);
   bool over_error_budget();
   void enter_room(const std::string& room_name);
+  void join_local(const std::string& room_name);
+  void redirect(const std::string& url);
   void leave_room();
 
   void queue_text(std::shared_ptr<const std::string> text);

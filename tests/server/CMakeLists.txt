@@ -7,3 +7,11 @@ target_link_libraries(server_tests PRIVATE embody_ws_test_client embody_common e
   GTest::gtest_main nlohmann_json::nlohmann_json)
 add_dependencies(server_tests embody-server)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
+add_executable(cluster_tests cluster_test.cpp)
+target_link_libraries(cluster_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
+add_dependencies(cluster_tests embody-server)
+gtest_discover_tests(cluster_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

@@ -89,6 +89,14 @@ class ServerProcess {
     return -1;
   }
 
+  // kill -9: no goodbye, no lease release (a crashed node).
+  void kill_hard() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+
   std::string log() const {
     std::ifstream in(log_);
     return std::string(std::istreambuf_iterator<char>(in), {});

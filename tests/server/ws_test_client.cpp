@@ -48,6 +48,8 @@ struct WsClient::Impl {
 
 WsClient::WsClient() : impl_(std::make_unique<Impl>()) {}
 WsClient::~WsClient() = default;
+WsClient::WsClient(WsClient&&) noexcept = default;
+WsClient& WsClient::operator=(WsClient&&) noexcept = default;
 
 void WsClient::connect(uint16_t port, const std::string& target, const std::string& origin) {
   auto& s = beast::get_lowest_layer(impl_->ws);

@@ -33,6 +33,8 @@ class WsClient {
  public:
   WsClient();
   ~WsClient();
+  WsClient(WsClient&&) noexcept;
+  WsClient& operator=(WsClient&&) noexcept;
   // Connects to ws://127.0.0.1:port/ws; throws on failure.
   void connect(uint16_t port, const std::string& target = "/ws", const std::string& origin = "");
   void send_text(const std::string& text);
