@@ -1,5 +1,6 @@
 // Work pose -> snapshot entry, tracker mappings and the lost-controller fallback.
 #include <algorithm>
+#include <cmath>
 
 #include "ik_pose.hpp"
 
@@ -22,19 +23,30 @@ void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
   out.root_position = vec3(w.p[hips].x - rest_hips.x, -rig.floor_y_ * w.scale, w.p[hips].z - rest_hips.z);
   vec3 model = conj(out.root_rotation) * ((w.p[hips] - out.root_position) / w.scale);
   out.hips_translation = vec3(rig.hips_parent_inverse_ * glm::vec4(model, 1.0f));
+  // Posed world rotation of slot s: G_s * A_s with G_s = D_s * yaw and A_s its rest rotation;
+  // its glTF parent's: G_p * P_s (the parent slot's G; intermediate nodes are rigid). Without a
+  // mirror the local rotation is conj(G_p * P_s) * (G_s * A_s), since A_s = P_s * rest_local.
+  std::array<quat, kBodySlotCount> g;
+  for (size_t s = 0; s < kBodySlotCount; ++s) g[s] = qmul(w.d[s], w.yaw);
   for (size_t s = 0; s < kBodySlotCount; ++s) {
     if (rig.node_[s] < 0) {
       out.local_rotation[s] = quat(1, 0, 0, 0);
       continue;
     }
-    int ps = rig.parent_slot_[s];
-    quat q = ps >= 0 ? conj(w.d[ps]) * w.d[s] : w.d[s];
-    quat rp = w.yaw * rig.parent_rot_[s];
-    quat c = conj(rp) * q * rp;
-    if (rig.parent_reflect_[s]) c = reflect_x(c);
-    quat l = glm::normalize(c * rig.rest_local_rot_[s]);
-    if (l.w < 0.0f) l = quat(-l.w, -l.x, -l.y, -l.z);
-    out.local_rotation[s] = l;
+    const int ps = rig.parent_slot_[s];
+    const quat gp = ps >= 0 ? g[ps] : w.yaw;
+    quat l;
+    if (!rig.parent_reflect_[s]) {
+      l = qmul_conj(qmul(gp, rig.parent_rot_[s]), qmul(g[s], rig.rest_rot_[s]));
+    } else {
+      // Seen through a mirrored parent the relative turn is reflected (F q F, F = diag(-1, 1, 1)).
+      quat q = ps >= 0 ? conj(w.d[ps]) * w.d[s] : w.d[s];
+      quat rp = w.yaw * rig.parent_rot_[s];
+      l = reflect_x(conj(rp) * q * rp) * rig.rest_local_rot_[s];
+    }
+    float n = 1.0f / std::sqrt(l.w * l.w + l.x * l.x + l.y * l.y + l.z * l.z);
+    if (l.w < 0.0f) n = -n;
+    out.local_rotation[s] = quat(l.w * n, l.x * n, l.y * n, l.z * n);
   }
 }
 

@@ -4,6 +4,10 @@
 
 #include <array>
 #include <cmath>
+#include <cstddef>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "ik_rig.hpp"
 #include "ik_solver.hpp"
@@ -36,6 +40,31 @@ inline float view_yaw(const quat& q) {
   return std::atan2(-v.x, -v.z);
 }
 inline quat conj(const quat& q) { return quat(q.w, -q.x, -q.y, -q.z); }
+// Hamilton products a * b and conj(a) * b. SSE on x86-64 (GLM keeps quaternions as x, y, z, w;
+// checked below), plain floats elsewhere. write_output does three per slot.
+#if defined(__SSE2__)
+static_assert(offsetof(quat, x) == 0 && offsetof(quat, w) == 3 * sizeof(float) && sizeof(quat) == 4 * sizeof(float),
+              "GLM quaternion layout is x, y, z, w");
+inline quat qmul(const quat& a, const quat& b) {
+  const __m128 A = _mm_loadu_ps(&a.x), B = _mm_loadu_ps(&b.x);
+  const __m128 s1 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, int(0x80000000), 0));          // + - + -
+  const __m128 s2 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), int(0x80000000), 0, 0));          // + + - -
+  const __m128 s3 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, 0, int(0x80000000)));          // - + + -
+  __m128 r = _mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(3, 3, 3, 3)), B);
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(0, 0, 0, 0)), _mm_shuffle_ps(B, B, _MM_SHUFFLE(0, 1, 2, 3))), s1));
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(1, 1, 1, 1)), _mm_shuffle_ps(B, B, _MM_SHUFFLE(1, 0, 3, 2))), s2));
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(2, 2, 2, 2)), _mm_shuffle_ps(B, B, _MM_SHUFFLE(2, 3, 0, 1))), s3));
+  quat out;
+  _mm_storeu_ps(&out.x, r);
+  return out;
+}
+#else
+inline quat qmul(const quat& a, const quat& b) {
+  return quat(a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+              a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w);
+}
+#endif
+inline quat qmul_conj(const quat& a, const quat& b) { return qmul(quat(a.w, -a.x, -a.y, -a.z), b); }
 // Normalised linear blend of two rotations (shortest way): slerp's path without its trig; for
 // blending weights, where constant angular speed does not matter.
 inline quat nlerp(const quat& a, quat b, float t) {

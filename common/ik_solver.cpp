@@ -335,7 +335,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
     float total = len[0] + len[1] + len[2];
     if (want < total) {
       lean = std::acos(std::clamp(want / std::max(total, 1e-6f), -1.0f, 1.0f));
-      for (int it = 0; it < 3; ++it) {
+      for (int it = 0; it < 2; ++it) {
         float f = -want, df = 0.0f;
         for (int k = 0; k < 3; ++k) {
           f += len[k] * std::cos(kT.lean_share[k] * lean);
@@ -349,9 +349,12 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   }
   const float head_rel = wrap_angle(head_yaw - yaw);
   const vec3 right = w.yaw * vec3(1, 0, 0);
+  // The whole twist and lean once; each chain bone takes its share by a normalised blend.
+  const quat twist_all = yaw_quat(head_rel);
+  const quat lean_all = glm::angleAxis(-lean, right);
+  const quat identity(1, 0, 0, 0);
   auto torso_delta = [&](int k) {
-    return glm::normalize(glm::angleAxis(head_rel * kT.twist_share[k], vec3(0, 1, 0)) *
-                          glm::angleAxis(-lean * kT.lean_share[k], right));
+    return glm::normalize(nlerp(identity, twist_all, kT.twist_share[k]) * nlerp(identity, lean_all, kT.lean_share[k]));
   };
 
   // 4. Spine chain: rotations shared along it, then the hips hung below the neck so that the
