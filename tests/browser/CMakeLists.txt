@@ -34,3 +34,10 @@ foreach(_t IN LISTS _browser_tests)
       ENVIRONMENT "EMBODY_SERVER_BIN=$<TARGET_FILE:embody-server>;EMBODY_CHROMIUM=${CHROMIUM_EXECUTABLE};EMBODY_BROWSER_OUT=${CMAKE_BINARY_DIR}/browser")
   endif()
 endforeach()
+
+# The client's pure modules (snapshot interpolation) under node alone: no browser, no server.
+if(NODE_EXECUTABLE)
+  add_test(NAME browser_client_interpolation
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/interpolation.test.mjs)
+  set_tests_properties(browser_client_interpolation PROPERTIES LABELS browser TIMEOUT 30)
+endif()
