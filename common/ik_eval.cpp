@@ -132,8 +132,10 @@ IkEvalResult evaluate_ik(const BvhClip& clip, const Skeleton& skeleton, const Hu
       double e = glm::length(pos[hand_node[side]] - cp[f][hand_node[side]]) * 100.0;
       hands.add(e);
       ++hand_frames;
-      float reach = rig.upper_arm_length(side) + rig.forearm_length(side);
-      if (glm::length(cp[f][hand_node[side]] - pos[ua]) <= reach * 0.999f) {
+      // Reachable: between the folded and the stretched arm.
+      const float a = rig.upper_arm_length(side), b = rig.forearm_length(side);
+      const float d = glm::length(cp[f][hand_node[side]] - pos[ua]);
+      if (d <= (a + b) * 0.999f && d >= std::abs(a - b) * 1.001f) {
         hands_reach.add(e);
         hands_reach_max = std::max(hands_reach_max, e);
         ++reach_frames;
@@ -171,8 +173,9 @@ IkEvalResult evaluate_ik(const BvhClip& clip, const Skeleton& skeleton, const Hu
         double e = glm::length(hand - target.position) * 100.0;
         avatar_hand.add(e);
         ++avatar_hand_frames;
-        float reach = (ar.upper_arm_length(side) + ar.forearm_length(side)) * avatar_out.scale;
-        if (glm::length(target.position - shoulder) <= reach * 0.999f) {
+        const float a = ar.upper_arm_length(side) * avatar_out.scale, b = ar.forearm_length(side) * avatar_out.scale;
+        const float d = glm::length(target.position - shoulder);
+        if (d <= (a + b) * 0.999f && d >= std::abs(a - b) * 1.001f) {
           avatar_reach.add(e);
           ++avatar_reach_frames;
         }

@@ -4,6 +4,7 @@
 
 #include "bvh.hpp"
 #include "classifier.hpp"
+#include "gltf_loader.hpp"
 #include "test_paths.hpp"
 
 namespace embody {
@@ -44,6 +45,36 @@ TEST(IkEval, CrouchScoopReachMeetsTheTargets) {
   EXPECT_GT(f.reachable_fraction, 0.5);
   EXPECT_LE(f.jitter_ratio, 2.0);
   EXPECT_LE(f.mpjpe_cm, 0.5 * r.baseline.mpjpe_cm) << "baseline " << r.baseline.mpjpe_cm;
+}
+
+// Retargeted onto other avatars (a corpus Mixamo rig and the project's defaults): reachable
+// controller targets are reached, bones keep their lengths.
+TEST(IkEval, RetargetReachesAndKeepsBones) {
+  auto corpus = test::corpus_dir();
+  if (!corpus) GTEST_SKIP() << test::corpus_missing_message();
+  BvhResult bvh = load_bvh((*corpus / "motions" / "cmu_02_06_crouch_scoop_reach.bvh").string());
+  ASSERT_TRUE(bvh.clip) << bvh.error;
+  Skeleton sk = bvh.clip->skeleton();
+  HumanoidMap map = classify(sk, Strategy::full);
+  ASSERT_TRUE(map.humanoid) << map.reason;
+  std::vector<std::filesystem::path> avatars = {*corpus / "avatars" / "mixamo_xbot_runxaway.glb"};
+  auto defaults = test::source_dir() / "assets" / "avatars";
+  if (std::filesystem::is_directory(defaults))
+    for (const auto& f : test::avatar_files(defaults)) avatars.push_back(f);
+  for (const auto& file : avatars) {
+    Skeleton avatar = load_skeleton(file.string());
+    HumanoidMap avatar_map = classify(avatar, Strategy::full);
+    ASSERT_TRUE(avatar_map.humanoid) << file << ": " << avatar_map.reason;
+    IkEvalOptions o;
+    o.avatar = &avatar;
+    o.avatar_map = &avatar_map;
+    IkEvalResult r = evaluate_ik(*bvh.clip, sk, map, o);
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_TRUE(r.avatar);
+    EXPECT_GT(r.avatar_reachable_fraction, 0.2) << file;
+    EXPECT_LE(r.avatar_hand_reachable_cm, 0.1) << file;
+    EXPECT_LE(r.avatar_bone_drift, 1e-4) << file;
+  }
 }
 
 // On every clip: reachable hands within 1 cm, jitter within twice the clip's, full better than
