@@ -1,11 +1,13 @@
 // Reconnect: the server stops (SIGTERM: every session gets server_shutdown, close 1001) and starts
 // again on the same port; both pages notice, retry with backoff and come back by themselves.
+// Before that, a third user is refused by the full room (--max-users-per-room 2).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { startServer, launchBrowser, waitConnected, waitAvatars, waitFor, state, status, roomName, sleep } from './helpers.mjs';
 
 test('reconnect: after a server restart on the same port both pages come back', { timeout: 90000 }, async () => {
-  let server = await startServer();
+  const args = ['--max-users-per-room', '2'];
+  let server = await startServer({ args });
   const port = server.port;
   const browser = await launchBrowser();
   try {
@@ -15,6 +17,13 @@ test('reconnect: after a server restart on the same port both pages come back', 
     const before = await Promise.all(pages.map((p) => waitConnected(p)));
     await Promise.all(pages.map((p) => waitAvatars(p, 2)));
 
+    // A third user is refused (the room holds two): a clear message, no retrying.
+    const third = await browser.newPage();
+    await third.goto(`${server.url}/?room=${room}&name=P2`);
+    await waitFor(() => status(third).then((s) => s === 'error'), { timeout: 15000, what: 'room_full refusal' });
+    assert.match(await third.textContent('#join-message'), /This room is full.*room_full/);
+    await third.close();
+
     await server.stop();
     // Both see the connection go and say so.
     await Promise.all(pages.map((p) => waitFor(() => status(p).then((s) => s === 'connecting'),
@@ -22,7 +31,7 @@ test('reconnect: after a server restart on the same port both pages come back', 
     assert.match(await pages[0].textContent('#status'), /reconnecting/);
     await sleep(1500);  // a few failed attempts while nobody listens
 
-    server = await startServer({ port });
+    server = await startServer({ port, args });
     const t0 = Date.now();
     const after = await Promise.all(pages.map((p) => waitConnected(p, 20000)));
     console.log(`both pages reconnected ${Date.now() - t0} ms after the server came back`);
