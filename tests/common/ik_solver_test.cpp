@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <new>
 #include <random>
 #include <type_traits>
 
@@ -14,6 +17,18 @@
 #include "test_paths.hpp"
 #include "tracking_validation.hpp"
 #include "two_bone_ik.hpp"
+
+// Counts heap allocations so that the tick path can be shown not to allocate.
+namespace {
+std::atomic<long> g_allocations{0};
+}
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace embody {
 namespace {
@@ -333,6 +348,22 @@ TEST(IkSolver, BodyYawHasADeadZoneAndFollowsPastIt) {
   for (int i = 0; i < 144; ++i) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
   EXPECT_GT(st.body_yaw, 0.7f);
   EXPECT_LE(st.body_yaw, 1.2f + 1e-3f);
+}
+
+TEST(IkSolver, SolveDoesNotAllocate) {
+  test::TestRig r = test::make_test_rig({});
+  IkRig rig(r.skeleton, r.map);
+  Calibration cal;
+  IkState st;
+  IkOutput out;
+  TrackingFrame f = standing_frame(rig, 1.0f, 0.0f, vec3(-0.3f, 1.2f, -0.3f), vec3(0.3f, 1.2f, -0.3f));
+  const long before = g_allocations.load();
+  for (int i = 0; i < 2000; ++i) {
+    f.head.position.x = 0.002f * i;  // walking sideways: steps happen
+    f.right.valid = (i / 100) % 2 == 0;  // a controller comes and goes
+    solve(rig, i % 2 ? Solver::full : Solver::baseline, cal, f, st, 1.0f / 72.0f, out);
+  }
+  EXPECT_EQ(g_allocations.load(), before);
 }
 
 TEST(IkSolver, InvalidRigWritesIdentityWithoutCrashing) {
