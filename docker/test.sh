@@ -1,0 +1,222 @@
+#!/usr/bin/env bash
+# Builds the Embody image with podman and checks it end to end:
+#   lint of docker/Dockerfile; image build (multi-stage, compiles the server);
+#   one node: /healthz, the container's own HEALTHCHECK, static files, a non-root user, a real
+#     WebSocket session from the host (hello, ping, pose -> snapshot, bye), SIGTERM -> close 1001 and exit 0;
+#   EMBODY_* configuration and an avatars folder mounted at /app/assets/avatars;
+#   a cluster: Redis and two node containers on a podman network; a hello to node 2 for a room that
+#     lives on node 1 gets {"type":"redirect","url":...}, and following it joins the first user;
+#     Redis stopped: nodes degraded but healthy, back to ok when it returns.
+# Prints "SKIPPED: <reason>" and exits 0 when podman cannot run containers on this machine.
+#
+# Podman set-up (see /work/shared/design/ENVIRONMENT.md): runc runtime, lowered ulimits, vfs storage in
+# $EMBODY_PODMAN_DIR (default /var/tmp/embody-podman; the base images and the build cache stay there
+# between runs). No registry reachable: debian:bookworm is made with debootstrap and tagged
+# debian:bookworm-slim too.
+#   EMBODY_IMAGE   tag of the image to build (default localhost/embody-server:test)
+#   EMBODY_PODMAN_DIR  podman storage and config (default /var/tmp/embody-podman)
+set -uo pipefail
+cd "$(dirname "$0")/.."
+T0=$(date +%s)
+phase_start=$T0
+TIMES=()
+phase() { local now; now=$(date +%s); TIMES+=("$1 $((now - phase_start))s"); phase_start=$now; }
+skip() { echo "SKIPPED: $*"; exit 0; }
+log() { echo "docker/test.sh: $*"; }
+
+command -v podman >/dev/null || skip "podman is not installed (apt-get install podman buildah runc debootstrap)"
+command -v python3 >/dev/null || skip "python3 is needed for the WebSocket checks"
+command -v curl >/dev/null || skip "curl is needed for the HTTP checks"
+
+W=${EMBODY_PODMAN_DIR:-/var/tmp/embody-podman}
+IMAGE=${EMBODY_IMAGE:-localhost/embody-server:test}
+REDIS_IMAGE=localhost/embody-redis:test
+mkdir -p "$W/tmp" "$W/run" "$W/storage"
+cat > "$W/storage.conf" <<C
+[storage]
+driver = "vfs"
+runroot = "$W/run"
+graphroot = "$W/storage"
+C
+cat > "$W/containers.conf" <<C
+[containers]
+default_ulimits = ["nofile=4096:4096", "nproc=4096:4096"]
+[engine]
+runtime = "runc"
+[network]
+network_backend = "netavark"
+C
+export CONTAINERS_STORAGE_CONF=$W/storage.conf CONTAINERS_CONF=$W/containers.conf TMPDIR=$W/tmp
+PODMAN=(podman --runtime runc)
+LIMITS=(--ulimit nofile=4096:4096 --ulimit nproc=4096:4096)
+
+ID=embody-test-$$
+NET=$ID-net
+CONTAINERS=()
+TMP=$(mktemp -d)
+cleanup() {
+  for c in "${CONTAINERS[@]}"; do "${PODMAN[@]}" rm -f -t 2 "$c" >/dev/null 2>&1; done
+  "${PODMAN[@]}" network rm -f "$NET" >/dev/null 2>&1
+  rm -rf "$TMP"
+}
+trap cleanup EXIT
+fail() {
+  echo "FAILED: docker/test.sh: $*"
+  for c in "${CONTAINERS[@]}"; do
+    echo "--- podman logs $c (last 20 lines)"; "${PODMAN[@]}" logs "$c" 2>&1 | tail -20
+  done
+  exit 1
+}
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+# run NAME ARGS...: a detached container that cleanup removes
+run() { local n=$1; shift; CONTAINERS+=("$n"); "${PODMAN[@]}" run -d --name "$n" "${LIMITS[@]}" "$@" >/dev/null; }
+# health URL WANT [SECONDS]: polls /healthz until its JSON status is WANT
+health() {
+  local url=$1 want=$2 end=$(($(date +%s) + ${3:-60})) body=""
+  while [ "$(date +%s)" -lt "$end" ]; do
+    body=$(curl -s --max-time 2 "$url/healthz")
+    if [ -n "$body" ] && [ "$(python3 -c 'import json,sys; print(json.loads(sys.argv[1]).get("status"))' "$body" 2>/dev/null)" = "$want" ]; then
+      echo "$body"; return 0
+    fi
+    sleep 0.5
+  done
+  echo "last /healthz answer: ${body:-none}"; return 1
+}
+http_code() { curl -s -o /dev/null -w '%{http_code}' --max-time 5 "$1"; }
+container_health() {  # runs the image's HEALTHCHECK once in container $1
+  "${PODMAN[@]}" healthcheck run "$1" >/dev/null 2>&1 && echo healthy || echo unhealthy
+}
+
+# ---- lint ----
+if command -v npx >/dev/null; then
+  lint=$(timeout 180 npx --yes dockerfile-utils lint docker/Dockerfile 2>&1); rc=$?
+  if [ $rc -ne 0 ] || [ -n "$(grep -v '^npm \(notice\|warn\)' <<<"$lint" | grep -v '^\s*$')" ]; then
+    if grep -qiE 'ENOTFOUND|ETIMEDOUT|EAI_AGAIN|network' <<<"$lint"; then log "lint skipped (npm registry unreachable)"
+    else echo "$lint"; fail "dockerfile-utils lint found problems in docker/Dockerfile"; fi
+  else log "dockerfile-utils lint: docker/Dockerfile clean"; fi
+else log "lint skipped: npx not installed"; fi
+phase lint
+
+# ---- base images ----
+if ! "${PODMAN[@]}" image exists debian:bookworm || ! "${PODMAN[@]}" image exists debian:bookworm-slim; then
+  if timeout 30 "${PODMAN[@]}" pull -q docker.io/library/debian:bookworm >/dev/null 2>&1 &&
+     timeout 60 "${PODMAN[@]}" pull -q docker.io/library/debian:bookworm-slim >/dev/null 2>&1; then
+    log "pulled debian:bookworm and debian:bookworm-slim"
+  else
+    command -v debootstrap >/dev/null || skip "no registry reachable and debootstrap is not installed to make debian:bookworm"
+    log "no registry reachable: making debian:bookworm with debootstrap (cached in $W)"
+    rm -rf "$W/rootfs"
+    debootstrap --variant=minbase bookworm "$W/rootfs" > "$W/debootstrap.log" 2>&1 ||
+      skip "debootstrap failed: $(tail -1 "$W/debootstrap.log")"
+    tar -C "$W/rootfs" -c . | "${PODMAN[@]}" import --change 'CMD ["/bin/bash"]' - localhost/debian:bookworm >/dev/null ||
+      skip "podman import of the debootstrap tree failed"
+    rm -rf "$W/rootfs"
+    "${PODMAN[@]}" tag localhost/debian:bookworm localhost/debian:bookworm-slim
+  fi
+  phase base-image
+fi
+probe=$("${PODMAN[@]}" run --rm "${LIMITS[@]}" debian:bookworm-slim echo container-ok 2>&1)
+[ "$probe" = container-ok ] || skip "podman cannot run containers here: $(tail -1 <<<"$probe")"
+
+# ---- images ----
+log "building $IMAGE (compiles the server; cached layers are reused)"
+"${PODMAN[@]}" build --format docker "${LIMITS[@]}" -f docker/Dockerfile -t "$IMAGE" . > "$W/build.log" 2>&1 ||
+  { tail -40 "$W/build.log"; fail "podman build failed (full log: $W/build.log)"; }
+phase image-build
+size=$("${PODMAN[@]}" image inspect -f '{{.Size}}' "$IMAGE")
+log "image $IMAGE: $((size / 1000000)) MB"
+if ! "${PODMAN[@]}" image exists "$REDIS_IMAGE"; then
+  if timeout 30 "${PODMAN[@]}" pull -q docker.io/library/redis:7-bookworm >/dev/null 2>&1; then
+    "${PODMAN[@]}" tag docker.io/library/redis:7-bookworm "$REDIS_IMAGE"
+  else
+    mkdir -p "$TMP/redis"
+    cat > "$TMP/redis/Containerfile" <<'C'
+FROM debian:bookworm-slim
+RUN apt-get update -q && apt-get install -y -q --no-install-recommends redis-server && rm -rf /var/lib/apt/lists/*
+USER redis
+CMD ["redis-server", "--bind", "0.0.0.0", "--protected-mode", "no", "--save", "", "--appendonly", "no"]
+C
+    "${PODMAN[@]}" build "${LIMITS[@]}" -t "$REDIS_IMAGE" "$TMP/redis" > "$W/redis-build.log" 2>&1 ||
+      { tail -20 "$W/redis-build.log"; fail "building a Redis image failed"; }
+  fi
+  phase redis-image
+fi
+
+# ---- one node ----
+P1=$(free_port)
+run $ID-single -p 127.0.0.1:$P1:8080 "$IMAGE" || fail "podman run of $IMAGE failed"
+U1=http://127.0.0.1:$P1
+h=$(health $U1 ok 60) || fail "one node: /healthz never said ok: $h"
+log "one node: /healthz $h"
+for path in / /api/avatars /node_modules/three/build/three.module.js /protocol/embody-protocol.js; do
+  code=$(http_code "$U1$path"); [ "$code" = 200 ] || fail "one node: GET $path answered $code"
+done
+avatars=$(curl -s $U1/api/avatars | python3 -c 'import json,sys; j=json.load(sys.stdin); print(len(j["avatars"] if isinstance(j,dict) else j))')
+[ "${avatars:-0}" -ge 1 ] || fail "one node: /api/avatars lists no avatar"
+log "one node: /, /api/avatars ($avatars avatars), three.js and the protocol codec served"
+[ "$(container_health $ID-single)" = healthy ] || fail "one node: the image's HEALTHCHECK failed"
+uid=$("${PODMAN[@]}" exec $ID-single id -u)
+[ "$uid" != 0 ] || fail "one node: the server runs as root"
+log "one node: HEALTHCHECK healthy, server runs as uid $uid"
+python3 docker/ws_probe.py session ws://127.0.0.1:$P1/ws lobby | sed 's/^/    /'
+[ "${PIPESTATUS[0]}" = 0 ] || fail "one node: WebSocket session"
+python3 docker/ws_probe.py hold ws://127.0.0.1:$P1/ws lobby "$TMP/held" > "$TMP/hold.out" 2>&1 &
+hold_pid=$!
+for _ in $(seq 50); do [ -f "$TMP/held" ] && break; sleep 0.1; done
+[ -f "$TMP/held" ] || { cat "$TMP/hold.out"; fail "one node: second WebSocket session did not start"; }
+t_stop=$(date +%s.%N)
+"${PODMAN[@]}" stop -t 20 $ID-single >/dev/null
+t_stop=$(python3 -c "import time; print(f'{time.time() - $t_stop:.1f}')")
+wait $hold_pid; hold_rc=$?
+sed 's/^/    /' "$TMP/hold.out"
+[ $hold_rc = 0 ] || fail "one node: SIGTERM should close the open session with 1001"
+code=$("${PODMAN[@]}" inspect -f '{{.State.ExitCode}}' $ID-single)
+[ "$code" = 0 ] || fail "one node: exit code $code after SIGTERM, expected 0"
+log "one node: podman stop (SIGTERM) -> session closed with 1001, exit code 0 after ${t_stop}s"
+phase one-node
+
+# ---- configuration by EMBODY_* and a mounted avatars folder ----
+mkdir -p "$TMP/avatars"
+cp assets/avatars/embody_mixamo_t.glb "$TMP/avatars/"
+chmod -R a+rX "$TMP"
+P2=$(free_port)
+run $ID-config -p 127.0.0.1:$P2:9000 -e EMBODY_PORT=9000 -e EMBODY_TICK_RATE=30 -e EMBODY_LOG_FORMAT=json \
+  -v "$TMP/avatars:/app/assets/avatars:ro" "$IMAGE" || fail "podman run with a mounted avatars folder failed"
+h=$(health http://127.0.0.1:$P2 ok 60) || fail "configured node: /healthz never said ok: $h"
+ids=$(curl -s http://127.0.0.1:$P2/api/avatars | python3 -c 'import json,sys; j=json.load(sys.stdin); a=j["avatars"] if isinstance(j,dict) else j; print(",".join(x["id"] for x in a))')
+[ "$ids" = embody_mixamo_t ] || fail "configured node: /api/avatars should list only the mounted avatar, got '$ids'"
+out=$(python3 docker/ws_probe.py session ws://127.0.0.1:$P2/ws studio) || { echo "$out"; fail "configured node: WebSocket session"; }
+grep -q 'tick_rate 30' <<<"$out" || { echo "$out"; fail "configured node: EMBODY_TICK_RATE=30 not applied"; }
+"${PODMAN[@]}" logs $ID-config 2>&1 | head -1 | python3 -c 'import json,sys; json.loads(sys.stdin.readline())' ||
+  fail "configured node: EMBODY_LOG_FORMAT=json not applied"
+[ "$(container_health $ID-config)" = healthy ] || fail "configured node: HEALTHCHECK failed with EMBODY_PORT=9000"
+log "configured node: EMBODY_PORT/TICK_RATE/LOG_FORMAT applied, mounted avatars folder served ($ids), healthy"
+"${PODMAN[@]}" rm -f -t 10 $ID-config >/dev/null
+phase config
+
+# ---- cluster: Redis and two nodes on a podman network ----
+"${PODMAN[@]}" network create "$NET" >/dev/null || fail "podman network create failed"
+run $ID-redis --network "$NET" --network-alias redis "$REDIS_IMAGE" || fail "podman run of Redis failed"
+N1=$(free_port); N2=$(free_port)
+for i in 1 2; do
+  port=$([ $i = 1 ] && echo $N1 || echo $N2)
+  run $ID-node$i --network "$NET" -p 127.0.0.1:$port:8080 -e EMBODY_REDIS=redis:6379 -e EMBODY_LEASE_MS=3000 \
+    -e EMBODY_PUBLIC_URL=ws://127.0.0.1:$port/ws -e EMBODY_NODE_ID=node$i "$IMAGE" || fail "podman run of node $i failed"
+done
+for port in $N1 $N2; do
+  h=$(health http://127.0.0.1:$port ok 60) || fail "cluster: node on $port never said ok: $h"
+  grep -q '"redis":"up"' <<<"$h" || fail "cluster: node on $port does not see Redis: $h"
+done
+log "cluster: both nodes ok with Redis up"
+python3 docker/ws_probe.py redirect ws://127.0.0.1:$N1/ws ws://127.0.0.1:$N2/ws "room-$$" | sed 's/^/    /'
+[ "${PIPESTATUS[0]}" = 0 ] || fail "cluster: redirect from node 2 to node 1"
+"${PODMAN[@]}" stop -t 2 $ID-redis >/dev/null
+h=$(health http://127.0.0.1:$N1 degraded 30) || fail "cluster: Redis stopped, node 1 should say degraded: $h"
+[ "$(container_health $ID-node1)" = healthy ] || fail "cluster: degraded node 1 should stay healthy"
+"${PODMAN[@]}" start $ID-redis >/dev/null || fail "cluster: Redis did not start again"
+h=$(health http://127.0.0.1:$N1 ok 30) || fail "cluster: Redis back, node 1 should say ok again: $h"
+log "cluster: Redis stopped -> degraded (container still healthy), started -> ok"
+phase cluster
+
+total=$(($(date +%s) - T0))
+echo "docker/test.sh: PASSED in ${total}s (${TIMES[*]})"
