@@ -4,7 +4,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import {
-  startServer, launchBrowser, waitConnected, waitAvatars, waitFor, state, distance, outPath, roomName, sleep,
+  startServer, launchBrowser, waitConnected, waitAvatars, waitFor, state, status, distance, outPath, roomName, sleep,
   assertShowsTwoAvatars,
 } from './helpers.mjs';
 
@@ -18,26 +18,24 @@ test('desktop mode: join screen, WASD, mouse hand, mirror, refusals', { timeout:
   const browser = await launchBrowser();
   try {
     const room = roomName('desk');
-    step('Page A comes through');
-    // Page A comes through the join screen: name, room, avatar from the catalog with a preview.
-    // The three pages load at once (software GL on a shared machine makes loading the slow part).
-    const [a, b, c] = [await browser.newPage(), await browser.newPage(), await browser.newPage()];
+    step('loading');
+    // Both pages load at once (software GL on a shared machine makes loading the slow part).
+    // A's link names a room the server refuses: a clear message and the error status, on the join
+    // screen, where A then corrects it.
+    const [a, b] = [await browser.newPage(), await browser.newPage()];
     await Promise.all([
-      a.goto(`${server.url}/`),
+      a.goto(`${server.url}/?room=${encodeURIComponent('no spaces!')}&name=Ada`),
       b.goto(`${server.url}/?room=${room}&name=Bo&avatar=embody_blender_a`),
-      c.goto(`${server.url}/?room=${encodeURIComponent('no spaces!')}&name=Cy`),
     ]);
-    // A refusal is a clear message and the error status, on the join screen.
-    await waitFor(() => c.evaluate(() => document.body.dataset.embodyStatus === 'error'), { timeout: 10000, what: 'error status' });
-    const msg = await c.textContent('#join-message');
-    assert.match(msg, /Room names are 1-64 letters.*bad_room_name/);
-    assert.equal(await c.isVisible('#join'), true);
-    await c.close();
-
+    await waitFor(() => status(a).then((st) => st === 'error'), { timeout: 15000, what: 'error status' });
+    assert.match(await a.textContent('#join-message'), /Room names are 1-64 letters.*bad_room_name/);
+    assert.match(await a.textContent('#status'), /error: .*bad_room_name/);
+    // Page A comes through the join screen: name, room, avatar from the catalog with a preview.
+    step('join screen');
     await a.waitForSelector('#join:not([hidden])');
     const options = await a.$$eval('#join-avatar option', (os) => os.map((o) => o.value));
     assert.deepEqual(options.sort(), ['embody_blender_a', 'embody_compact_zup', 'embody_mixamo_t']);
-    await a.fill('#join-name', 'Ada');
+    assert.equal(await a.inputValue('#join-name'), 'Ada', 'the join screen keeps what the link said');
     await a.fill('#join-room', room);
     await a.selectOption('#join-avatar', 'embody_compact_zup');
     await sleep(500);
