@@ -108,7 +108,7 @@ constexpr std::string_view kEnd[] = {"end", "nub", "tip", "tips", "top", "leaf",
                         "\xe5\x85\x88" /* 先 */};
 constexpr std::string_view kTwist[] = {"twist", "roll", "sub", "hojo", "twst", "rotate", "\xe6\x8d\xa9" /* 捩 */,
                           "\xe8\xa3\x9c\xe5\x8a\xa9" /* 補助 */};
-constexpr std::string_view kHelper[] = {"helper", "aux", "corrective", "correct", "adjust", "bicep", "biceps", "tricep",
+constexpr std::string_view kHelper[] = {"helper", "aux", "adj", "corrective", "correct", "adjust", "bicep", "biceps", "tricep",
                            "triceps", "pectoral", "pec", "pecs", "latt", "lat", "lats", "trapezius", "trap",
                            "deltoid", "delt", "quadricep", "quadriceps", "quad", "glute", "gluteus", "scapula",
                            "shoulderblade", "blade", "ulna", "radius", "patella", "kneecap", "muscle",
@@ -124,7 +124,7 @@ constexpr std::string_view kAccessory[] = {"hair", "ponytail", "pony", "braid", 
                               "cloth", "scarf", "tie", "ribbon", "bag", "hat", "helmet", "hood", "ear", "ears",
                               "wing", "wings", "horn", "horns", "belt", "sleeve", "hem", "tassel", "antenna",
                               "bell", "pouch", "holster", "pad", "acc", "accessory", "earring", "petticoat",
-                              "chain", "strap", "apron", "armor", "armour", "robe", "mane", "tentacle", "feather", "sash", "bow",
+                              "chain", "strap", "apron", "armor", "armour", "sec", "secondary", "robe", "mane", "tentacle", "feather", "sash", "bow",
                               "\xe9\xab\xaa" /* 髪 */, "\xe3\x82\xb9\xe3\x82\xab\xe3\x83\xbc\xe3\x83\x88" /* スカート */,
                               "\xe5\xb0\xbb\xe5\xb0\xbe" /* 尻尾 */, "\xe4\xb9\xb3" /* 乳 */};
 constexpr std::string_view kFace[] = {"eye", "eyes", "eyeball", "eyelid", "lid", "brow", "eyebrow", "jaw", "chin", "tongue",
@@ -169,7 +169,7 @@ constexpr PartWord kCompound[] = {
     {"antebraco", BonePart::lower_arm}, {"codo", BonePart::lower_arm}, {"cotovelo", BonePart::lower_arm},
     {"unterarm", BonePart::lower_arm}, {"collarbone", BonePart::shoulder}, {"clavicle", BonePart::shoulder},
     {"clavicula", BonePart::shoulder}, {"clav", BonePart::shoulder}, {"collar", BonePart::shoulder},
-    {"shoulder", BonePart::shoulder}, {"sholder", BonePart::shoulder}, {"shldr", BonePart::shoulder},
+    {"shoulder", BonePart::shoulder}, {"sholder", BonePart::shoulder}, {"shldr", BonePart::upper_arm},
     {"hombro", BonePart::shoulder}, {"ombro", BonePart::shoulder},  {"schulter", BonePart::shoulder},
     {"upperarm", BonePart::upper_arm}, {"uparm", BonePart::upper_arm}, {"brazo", BonePart::upper_arm},
     {"braco", BonePart::upper_arm}, {"oberarm", BonePart::upper_arm}, {"hand", BonePart::hand},
@@ -412,6 +412,9 @@ BoneName analyze_bone_name(std::string_view raw) {
       if (out.part != BonePart::unknown) break;
     }
   }
+  // A twisting neck or spine bone is the neck or spine itself (CC3 NeckTwist01): twist helpers
+  // belong to limbs.
+  if (out.role == BoneRole::twist && (out.part == BonePart::neck || out.part == BonePart::spine)) out.role = BoneRole::body;
   // A hip with a side is the bone between pelvis and thigh, not the pelvis.
   if (out.part == BonePart::hips && out.side != NameSide::none) out.part = BonePart::hip_bone;
 

@@ -83,20 +83,35 @@ struct PelvisSplit {
 // branch with the most bones (arms and head included; a spine name wins), the legs the two
 // longest others (leg names win); along `up` (nullopt: the way the spine starts) both legs drop
 // (their ends below, or on the ground) and the spine rises.
-std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::optional<vec3>& up) {
+std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::optional<vec3>& up, int via = -1) {
   const int total = *std::max_element(g.count.begin(), g.count.end());
-  if (!g.member[n] || g.kids[n].size() < 3 || g.count[n] * 2 < total) return std::nullopt;
+  if (!g.member[n] || g.count[n] * 2 < total) return std::nullopt;
+  if (via < 0 && g.kids[n].size() == 2) {
+    // Two kids: the legs may hang from a short pelvis bone below (DAZ hip -> pelvis, CC3 Hip ->
+    // Pelvis, MMD センター -> 下半身); `n` is still where legs and spine part.
+    std::optional<PelvisSplit> best;
+    for (int k : g.kids[n])
+      if (g.kids[k].size() >= 2)
+        if (auto p = pelvis_split(g, n, up, k); p && (!best || p->score > best->score)) best = p;
+    return best;
+  }
+  if (via < 0 && g.kids[n].size() < 3) return std::nullopt;
   std::vector<int> branches = g.kids_by_reach(n);
   PelvisSplit p;
   p.node = n;
-  p.spine = *std::max_element(branches.begin(), branches.end(), [&](int a, int b) {
-    bool na = named_in_branch(g, a, kSpineWords, 3) > 0, nb = named_in_branch(g, b, kSpineWords, 3) > 0;
-    if (na != nb) return nb;
-    return g.count[a] < g.count[b];
-  });
   std::vector<int> legs;
-  for (int b : branches)
-    if (b != p.spine) legs.push_back(b);
+  if (via >= 0) {
+    p.spine = g.kids[n][0] == via ? g.kids[n][1] : g.kids[n][0];
+    legs = g.kids_by_reach(via);
+  } else {
+    p.spine = *std::max_element(branches.begin(), branches.end(), [&](int a, int b) {
+      bool na = named_in_branch(g, a, kSpineWords, 3) > 0, nb = named_in_branch(g, b, kSpineWords, 3) > 0;
+      if (na != nb) return nb;
+      return g.count[a] < g.count[b];
+    });
+    for (int b : branches)
+      if (b != p.spine) legs.push_back(b);
+  }
   std::stable_sort(legs.begin(), legs.end(), [&](int a, int b) {
     bool na = named_in_branch(g, a, kLegWords, 3) > 0, nb = named_in_branch(g, b, kLegWords, 3) > 0;
     if (na != nb) return na;

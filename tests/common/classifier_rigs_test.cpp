@@ -1,0 +1,218 @@
+// The classifier on rigs built in memory in the shape of tool chains the corpus lacks: a DAZ
+// Genesis-style rig (legs under a pelvis bone below the hip, twist bones inside the arm chain,
+// Poser "Shldr" names), the same rig with MMD's Japanese names (full-width digits, 捩 twists),
+// and with names that say nothing.
+#include "classifier.hpp"
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "skeleton_variants.hpp"
+
+namespace embody {
+namespace {
+
+struct Bone {
+  std::string name;
+  std::string parent;  // "" for the root
+  vec3 world;          // rest position, metres, Y up, facing +Z (left = +X)
+};
+
+// A skinned skeleton from world positions (no rotations); every bone a weighted joint.
+Skeleton build(const std::vector<Bone>& bones) {
+  Skeleton sk;
+  std::map<std::string, int> id;
+  SkeletonSkin skin;
+  for (const auto& b : bones) {
+    SkeletonNode n;
+    n.name = b.name;
+    n.is_joint = true;
+    n.weighted = 1;
+    n.skin = -1;
+    int i = static_cast<int>(sk.nodes.size());
+    id[b.name] = i;
+    vec3 parent_world(0.0f);
+    if (!b.parent.empty()) {
+      n.parent = id.at(b.parent);
+      sk.nodes[n.parent].children.push_back(i);
+      parent_world = bones[n.parent].world;
+    } else {
+      sk.roots.push_back(i);
+    }
+    n.rest.translation = b.world - parent_world;
+    n.rest_local = n.rest.matrix();
+    sk.nodes.push_back(n);
+    skin.joints.push_back(i);
+  }
+  sk.skins.push_back(skin);
+  sk.update_world();
+  for (const auto& n : sk.nodes) sk.bounds.add(n.world_position());
+  sk.bounds.add(vec3(0, 1.75f, 0));
+  sk.height = sk.bounds.size().y;
+  return sk;
+}
+
+// One side of the body at x = +s (left) or -s (right), names from `nm` ("%" becomes the side).
+void add_side(std::vector<Bone>& v, float s, const std::map<std::string, std::string>& nm, const std::string& side,
+              const std::string& pelvis, const std::string& chest) {
+  auto n = [&](const std::string& key) {
+    std::string out = nm.at(key);
+    auto p = out.find('%');
+    if (p != std::string::npos) out.replace(p, 1, side);
+    return out;
+  };
+  v.push_back({n("thigh"), pelvis, {s * 0.09f, 0.95f, 0.0f}});
+  v.push_back({n("calf"), n("thigh"), {s * 0.09f, 0.52f, 0.01f}});
+  v.push_back({n("foot"), n("calf"), {s * 0.09f, 0.08f, -0.02f}});
+  v.push_back({n("toes"), n("foot"), {s * 0.09f, 0.01f, 0.12f}});
+  v.push_back({n("collar"), chest, {s * 0.03f, 1.45f, 0.0f}});
+  v.push_back({n("upper"), n("collar"), {s * 0.15f, 1.45f, 0.0f}});
+  v.push_back({n("upper_twist"), n("upper"), {s * 0.28f, 1.45f, 0.0f}});
+  v.push_back({n("lower"), n("upper_twist"), {s * 0.42f, 1.45f, 0.0f}});
+  v.push_back({n("lower_twist"), n("lower"), {s * 0.55f, 1.45f, 0.0f}});
+  v.push_back({n("hand"), n("lower_twist"), {s * 0.68f, 1.45f, 0.0f}});
+  const char* fingers[] = {"thumb", "index", "middle", "ring", "little"};
+  const float z[] = {0.05f, 0.025f, 0.0f, -0.02f, -0.04f};
+  for (int f = 0; f < 5; ++f) {
+    float x = f == 0 ? 0.71f : 0.76f;
+    v.push_back({n(fingers[f]), n("hand"), {s * x, f == 0 ? 1.43f : 1.45f, z[f]}});
+    v.push_back({n(fingers[f]) + "_2", n(fingers[f]), {s * (x + 0.03f), f == 0 ? 1.42f : 1.45f, z[f]}});
+  }
+}
+
+Skeleton genesis_like(const std::map<std::string, std::string>& nm) {
+  std::vector<Bone> v = {
+      {nm.at("hip"), "", {0.0f, 1.0f, 0.0f}},
+      {nm.at("pelvis"), nm.at("hip"), {0.0f, 0.98f, 0.0f}},
+      {nm.at("spine"), nm.at("hip"), {0.0f, 1.06f, 0.0f}},
+      {nm.at("spine2"), nm.at("spine"), {0.0f, 1.18f, 0.0f}},
+      {nm.at("chest"), nm.at("spine2"), {0.0f, 1.32f, 0.0f}},
+      {nm.at("neck"), nm.at("chest"), {0.0f, 1.5f, 0.0f}},
+      {nm.at("head"), nm.at("neck"), {0.0f, 1.6f, 0.01f}},
+      {nm.at("head") + "_end", nm.at("head"), {0.0f, 1.75f, 0.01f}},
+  };
+  add_side(v, 1.0f, nm, nm.at("left"), nm.at("pelvis"), nm.at("chest"));
+  add_side(v, -1.0f, nm, nm.at("right"), nm.at("pelvis"), nm.at("chest"));
+  Skeleton sk = build(v);
+  sk.nodes[7].weighted = 0;  // the head's end bone
+  return sk;
+}
+
+const std::map<std::string, std::string> kDaz = {
+    {"hip", "hip"}, {"pelvis", "pelvis"}, {"spine", "abdomenLower"}, {"spine2", "abdomenUpper"},
+    {"chest", "chestUpper"}, {"neck", "neckLower"}, {"head", "head"}, {"left", "l"}, {"right", "r"},
+    {"thigh", "%ThighBend"}, {"calf", "%Shin"}, {"foot", "%Foot"}, {"toes", "%Toe"}, {"collar", "%Collar"},
+    {"upper", "%ShldrBend"}, {"upper_twist", "%ShldrTwist"}, {"lower", "%ForearmBend"},
+    {"lower_twist", "%ForearmTwist"}, {"hand", "%Hand"}, {"thumb", "%Thumb1"}, {"index", "%Index1"},
+    {"middle", "%Mid1"}, {"ring", "%Ring1"}, {"little", "%Pinky1"}};
+
+// MMD names: 左/右 sides, full-width digits, 捩 twist bones.
+const std::map<std::string, std::string> kMmd = {
+    {"hip", "\xe3\x82\xbb\xe3\x83\xb3\xe3\x82\xbf\xe3\x83\xbc"},                      // センター
+    {"pelvis", "\xe4\xb8\x8b\xe5\x8d\x8a\xe8\xba\xab"},                                // 下半身
+    {"spine", "\xe4\xb8\x8a\xe5\x8d\x8a\xe8\xba\xab"},                                 // 上半身
+    {"spine2", "\xe4\xb8\x8a\xe5\x8d\x8a\xe8\xba\xab\xef\xbc\x92"},                    // 上半身２
+    {"chest", "\xe4\xb8\x8a\xe5\x8d\x8a\xe8\xba\xab\xef\xbc\x93"},                    // 上半身３
+    {"neck", "\xe9\xa6\x96"},                                                          // 首
+    {"head", "\xe9\xa0\xad"},                                                          // 頭
+    {"left", "\xe5\xb7\xa6"}, {"right", "\xe5\x8f\xb3"},                               // 左 右
+    {"thigh", "%\xe8\xb6\xb3"},                                                        // 足
+    {"calf", "%\xe3\x81\xb2\xe3\x81\x96"},                                             // ひざ
+    {"foot", "%\xe8\xb6\xb3\xe9\xa6\x96"},                                             // 足首
+    {"toes", "%\xe3\x81\xa4\xe3\x81\xbe\xe5\x85\x88"},                                 // つま先
+    {"collar", "%\xe8\x82\xa9"},                                                       // 肩
+    {"upper", "%\xe8\x85\x95"},                                                        // 腕
+    {"upper_twist", "%\xe8\x85\x95\xe6\x8d\xa9"},                                      // 腕捩
+    {"lower", "%\xe3\x81\xb2\xe3\x81\x98"},                                            // ひじ
+    {"lower_twist", "%\xe6\x89\x8b\xe6\x8d\xa9"},                                      // 手捩
+    {"hand", "%\xe6\x89\x8b\xe9\xa6\x96"},                                             // 手首
+    {"thumb", "%\xe8\xa6\xaa\xe6\x8c\x87\xef\xbc\x91"},                                // 親指１
+    {"index", "%\xe4\xba\xba\xe6\x8c\x87\xef\xbc\x91"},                                // 人指１
+    {"middle", "%\xe4\xb8\xad\xe6\x8c\x87\xef\xbc\x91"},                               // 中指１
+    {"ring", "%\xe8\x96\xac\xe6\x8c\x87\xef\xbc\x91"},                                 // 薬指１
+    {"little", "%\xe5\xb0\x8f\xe6\x8c\x87\xef\xbc\x91"}};                              // 小指１
+
+std::string name_at(const Skeleton& sk, const HumanoidMap& m, Slot s) {
+  return m.has(s) ? sk.nodes[m.node(s)].name : "-";
+}
+
+// What each slot must be, as keys of the name table (sides expanded).
+void expect_genesis_slots(const Skeleton& names, const HumanoidMap& m, const std::map<std::string, std::string>& nm,
+                          bool fingers) {
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  auto side = [&](const std::string& key, bool left) {
+    std::string out = nm.at(key);
+    out.replace(out.find('%'), 1, nm.at(left ? "left" : "right"));
+    return out;
+  };
+  EXPECT_EQ(name_at(names, m, Slot::hips), nm.at("hip"));
+  EXPECT_EQ(name_at(names, m, Slot::spine), nm.at("spine"));
+  EXPECT_EQ(name_at(names, m, Slot::chest), nm.at("chest"));
+  EXPECT_EQ(name_at(names, m, Slot::neck), nm.at("neck"));
+  EXPECT_EQ(name_at(names, m, Slot::head), nm.at("head"));
+  for (bool left : {true, false}) {
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftShoulder : Slot::rightShoulder), side("collar", left));
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftUpperArm : Slot::rightUpperArm), side("upper", left));
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftLowerArm : Slot::rightLowerArm), side("lower", left));
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftHand : Slot::rightHand), side("hand", left));
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftUpperLeg : Slot::rightUpperLeg), side("thigh", left));
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftLowerLeg : Slot::rightLowerLeg), side("calf", left));
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftFoot : Slot::rightFoot), side("foot", left));
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftToes : Slot::rightToes), side("toes", left));
+    if (!fingers) continue;
+    const char* keys[] = {"thumb", "index", "middle", "ring", "little"};
+    for (int f = 0; f < 5; ++f)
+      EXPECT_EQ(name_at(names, m, slot_at(index(left ? Slot::leftThumb : Slot::rightThumb) + f)), side(keys[f], left));
+  }
+  EXPECT_FALSE(m.names_mirrored);
+  EXPECT_EQ(m.pose, "T");
+}
+
+TEST(ClassifierRigs, DazGenesisStyle) {
+  Skeleton sk = genesis_like(kDaz);
+  expect_genesis_slots(sk, classify(sk), kDaz, true);
+}
+
+TEST(ClassifierRigs, MmdJapaneseNames) {
+  Skeleton sk = genesis_like(kMmd);
+  expect_genesis_slots(sk, classify(sk), kMmd, true);
+}
+
+TEST(ClassifierRigs, NamesThatSayNothingStillFindTheBody) {
+  Skeleton named = genesis_like(kDaz);
+  Skeleton sk = test::with_meaningless_names(named);
+  HumanoidMap m = classify(sk);
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  // Structure and geometry alone: the required slots and the anatomical sides.
+  EXPECT_EQ(name_at(named, m, Slot::hips), "hip");
+  EXPECT_EQ(name_at(named, m, Slot::head), "head");
+  EXPECT_EQ(name_at(named, m, Slot::leftHand), "lHand");
+  EXPECT_EQ(name_at(named, m, Slot::rightHand), "rHand");
+  EXPECT_EQ(name_at(named, m, Slot::leftUpperLeg), "lThighBend");
+  EXPECT_EQ(name_at(named, m, Slot::rightFoot), "rFoot");
+}
+
+TEST(ClassifierRigs, MirroredNamesAreReportedNotBelieved) {
+  Skeleton named = genesis_like(kDaz);
+  Skeleton sk = test::with_mirrored_names(named);  // "lHand" now sits on the avatar's right
+  HumanoidMap m = classify(sk);
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  EXPECT_TRUE(m.names_mirrored);
+  EXPECT_EQ(name_at(named, m, Slot::leftHand), "lHand");
+  EXPECT_EQ(name_at(named, m, Slot::leftUpperLeg), "lThighBend");
+}
+
+TEST(ClassifierRigs, FacingMinusZKeepsSides) {
+  Skeleton sk = test::turned(genesis_like(kDaz), 180.0f);  // faces -Z: its left is now -X
+  HumanoidMap m = classify(sk);
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  EXPECT_NEAR(m.forward.z, -1.0f, 1e-3f);
+  EXPECT_EQ(name_at(sk, m, Slot::leftHand), "lHand");
+  EXPECT_FALSE(m.names_mirrored);
+}
+
+}  // namespace
+}  // namespace embody
