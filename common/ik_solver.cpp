@@ -31,6 +31,7 @@ struct Tuning {
   float neck_share = 0.5f;            // neck's part of the head's rotation relative to the chest
   float clavicle_start = 0.75f;       // reach (of arm length) where clavicles start to help
   float clavicle_max = 0.45f;         // radians
+  float clavicle_drop = 0.15f;        // share of a downward reach the clavicle follows
   float arm_soft = 0.015f;
   float leg_soft = 0.02f;
   float pole_smoothing = 0.04f;       // seconds
@@ -84,6 +85,10 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
     float k = std::clamp((reach - kT.clavicle_start) / 0.5f, 0.0f, 1.0f);
     if (k > 0.0f) {
       vec3 from = u0 - w.p[sh], to = target.position - w.p[sh];
+      // Clavicles lift and pull forward for a reach; they hardly drop for a low one (the arm
+      // hangs from the shoulder) unless the hand is out of the arm's reach.
+      const float drop = kT.clavicle_drop + (1.0f - kT.clavicle_drop) * std::clamp((reach - 0.95f) / 0.15f, 0.0f, 1.0f);
+      if (to.y < from.y) to.y = from.y + drop * (to.y - from.y);
       if (glm::length(from) > 1e-6f && glm::length(to) > 1e-6f) {
         quat q = rotation_between(glm::normalize(from), glm::normalize(to));
         float angle = 2.0f * std::acos(std::clamp(std::abs(q.w), 0.0f, 1.0f));
