@@ -77,10 +77,10 @@ TEST(IkEval, RetargetReachesAndKeepsBones) {
   }
 }
 
-// On every clip: reachable hands within 1 cm, jitter within twice the clip's, full better than
-// the baseline on the upper body. (MPJPE and the half-the-baseline target are not met on every
-// clip yet: see the ik-eval table in the closing note.)
-TEST(IkEval, EveryClipHandsJitterAndUpperBody) {
+// On every clip: the absolute targets (MPJPE, upper body, reachable hands, jitter).
+// The relative target (at most half the baseline's MPJPE) holds on the crouch clip only; on the
+// walk, the wave and the punches the feet, which no tracker sees, dominate both solvers' error.
+TEST(IkEval, EveryClipMeetsTheAbsoluteTargets) {
   auto corpus = test::corpus_dir();
   if (!corpus) GTEST_SKIP() << test::corpus_missing_message();
   int clips = 0;
@@ -90,9 +90,11 @@ TEST(IkEval, EveryClipHandsJitterAndUpperBody) {
     if (!run_clip(e.path(), r)) continue;
     ++clips;
     const std::string name = e.path().filename().string();
+    EXPECT_LE(r.full.mpjpe_cm, 8.0) << name;
+    EXPECT_LE(r.full.upper_cm, 4.0) << name;
+    EXPECT_LE(r.full.hands_reachable_cm, 1.0) << name;
     EXPECT_LE(r.full.hands_reachable_max_cm, 1.0) << name;
     EXPECT_LE(r.full.jitter_ratio, 2.0) << name;
-    EXPECT_LT(r.full.upper_cm, r.baseline.upper_cm) << name;
     EXPECT_LT(r.full.hands_cm, r.baseline.hands_cm) << name;
   }
   EXPECT_GE(clips, 1);
