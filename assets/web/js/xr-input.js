@@ -1,7 +1,17 @@
-// WebXR: the "Enter VR" session and, on every XR frame, the headset and both controllers (grip
-// space: at the wrist, -Z along the fingers) with grip/trigger, in the tracking space
-// (local-floor). main.js places that space in the room and sends at most tick_rate frames a second.
+// WebXR: the "Enter VR" session and, on every XR frame, the headset and both controllers with
+// grip/trigger, in the tracking space (local-floor). main.js places that space in the room and
+// sends at most tick_rate frames a second.
+//
+// The solver's controller convention (common/ik_solver.hpp) is the wrist joint, -Z along the
+// fingers of an open hand, +Y toward the thumb. WebXR's grip space is the centroid of the fist
+// around the controller's handle, -Z along the handle (through the fist, toward the thumb), +X
+// perpendicular to the palm. So: the thumb (+Y) is grip -Z, the open fingers (-Z) are grip -Y,
+// which is the grip frame turned -90 degrees about its X axis, and the wrist sits a few
+// centimetres behind the fist along the fingers.
 import * as THREE from 'three';
+
+const GRIP_TO_HAND = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), -Math.PI / 2);
+const WRIST_BEHIND_FIST = 0.05;  // metres
 
 export class XRInput extends EventTarget {
   constructor(renderer, lowQuality = false) {
@@ -71,6 +81,7 @@ export class XRInput extends EventTarget {
       const pose = space && frame.getPose(space, ref);
       if (!pose) continue;
       copyTransform(pose.transform, p[side]);
+      gripToWrist(p[side]);
       p.valid[side] = true;
       const buttons = source.gamepad?.buttons ?? [];
       p.buttons[`${side}_trigger`] = toByte(buttons[0]?.value);
@@ -88,6 +99,17 @@ function copyTransform(t, out) {
   out.rotation[1] = t.orientation.y;
   out.rotation[2] = t.orientation.z;
   out.rotation[3] = t.orientation.w;
+}
+
+const _hq = new THREE.Quaternion();
+const _hv = new THREE.Vector3();
+function gripToWrist(pose) {
+  _hq.fromArray(pose.rotation).multiply(GRIP_TO_HAND);
+  _hv.set(0, 0, WRIST_BEHIND_FIST).applyQuaternion(_hq);
+  pose.position[0] += _hv.x;
+  pose.position[1] += _hv.y;
+  pose.position[2] += _hv.z;
+  _hq.toArray(pose.rotation);
 }
 
 function toByte(v) {
