@@ -115,12 +115,29 @@ if ! "${PODMAN[@]}" image exists debian:bookworm || ! "${PODMAN[@]}" image exist
   fi
   phase base-image
 fi
-probe=$("${PODMAN[@]}" run --rm "${LIMITS[@]}" debian:bookworm-slim echo container-ok 2>&1)
-[ "$probe" = container-ok ] || skip "podman cannot run containers here: $(tail -1 <<<"$probe")"
+# Bridge networking (a podman network, -p) needs iptables; without it, host networking with distinct ports.
+NETMODE=${EMBODY_TEST_NETWORK:-}
+BUILD_NET=()
+if [ "$NETMODE" != host ]; then
+  probe=$("${PODMAN[@]}" run --rm "${LIMITS[@]}" debian:bookworm-slim echo container-ok 2>&1)
+  [ "$probe" = container-ok ] && NETMODE=bridge
+fi
+if [ "$NETMODE" != bridge ]; then
+  probe_host=$("${PODMAN[@]}" run --rm --network host "${LIMITS[@]}" debian:bookworm-slim echo container-ok 2>&1)
+  [ "$probe_host" = container-ok ] || skip "podman cannot run containers here: $(tail -1 <<<"${probe:-$probe_host}")"
+  [ -n "${probe:-}" ] && log "bridge networking unavailable ($(tail -1 <<<"$probe")): using host networking"
+  NETMODE=host BUILD_NET=(--network host)
+fi
+log "podman $(podman --version | awk '{print $3}'), runc, vfs storage in $W, $NETMODE networking"
+# publish HOSTPORT [INNERPORT]: how a server container is reached on 127.0.0.1:HOSTPORT
+publish() {
+  if [ $NETMODE = bridge ]; then echo "-p 127.0.0.1:$1:${2:-8080}${2:+ -e EMBODY_PORT=$2}"
+  else echo "--network host -e EMBODY_HOST=127.0.0.1 -e EMBODY_PORT=$1"; fi
+}
 
 # ---- images ----
 log "building $IMAGE (compiles the server; cached layers are reused)"
-"${PODMAN[@]}" build --format docker "${LIMITS[@]}" -f docker/Dockerfile -t "$IMAGE" . > "$W/build.log" 2>&1 ||
+"${PODMAN[@]}" build --format docker "${LIMITS[@]}" "${BUILD_NET[@]}" -f docker/Dockerfile -t "$IMAGE" . > "$W/build.log" 2>&1 ||
   { tail -40 "$W/build.log"; fail "podman build failed (full log: $W/build.log)"; }
 phase image-build
 size=$("${PODMAN[@]}" image inspect -f '{{.Size}}' "$IMAGE")
@@ -136,7 +153,7 @@ RUN apt-get update -q && apt-get install -y -q --no-install-recommends redis-ser
 USER redis
 CMD ["redis-server", "--bind", "0.0.0.0", "--protected-mode", "no", "--save", "", "--appendonly", "no"]
 C
-    "${PODMAN[@]}" build "${LIMITS[@]}" -t "$REDIS_IMAGE" "$TMP/redis" > "$W/redis-build.log" 2>&1 ||
+    "${PODMAN[@]}" build "${LIMITS[@]}" "${BUILD_NET[@]}" -t "$REDIS_IMAGE" "$TMP/redis" > "$W/redis-build.log" 2>&1 ||
       { tail -20 "$W/redis-build.log"; fail "building a Redis image failed"; }
   fi
   phase redis-image
@@ -144,7 +161,7 @@ fi
 
 # ---- one node ----
 P1=$(free_port)
-run $ID-single -p 127.0.0.1:$P1:8080 "$IMAGE" || fail "podman run of $IMAGE failed"
+run $ID-single $(publish $P1) "$IMAGE" || fail "podman run of $IMAGE failed"
 U1=http://127.0.0.1:$P1
 h=$(health $U1 ok 60) || fail "one node: /healthz never said ok: $h"
 log "one node: /healthz $h"
@@ -180,7 +197,7 @@ mkdir -p "$TMP/avatars"
 cp assets/avatars/embody_mixamo_t.glb "$TMP/avatars/"
 chmod -R a+rX "$TMP"
 P2=$(free_port)
-run $ID-config -p 127.0.0.1:$P2:9000 -e EMBODY_PORT=9000 -e EMBODY_TICK_RATE=30 -e EMBODY_LOG_FORMAT=json \
+run $ID-config $(publish $P2 9000) -e EMBODY_TICK_RATE=30 -e EMBODY_LOG_FORMAT=json \
   -v "$TMP/avatars:/app/assets/avatars:ro" "$IMAGE" || fail "podman run with a mounted avatars folder failed"
 h=$(health http://127.0.0.1:$P2 ok 60) || fail "configured node: /healthz never said ok: $h"
 ids=$(curl -s http://127.0.0.1:$P2/api/avatars | python3 -c 'import json,sys; j=json.load(sys.stdin); a=j["avatars"] if isinstance(j,dict) else j; print(",".join(x["id"] for x in a))')
@@ -194,13 +211,21 @@ log "configured node: EMBODY_PORT/TICK_RATE/LOG_FORMAT applied, mounted avatars 
 "${PODMAN[@]}" rm -f -t 10 $ID-config >/dev/null
 phase config
 
-# ---- cluster: Redis and two nodes on a podman network ----
-"${PODMAN[@]}" network create "$NET" >/dev/null || fail "podman network create failed"
-run $ID-redis --network "$NET" --network-alias redis "$REDIS_IMAGE" || fail "podman run of Redis failed"
+# ---- cluster: Redis and two nodes (on a podman network, or host networking with distinct ports) ----
 N1=$(free_port); N2=$(free_port)
+if [ $NETMODE = bridge ]; then
+  "${PODMAN[@]}" network create "$NET" >/dev/null || fail "podman network create failed"
+  run $ID-redis --network "$NET" --network-alias redis "$REDIS_IMAGE" || fail "podman run of Redis failed"
+  REDIS=redis:6379 NODE_NET=(--network "$NET")
+else
+  RP=$(free_port)
+  run $ID-redis --network host "$REDIS_IMAGE" redis-server --bind 127.0.0.1 --port $RP --save '' --appendonly no ||
+    fail "podman run of Redis failed"
+  REDIS=127.0.0.1:$RP NODE_NET=()
+fi
 for i in 1 2; do
   port=$([ $i = 1 ] && echo $N1 || echo $N2)
-  run $ID-node$i --network "$NET" -p 127.0.0.1:$port:8080 -e EMBODY_REDIS=redis:6379 -e EMBODY_LEASE_MS=3000 \
+  run $ID-node$i "${NODE_NET[@]}" $(publish $port) -e EMBODY_REDIS=$REDIS -e EMBODY_LEASE_MS=3000 \
     -e EMBODY_PUBLIC_URL=ws://127.0.0.1:$port/ws -e EMBODY_NODE_ID=node$i "$IMAGE" || fail "podman run of node $i failed"
 done
 for port in $N1 $N2; do
