@@ -228,14 +228,17 @@ setInterval(updateStatus, 300);
 // ---- input, sending at most tick_rate frames a second ----
 
 let seq = 0;
-let lastSend = -Infinity;
+let nextSendAt = 0;
 const sendPose = { head: null, left: null, right: null, buttons: null, seq: 0, client_time_ms: 0 };
 const placed = { head: {}, left: {}, right: {} };
 
 function sendInput(now, pose, placement) {
   if (!connection || connection.state !== 'connected') return;
+  // At most tick_rate frames a second on average: a 90 Hz headset sends 72 of its 90 frames to a
+  // 72 Hz server (a schedule, not a minimum gap, which would halve it to 45).
   const interval = 1000 / room.tickRate;
-  if (now - lastSend < interval * 0.9) return;
+  if (now < nextSendAt) return;
+  nextSendAt = Math.max(nextSendAt + interval, now - interval / 2);
   for (const k of ['head', 'left', 'right']) {
     if (!pose.valid[k]) sendPose[k] = null;
     else sendPose[k] = placement ? placePose(placement, pose[k], placed[k]) : pose[k];
@@ -247,7 +250,6 @@ function sendInput(now, pose, placement) {
   sendPose.client_time_ms = Math.floor(now) >>> 0;
   if (connection.sendPose(sendPose)) {
     sentAt[seq] = now;
-    lastSend = now;
   }
 }
 
