@@ -104,6 +104,16 @@ test('desktop mode: join screen, WASD, mouse hand, mirror, refusals', { timeout:
     await b.click('#mirror-toggle');
     assert.equal((await state(b)).mirror, false);
 
+    step('set_avatar');
+    // Changing avatar from the HUD: everyone (B included) sees the new body.
+    await b.selectOption('#hud-avatar', 'embody_mixamo_t');
+    for (const p of [a, b]) {
+      await waitFor(() => p.evaluate((id) => {
+        const av = window.embody.avatars[id];
+        return av && av.avatar === 'embody_mixamo_t' && av.visible && av.hands.right;
+      }, sb.id), { timeout: 15000, what: 'B in the new avatar' });
+    }
+
     step('Leaving');
     // Leaving: the others see the user go.
     await b.click('#leave');
