@@ -43,6 +43,7 @@ export class Connection extends EventTarget {
     super();
     this.options = { ...options };
     this.url = options.url;
+    this.baseUrl = options.url;  // a redirect is followed once; retries start from here again
     this.ws = null;
     this.state = 'idle';          // idle | connecting | connected | error | closed
     this.welcome = null;
@@ -172,6 +173,7 @@ export class Connection extends EventTarget {
   scheduleRetry(ev) {
     const delay = Math.min(3000, 250 * 2 ** this.attempt) * (0.8 + 0.4 * Math.random());
     this.attempt++;
+    this.url = this.baseUrl;
     this.setState('connecting', { attempt: this.attempt, retryInMs: delay, closeCode: ev?.code });
     this.retryTimer = setTimeout(() => this.connect(), delay);
   }
