@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Where the server's time goes under load (issue 7): starts embody-server, drives it with
+# embody-sim (default 1000 users, rooms of 25, 72 Hz) and samples the server while the
+# simulator's window runs. perf with the software cpu-clock event when it works here
+# (hardware counters are not exposed on this VM), else gdb stack sampling.
+# Writes build/load/profile.txt (flat and caller views) and build/load/profile-sim.json.
+#
+#   LOAD_SKIP_BUILD=1 tests/load/profile.sh        # PROFILE_USERS, PROFILE_SECONDS
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
+BUILD=${LOAD_BUILD_DIR:-$ROOT/build}
+OUT=${LOAD_OUT_DIR:-$ROOT/build/load}
+USERS=${PROFILE_USERS:-1000}
+SECONDS_SAMPLED=${PROFILE_SECONDS:-10}
+RATE=${LOAD_RATE:-72}
+mkdir -p "$OUT"
+ulimit -n "$(ulimit -Hn)" 2>/dev/null || true
+if [ -z "${LOAD_SKIP_BUILD:-}" ]; then
+  cmake --preset release >/dev/null && cmake --build "$BUILD" --target embody-server embody-sim
+fi
+rm -f "$OUT/port"
+"$BUILD/bin/embody-server" --assets "$ROOT/assets" --host 127.0.0.1 --port 0 --port-file "$OUT/port" \
+  --threads 2 --tick-rate "$RATE" --max-connections $((USERS + 100)) --max-users-per-room 25 --log-level warn \
+  >"$OUT/profile-server.log" 2>&1 &
+PID=$!
+trap 'kill -TERM $PID 2>/dev/null || true' EXIT
+for _ in $(seq 1 200); do [ -s "$OUT/port" ] && break; sleep 0.05; done
+PORT=$(cat "$OUT/port")
+ramp=$(( USERS / 250 > 1 ? USERS / 250 : 1 ))
+"$BUILD/bin/embody-sim" --url "ws://127.0.0.1:$PORT/ws" --users "$USERS" --rooms $(( (USERS + 24) / 25 )) \
+  --rate "$RATE" --duration $((SECONDS_SAMPLED + 4)) --ramp "$ramp" --settle 2 --quiet \
+  --json "$OUT/profile-sim.json" >/dev/null 2>"$OUT/profile-sim.log" &
+SIM=$!
+sleep $((ramp + 4))
+{
+  echo "# embody-server under $USERS users at $RATE Hz, sampled for $SECONDS_SAMPLED s ($(date -u +%FT%TZ), load $(cut -d' ' -f1-3 /proc/loadavg))"
+  if perf record -e cpu-clock -F 999 -g -o "$OUT/perf.data" -p "$PID" -- sleep "$SECONDS_SAMPLED" >/dev/null 2>"$OUT/perf-record.log"; then
+    echo "## perf report: self time by symbol"
+    perf report -i "$OUT/perf.data" --no-children --sort symbol --stdio 2>/dev/null | grep -v '^$' | grep '%' | head -60
+    echo "## perf report: self time by shared object"
+    perf report -i "$OUT/perf.data" --no-children --sort dso --stdio 2>/dev/null | grep '%' | head -15
+    echo "## perf report: inclusive time (children) by symbol"
+    perf report -i "$OUT/perf.data" --children --sort symbol --stdio -g none 2>/dev/null | grep '%' | head -60
+  else
+    echo "## perf unavailable ($(head -1 "$OUT/perf-record.log")): gdb stack samples"
+    for _ in $(seq 1 40); do
+      gdb -p "$PID" -batch -ex "thread apply all bt 12" 2>/dev/null | grep '^#' ; echo ----; sleep 0.2
+    done | awk '/^#/ { sub(/^#[0-9]+ +(0x[0-9a-f]+ in )?/, ""); sub(/ \(.*/, ""); c[$0]++ } END { for (k in c) print c[k], k }' | sort -rn | head -50
+  fi
+} >"$OUT/profile.txt"
+wait "$SIM" || true
+echo "wrote $OUT/profile.txt" >&2

@@ -1,0 +1,145 @@
+// embody-sim: unit tests of its small parts, and the CI smoke test: a real embody-server on an
+// ephemeral port, 50 simulated users in 2 rooms for 5 s; every user connected, received
+// snapshots, and nothing errored. Not a timing test: no latency or CPU bound is asserted.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <fstream>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "metrics_scrape.hpp"
+#include "report.hpp"
+#include "server_process.hpp"
+#include "sim_options.hpp"
+#include "test_paths.hpp"
+
+extern char** environ;
+
+namespace embody::sim {
+namespace {
+
+TEST(SimOptions, AcceptsLoopbackUrlsOnly) {
+  std::string error;
+  auto u = parse_ws_url("ws://127.0.0.1:8080/ws", error);
+  ASSERT_TRUE(u);
+  EXPECT_EQ(u->host, "127.0.0.1");
+  EXPECT_EQ(u->port, 8080);
+  EXPECT_EQ(u->target, "/ws");
+  EXPECT_TRUE(parse_ws_url("ws://localhost:1/ws", error));
+  EXPECT_TRUE(parse_ws_url("ws://[::1]:9000/ws", error));
+  EXPECT_FALSE(parse_ws_url("ws://10.0.0.1:8080/ws", error));
+  EXPECT_NE(error.find("not loopback"), std::string::npos);
+  EXPECT_FALSE(parse_ws_url("ws://example.com:80/ws", error));
+  EXPECT_FALSE(parse_ws_url("wss://127.0.0.1:8080/ws", error));
+  EXPECT_FALSE(parse_ws_url("ws://127.0.0.1/ws", error));
+  EXPECT_FALSE(parse_ws_url("ws://127.0.0.1:99999/ws", error));
+}
+
+TEST(SimOptions, ParsesTheBriefsCommandLine) {
+  auto p = parse_options({"--url", "ws://127.0.0.1:5/ws", "--users", "50", "--rooms", "2", "--rate", "72",
+                          "--duration", "5", "--ramp", "1", "--motion", "a.bvh", "b.bvh", "--json", "out.json"});
+  ASSERT_TRUE(p.options) << p.message;
+  EXPECT_EQ(p.options->users, 50u);
+  EXPECT_EQ(p.options->rooms, 2u);
+  EXPECT_EQ(p.options->motions, (std::vector<std::string>{"a.bvh", "b.bvh"}));
+  EXPECT_EQ(p.options->json_path, "out.json");
+  EXPECT_FALSE(parse_options({"--url", "ws://127.0.0.1:5/ws", "--users", "20000"}).options);
+  EXPECT_FALSE(parse_options({"--url", "ws://127.0.0.1:5/ws", "--rate", "0"}).options);
+  EXPECT_FALSE(parse_options({"--users", "5"}).options);
+}
+
+TEST(Metrics, ParsesPrometheusText) {
+  auto m = parse_metrics(
+      "# HELP x y\n# TYPE x counter\nembody_tick_overruns_total 3\nprocess_cpu_seconds_total 12.5\n"
+      "embody_errors_total{code=\"pose_rate\"} 2\nembody_errors_total{code=\"bad_json\"} 5\n"
+      "embody_tick_duration_seconds_bucket{le=\"+Inf\"} 9\n");
+  EXPECT_EQ(metric(m, "embody_tick_overruns_total"), 3);
+  EXPECT_EQ(metric(m, "process_cpu_seconds_total"), 12.5);
+  EXPECT_EQ(metric_sum(m, "embody_errors_total"), 7);
+  EXPECT_EQ(metric(m, "embody_tick_duration_seconds_bucket{le=\"+Inf\"}"), 9);
+  EXPECT_EQ(metric(m, "absent", -1), -1);
+}
+
+TEST(Report, MissedCountsTickGapsAndSkippedPeriods) {
+  SimUser u;
+  u.welcomed = true;
+  u.received = 70;
+  u.first_tick = 10;
+  u.last_tick = 81;  // 72 ticks, 2 missing
+  u.first_ns = 0;
+  u.last_ns = 71 * 1'000'000'000LL / 72;
+  Missed m = missed_of(u, 72, 1, true);
+  EXPECT_EQ(m.expected, 72u);
+  EXPECT_EQ(m.received, 70u);
+  // The server skipped deadlines (tick numbers contiguous, but the time says 72 periods passed).
+  u.last_tick = 79;
+  m = missed_of(u, 72, 1, true);
+  EXPECT_EQ(m.expected, 72u);
+  // A user that got nothing misses the whole window.
+  u.received = 0;
+  EXPECT_EQ(missed_of(u, 72, 2, true).expected, 144u);
+}
+
+TEST(LatencyHistogram, Percentiles) {
+  LatencyHistogram h;
+  for (int i = 1; i <= 1000; ++i) h.record(i * 10'000LL);  // 0.01 .. 10 ms
+  EXPECT_NEAR(h.percentile_ms(0.5), 5.0, 0.011);
+  EXPECT_NEAR(h.percentile_ms(0.99), 9.9, 0.011);
+  EXPECT_NEAR(h.max_ms(), 10.0, 1e-9);
+  EXPECT_EQ(h.count(), 1000u);
+}
+
+// Runs a program to completion; returns its exit status (-1 if it could not start).
+int run(std::vector<std::string> argv, const std::filesystem::path& log) {
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid;
+  const int rc = posix_spawn(&pid, cargv[0], &actions, nullptr, cargv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return -1;
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(SimSmoke, FiftyUsersInTwoRoomsForFiveSeconds) {
+  test::ServerProcess server({"--log-level", "info"});
+  const auto dir = std::filesystem::temp_directory_path() / ("embody_sim_smoke_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const auto json = dir / "report.json";
+  const auto log = dir / "sim.log";
+  const int rc = run({(test::binary_dir() / "bin" / "embody-sim").string(), "--url",
+                      "ws://127.0.0.1:" + std::to_string(server.port()) + "/ws", "--users", "50", "--rooms", "2",
+                      "--rate", "72", "--duration", "5", "--ramp", "1", "--settle", "0.5", "--json", json.string()},
+                     log);
+  ASSERT_TRUE(std::filesystem::exists(json)) << "embody-sim exited " << rc << ":\n" << slurp(log);
+  const auto r = nlohmann::json::parse(slurp(json));
+  const std::string context = "report:\n" + r.dump(2) + "\nserver log:\n" + server.log();
+  EXPECT_EQ(rc, 0) << context;
+  EXPECT_EQ(r["users"], 50) << context;
+  EXPECT_EQ(r["connected"], 50) << context;
+  EXPECT_EQ(r["users_without_snapshots"], 0) << context;
+  EXPECT_GT(r["snapshots_received"].get<double>(), 0) << context;
+  EXPECT_EQ(r["errors"], 0) << context;
+  EXPECT_EQ(r["disconnects"], 0) << context;
+  EXPECT_EQ(r["snapshots_missing_self"], 0) << context;
+  EXPECT_GT(r["latency_ms"]["samples"].get<double>(), 0) << context;
+  EXPECT_FALSE(r["server"]["cpu_seconds"].is_null()) << context;
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+}
+
+}  // namespace
+}  // namespace embody::sim
