@@ -72,7 +72,9 @@ test('VR (IWER Quest 3): B sees A\'s right hand move 30 cm within a second', { t
       return Math.abs(moved - 0.3) <= 0.03;
     }, { timeout: 3000, interval: 10, what: 'B\'s copy of A\'s hand to move 30 cm' });
     const elapsed = Date.now() - t0;
-    console.log(`B saw A's right hand move ${(moved * 100).toFixed(1)} cm after ${elapsed} ms`);
+    const rates = await Promise.all([a, b].map((p) => p.evaluate(() => [window.embody.frameRate, window.embody.latencyMs])));
+    console.log(`B saw A's right hand move ${(moved * 100).toFixed(1)} cm after ${elapsed} ms ` +
+      `(A: ${rates[0][0]} XR frames/s, ack latency ${Math.round(rates[0][1])} ms; B: ${rates[1][0]} frames/s)`);
     assert.ok(elapsed <= 1000, `took ${elapsed} ms`);
     const after = await settled(b, sa.id);
     const total = distance(before, after);

@@ -273,9 +273,12 @@ mirror.onBeforeRender = function (...args) {
 
 let lastFrame = performance.now();
 const _v = new THREE.Vector3();
+const frameTimes = [];  // the last second's frame times, for embody.frameRate
 
 function frame(time, xrFrame) {
   const now = performance.now();
+  frameTimes.push(now);
+  while (frameTimes[0] < now - 1000) frameTimes.shift();
   const dt = Math.min(0.1, (now - lastFrame) / 1000);
   lastFrame = now;
 
@@ -377,6 +380,7 @@ window.embody = {
   get tickRate() { return room.tickRate; },
   get latencyMs() { return room.latencyMs; },
   get mode() { return xr.presenting ? 'vr' : 'desktop'; },
+  get frameRate() { return frameTimes.length; },  // frames in the last second (XR frames in VR)
   get xrSupported() { return xr.supported; },
   get mirror() { return room.mirror; },
   set mirror(on) { setMirror(on); },
@@ -398,8 +402,8 @@ window.embody = {
   },
   // Everything above as one plain object (page.evaluate returns it whole).
   state() {
-    const { status: s, id, room: r, tickRate, latencyMs, mode, xrSupported, mirror: m, lastError, peers, avatars } = this;
-    return { status: s, id, room: r, tickRate, latencyMs, mode, xrSupported, mirror: m, lastError, peers, avatars };
+    const { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, peers, avatars } = this;
+    return { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, peers, avatars };
   },
   // World point -> CSS pixels in the current view (null when behind the camera).
   project(p) {
