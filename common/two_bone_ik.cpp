@@ -49,16 +49,15 @@ quat align_frames(const vec3& dir0, const vec3& hinge0, const vec3& dir1, const 
   vec3 h1 = hinge1 - dir1 * glm::dot(hinge1, dir1);
   const float l0 = glm::dot(h0, h0), l1 = glm::dot(h1, h1);
   if (l0 < 1e-12f || l1 < 1e-12f) return swing;
-  h0 *= 1.0f / std::sqrt(l0);
-  h1 *= 1.0f / std::sqrt(l1);
-  const float c = glm::dot(h0, h1);
-  const float sn = glm::dot(glm::cross(h0, h1), dir1);
+  const float inv = 1.0f / std::sqrt(l0 * l1);
+  const float c = std::clamp(glm::dot(h0, h1) * inv, -1.0f, 1.0f);
+  const float sn = glm::dot(glm::cross(h0, h1), dir1) * inv;
   // Half-angle quaternion about dir1 from cos/sin of the full angle.
-  float hw = std::sqrt(std::max(0.0f, 0.5f * (1.0f + c)));
-  float hs = std::sqrt(std::max(0.0f, 0.5f * (1.0f - c)));
+  float hw = std::sqrt(0.5f * (1.0f + c));
+  float hs = std::sqrt(0.5f * (1.0f - c));
   if (sn < 0.0f) hs = -hs;
   const quat turn(hw, dir1.x * hs, dir1.y * hs, dir1.z * hs);
-  return glm::normalize(turn * swing);
+  return turn * swing;  // both unit: no renormalisation needed
 }
 
 quat twist_about(const quat& q, const vec3& axis) {
