@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <initializer_list>
 #include <optional>
 
@@ -54,14 +55,6 @@ int named_in_branch(const RigGraph& g, int root, Parts parts, int depth_limit) {
 }
 
 float height_of(const RigGraph& g, int n, const vec3& up) { return glm::dot(g.pos(n), up); }
-
-// The mean position of a branch: its root and every bone below it.
-vec3 branch_centroid(const RigGraph& g, int root) {
-  vec3 sum = g.pos(root);
-  int n = 1;
-  for (int d : g.subtree(root)) sum += g.pos(d), ++n;
-  return sum / float(n);
-}
 
 constexpr std::initializer_list<BonePart> kSpineWords = {BonePart::spine, BonePart::chest, BonePart::neck,
                                                          BonePart::head};
@@ -274,12 +267,20 @@ Arm find_arm(const RigGraph& g, int root) {
   // Upper arm and forearm are the long bones of about equal length: when the bones before the
   // hand found are not, the hand is the nearest bone back that makes them so (a wrist bone
   // before a hand bone, fingers hanging from a long forearm without a hand bone).
-  if (!arm_like(g, c, hand))
-    for (int k = hand - 1; k >= 2; --k)
-      if (arm_like(g, c, k)) {
-        hand = k;
-        break;
+  // With no such pair at all, the pair of consecutive bones that are both longest.
+  if (!arm_like(g, c, hand)) {
+    int found = -1;
+    for (int k = hand - 1; k >= 2 && found < 0; --k)
+      if (arm_like(g, c, k)) found = k;
+    if (found < 0) {
+      float best = 0.0f;
+      for (int k = 2; k < static_cast<int>(c.size()); ++k) {
+        float both = std::min(g.dist(c[k - 2], c[k - 1]), g.dist(c[k - 1], c[k]));
+        if (both > best) best = both, found = k;
       }
+    }
+    if (found >= 2) hand = found;
+  }
   if (hand >= 2) {
     a.hand = c[hand], a.lower = c[hand - 1], a.upper = c[hand - 2];
     if (hand >= 3) a.shoulder = c[hand - 3];
@@ -432,14 +433,30 @@ void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
       slot[0] = thumb;
       rest.erase(std::find(rest.begin(), rest.end(), thumb));
     }
-    // The others: by their number when all have one, else by distance from the thumb.
-    bool numbered = std::all_of(rest.begin(), rest.end(), [&](int r) { return g.names[r].number >= 0; });
+    // The others: by their finger number when all are numbered fingers ("Finger1".."Finger4",
+    // "Digit21"), else across the knuckles from the thumb's side: the side of the fingers'
+    // line (hand -> mean finger) where the thumb is.
+    bool numbered = std::all_of(rest.begin(), rest.end(), [&](int r) {
+      return g.names[r].number >= 0 && g.names[r].part == BonePart::finger;
+    });
     if (numbered) {
       std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return g.names[a].number < g.names[b].number; });
     } else if (slot[0] >= 0) {
-      const vec3 t = g.pos(slot[0]);
-      std::stable_sort(rest.begin(), rest.end(),
-                       [&](int a, int b) { return glm::length(g.pos(a) - t) < glm::length(g.pos(b) - t); });
+      auto where = [&](int r) {  // a finger's root and next bone, averaged
+        const auto& k = g.kids[r];
+        return k.empty() ? g.pos(r) : 0.5f * (g.pos(r) + g.pos(k[0]));
+      };
+      vec3 mean(0.0f);
+      for (int r : rest) mean += where(r);
+      mean /= float(rest.size());
+      const vec3 h = g.pos(hand);
+      vec3 along = mean - h;
+      along = glm::length(along) > 1e-9f ? glm::normalize(along) : vec3(0, 0, 1);
+      vec3 thumb_side = where(slot[0]) - h;
+      thumb_side -= along * glm::dot(thumb_side, along);
+      std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) {
+        return glm::dot(where(a) - h, thumb_side) > glm::dot(where(b) - h, thumb_side);
+      });
     }
     std::vector<int> free_slots;
     for (int i = 1; i < 5; ++i)
@@ -533,8 +550,8 @@ HumanoidMap classify_full(const Skeleton& sk) {
 
   // 2. Guess Hips: the bone with a spine and two legs below it (pelvis_split), legs that reach
   //    the ground first (a chest with long hanging arms has such a shape too), then the one
-  //    whose shortest branch is longest; its pelvis-named parent when the legs hang from the
-  //    first spine bone (3ds Max Biped).
+  //    whose shortest branch is longest; its parent when the legs hang from the first spine
+  //    bone (3ds Max Biped): a parent named pelvis, or one the thighs sit nearer to.
   //    First with glTF's +Y up, then (a file that ignores it) with no up assumed.
   std::optional<PelvisSplit> best_split;
   for (std::optional<vec3> up : {std::optional<vec3>(vec3(0, 1, 0)), std::optional<vec3>()}) {
@@ -551,7 +568,12 @@ HumanoidMap classify_full(const Skeleton& sk) {
   int hips = split;
   if (g.names[split].part != BonePart::hips) {
     int p = sk.nodes[split].parent;
-    if (p >= 0 && g.member[p] && g.pickable[p] && g.names[p].part == BonePart::hips && g.kids[p].size() == 1) hips = p;
+    if (p >= 0 && g.member[p] && g.pickable[p] && g.kids[p].size() == 1) {
+      // A pelvis-named parent, or a parent the thighs sit nearer to than to the split itself.
+      bool legs_at_parent = true;
+      for (int l : best_split->legs) legs_at_parent = legs_at_parent && g.dist(l, p) < 0.8f * g.dist(l, split);
+      if (g.names[p].part == BonePart::hips || (legs_at_parent && g.names[split].part != BonePart::root)) hips = p;
+    }
   }
   m.nodes[index(Slot::hips)] = hips;
 
