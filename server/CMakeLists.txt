@@ -1,4 +1,5 @@
 find_package(PkgConfig REQUIRED)
+find_package(OpenSSL REQUIRED)
 # Debian's hiredis CMake config is broken; pkg-config works.
 pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
 
@@ -16,11 +17,13 @@ add_library(embody_server_core
   room.cpp
   logging.cpp
   cluster_directory.cpp
+  jwt.cpp
+  origin_check.cpp
 )
 target_include_directories(embody_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_server_core
   PUBLIC embody_common embody_protocol Boost::headers spdlog::spdlog Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::HIREDIS OpenSSL::Crypto)
 
 add_executable(embody-server main.cpp)
 target_link_libraries(embody-server PRIVATE embody_server_core)

@@ -63,6 +63,8 @@ const std::vector<Option>& options() {
       text("public-url", "this node's WebSocket URL for redirects (default ws://HOST:PORT/ws)", &Config::public_url),
       text("node-id", "this node's name in the cluster (default HOSTNAME-PORT)", &Config::node_id),
       number<uint32_t>("lease-ms", "node and room lease in Redis; renewed every third of it", &Config::lease_ms, 300, 600000),
+      text("auth-secret", "require a JWT (HS256) signed with this secret in hello (empty: anyone may join)", &Config::auth_secret),
+      text("allowed-origins", "comma-separated Origins allowed to open /ws (empty: any)", &Config::allowed_origins),
       text("port-file", "write the bound port to this file once listening (with --port 0)", &Config::port_file),
       text("log-level", "trace | debug | info | warn | error", &Config::log_level,
            {"trace", "debug", "info", "warn", "error"}),

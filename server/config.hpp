@@ -40,7 +40,10 @@ struct Config {
   std::string redis;                     // HOST:PORT of the room directory
   std::string public_url;                // ws://host:port/ws other nodes send clients to
   std::string node_id;                   // default: hostname-port
-  uint32_t lease_ms = 3000;                 // write the bound port here once listening (tests, scripts)
+  uint32_t lease_ms = 3000;
+  // Security.
+  std::string auth_secret;               // non-empty: hello must carry an HS256 JWT signed with it
+  std::string allowed_origins;           // comma-separated; empty: any Origin may connect                 // write the bound port here once listening (tests, scripts)
   Limits limits;
 };
 

@@ -4,6 +4,7 @@
 #include <chrono>
 
 #include "http_routes.hpp"
+#include "origin_check.hpp"
 #include "websocket_session.hpp"
 
 namespace embody::server {
@@ -31,6 +32,19 @@ void HttpSession::on_read(beast::error_code ec, size_t) {
   if (beast::websocket::is_upgrade(req)) {
     std::string_view target = req.target();
     if (target.substr(0, target.find('?')) == "/ws") {
+      const std::string_view origin = req[http::field::origin];
+      if (!origin_allowed(state_.config.allowed_origins, origin)) {
+        // Refused at the upgrade: a page from another site never gets a socket.
+        state_.metrics.count_error(std::string(protocol::wire_code(protocol::protocol_error::origin_forbidden)));
+        auto res = std::make_shared<HttpResponse>(http::status::forbidden, req.version());
+        res->set(http::field::content_type, "text/plain; charset=utf-8");
+        res->body() = "origin_forbidden: Origin '" + std::string(origin) + "' may not connect to this server\n";
+        res->keep_alive(false);
+        res->prepare_payload();
+        response_ = res;
+        http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), false));
+        return;
+      }
       stream_.expires_never();
       std::make_shared<WebSocketSession>(stream_.release_socket(), state_)->run(std::move(req));
       return;

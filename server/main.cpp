@@ -92,7 +92,9 @@ int main(int argc, char** argv) {
   }
   spdlog::info("embody-server listening on http://{}:{} ({} threads, {} Hz)", state.config.host, listener->port(),
                state.config.threads, state.config.tick_rate);
-  spdlog::warn("no --auth-secret: anyone may join any room");
+  if (state.config.auth_secret.empty()) spdlog::warn("no --auth-secret: anyone may join any room");
+  else spdlog::info("tokens required: hello must carry an HS256 JWT");
+  if (state.config.allowed_origins.empty()) spdlog::info("no --allowed-origins: pages from any origin may connect");
 
   // SIGTERM / SIGINT: stop accepting, close every session with 1001, give them a moment to go, exit 0.
   net::signal_set signals(ioc, SIGINT, SIGTERM);

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cluster_directory.hpp"
+#include "jwt.hpp"
 #include "message_json.hpp"
 #include "message_parse.hpp"
 #include "pose_frame.hpp"
@@ -141,9 +142,21 @@ void WebSocketSession::handle_text(std::string_view text) {
       avatar = state_.avatars.fallback();
       if (!avatar) return refuse(protocol::make_error(protocol_error::internal, "this server has no avatars"));
     }
+    std::string name = hello->name;
+    if (!state_.config.auth_secret.empty()) {
+      if (!hello->token || hello->token->empty())
+        return refuse(protocol::make_error(protocol_error::token_missing, "hello.token: this server requires a token"));
+      auto claims = verify_token(*hello->token, state_.config.auth_secret, unix_ms() / 1000);
+      if (!claims) return refuse(claims.error());
+      claims_ = std::move(*claims);
+      name = claims_->subject;  // the token, not the client, says who this is
+      if (!claims_->allows(hello->room))
+        return refuse(protocol::make_error(protocol_error::room_forbidden,
+                                           "hello.room: the token does not grant room '" + hello->room + "'"));
+    }
     user_ = std::make_shared<User>();
     user_->id = state_.next_user_id.fetch_add(1);
-    user_->name = hello->name;
+    user_->name = name;
     user_->avatar.store(avatar, std::memory_order_release);
     if (hello->height) user_->calibration.height = static_cast<float>(*hello->height);
     hello_done_ = true;
@@ -153,6 +166,9 @@ void WebSocketSession::handle_text(std::string_view text) {
     if (join_pending_) return refuse(protocol::make_error(protocol_error::already_joined, "join: a join is still under way"));
     if (in_room_ && room_ && room_->name() == join->room)
       return refuse(protocol::make_error(protocol_error::already_joined, "join.room: already in '" + join->room + "'"));
+    if (claims_ && !claims_->allows(join->room))
+      return refuse(protocol::make_error(protocol_error::room_forbidden,
+                                         "join.room: the token does not grant room '" + join->room + "'"));
     leave_room();
     return enter_room(join->room);
   }

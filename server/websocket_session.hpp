@@ -11,8 +11,10 @@
 #include <chrono>
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 
+#include "jwt.hpp"
 #include "net.hpp"
 #include "protocol_error.hpp"
 #include "server_state.hpp"
@@ -95,6 +97,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   int errors_this_second_ = 0;
   Clock::time_point error_window_{};
   bool counted_connection_ = false;
+  std::optional<TokenClaims> claims_;   // with --auth-secret: what the hello's token granted
 };
 
 }  // namespace embody::server

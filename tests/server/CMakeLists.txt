@@ -15,3 +15,13 @@ target_link_libraries(cluster_tests PRIVATE embody_ws_test_client embody_protoco
   GTest::gtest_main nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
 add_dependencies(cluster_tests embody-server)
 gtest_discover_tests(cluster_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+add_executable(server_unit_tests jwt_test.cpp)
+target_link_libraries(server_unit_tests PRIVATE embody_server_core GTest::gtest_main)
+gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)
+
+add_executable(security_tests security_test.cpp)
+target_link_libraries(security_tests PRIVATE embody_ws_test_client embody_server_core embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(security_tests embody-server)
+gtest_discover_tests(security_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
