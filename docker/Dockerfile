@@ -19,9 +19,14 @@ COPY CMakeLists.txt CMakePresets.json ./
 COPY common/ common/
 COPY protocol/ protocol/
 COPY server/ server/
-RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DEMBODY_TESTS=OFF \
+# The build folder is a cache mount: COPY keeps the files' times, so a rebuild after a source change
+# recompiles only what changed (docker buildx and podman/buildah keep the cache between builds).
+RUN --mount=type=cache,target=/src/build,id=embody-server-build,sharing=locked \
+    cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DEMBODY_TESTS=OFF \
  && cmake --build build --target embody-server embody-avatar \
- && strip --strip-debug build/bin/embody-server build/bin/embody-avatar
+ && mkdir -p /out \
+ && strip --strip-debug -o /out/embody-server build/bin/embody-server \
+ && strip --strip-debug -o /out/embody-avatar build/bin/embody-avatar
 
 # ---- web: three.js from npm (node_modules/ stays out of the build context) ----
 FROM debian:bookworm AS web
@@ -53,7 +58,7 @@ RUN apt-get update -q \
  && groupadd --system --gid 10001 embody \
  && useradd --system --uid 10001 --gid embody --home-dir /app --shell /usr/sbin/nologin embody
 WORKDIR /app
-COPY --from=build /src/build/bin/embody-server /src/build/bin/embody-avatar /app/bin/
+COPY --from=build /out/embody-server /out/embody-avatar /app/bin/
 # The layout the server expects: <assets>/web, <assets>/avatars, <assets>/../protocol/js, <assets>/../node_modules.
 COPY --from=web /web/node_modules/ /app/node_modules/
 COPY protocol/js/ /app/protocol/js/

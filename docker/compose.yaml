@@ -27,7 +27,8 @@ x-node: &node
 services:
   redis:
     image: redis:7-bookworm
-    command: ["redis-server", "--save", "", "--appendonly", "no"]
+    # Reachable only on the compose network (no published port).
+    command: ["redis-server", "--save", "", "--appendonly", "no", "--protected-mode", "no"]
     restart: unless-stopped
     healthcheck:
       test: ["CMD", "redis-cli", "ping"]

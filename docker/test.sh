@@ -32,6 +32,7 @@ W=${EMBODY_PODMAN_DIR:-/var/tmp/embody-podman}
 IMAGE=${EMBODY_IMAGE:-localhost/embody-server:test}
 REDIS_IMAGE=localhost/embody-redis:test
 mkdir -p "$W/tmp" "$W/run" "$W/storage"
+: > "$W/podman.err"
 cat > "$W/storage.conf" <<C
 [storage]
 driver = "vfs"
@@ -69,7 +70,12 @@ fail() {
 }
 free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 # run NAME ARGS...: a detached container that cleanup removes
-run() { local n=$1; shift; CONTAINERS+=("$n"); "${PODMAN[@]}" run -d --name "$n" "${LIMITS[@]}" "$@" >/dev/null; }
+# (podman's complaints about systemd timers for health checks, when systemd is not running, go to $W/podman.err)
+run() {
+  local n=$1; shift; CONTAINERS+=("$n")
+  "${PODMAN[@]}" run -d --name "$n" "${LIMITS[@]}" "$@" >/dev/null 2>"$TMP/run.err" && cat "$TMP/run.err" >> "$W/podman.err" ||
+    { cat "$TMP/run.err"; return 1; }
+}
 # health URL WANT [SECONDS]: polls /healthz until its JSON status is WANT
 health() {
   local url=$1 want=$2 end=$(($(date +%s) + ${3:-60})) body=""
@@ -182,7 +188,7 @@ hold_pid=$!
 for _ in $(seq 50); do [ -f "$TMP/held" ] && break; sleep 0.1; done
 [ -f "$TMP/held" ] || { cat "$TMP/hold.out"; fail "one node: second WebSocket session did not start"; }
 t_stop=$(date +%s.%N)
-"${PODMAN[@]}" stop -t 20 $ID-single >/dev/null
+"${PODMAN[@]}" stop -t 20 $ID-single >/dev/null 2>>"$W/podman.err"
 t_stop=$(python3 -c "import time; print(f'{time.time() - $t_stop:.1f}')")
 wait $hold_pid; hold_rc=$?
 sed 's/^/    /' "$TMP/hold.out"
@@ -208,7 +214,7 @@ grep -q 'tick_rate 30' <<<"$out" || { echo "$out"; fail "configured node: EMBODY
   fail "configured node: EMBODY_LOG_FORMAT=json not applied"
 [ "$(container_health $ID-config)" = healthy ] || fail "configured node: HEALTHCHECK failed with EMBODY_PORT=9000"
 log "configured node: EMBODY_PORT/TICK_RATE/LOG_FORMAT applied, mounted avatars folder served ($ids), healthy"
-"${PODMAN[@]}" rm -f -t 10 $ID-config >/dev/null
+"${PODMAN[@]}" rm -f -t 10 $ID-config >/dev/null 2>>"$W/podman.err"
 phase config
 
 # ---- cluster: Redis and two nodes (on a podman network, or host networking with distinct ports) ----
@@ -235,7 +241,7 @@ done
 log "cluster: both nodes ok with Redis up"
 python3 docker/ws_probe.py redirect ws://127.0.0.1:$N1/ws ws://127.0.0.1:$N2/ws "room-$$" | sed 's/^/    /'
 [ "${PIPESTATUS[0]}" = 0 ] || fail "cluster: redirect from node 2 to node 1"
-"${PODMAN[@]}" stop -t 2 $ID-redis >/dev/null
+"${PODMAN[@]}" stop -t 2 $ID-redis >/dev/null 2>>"$W/podman.err"
 h=$(health http://127.0.0.1:$N1 degraded 30) || fail "cluster: Redis stopped, node 1 should say degraded: $h"
 [ "$(container_health $ID-node1)" = healthy ] || fail "cluster: degraded node 1 should stay healthy"
 "${PODMAN[@]}" start $ID-redis >/dev/null || fail "cluster: Redis did not start again"
