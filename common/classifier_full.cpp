@@ -68,6 +68,7 @@ struct PelvisSplit {
   int legs[2] = {-1, -1};
   vec3 up{0, 1, 0};    // the up it was found with
   bool grounded = false;  // both legs reach the lowest point of the body
+  float down = 0.0f;      // how straight down the legs point along `up` (1: straight)
   float score = 0.0f;  // the shortest of the three branches
 };
 
@@ -151,9 +152,18 @@ std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::opt
     bool drops = here - leg_low >= 0.08f * (body_high - body_low);
     if ((!down && !grounded) || !rises || !drops) return std::nullopt;
     p.grounded = i == 0 ? grounded : p.grounded && grounded;
+    p.down -= 0.5f * glm::dot(leg_dir, along);
   }
   p.score = std::min({g.branch_reach(n, p.spine), g.branch_reach(n, p.legs[0]), g.branch_reach(n, p.legs[1])});
   return p;
+}
+
+// Legs on the ground first, then the longer shortest branch; for the same bone tried with two
+// ups, the up along which the legs hang straighter.
+bool better_split(const PelvisSplit& a, const PelvisSplit& b) {
+  if (a.grounded != b.grounded) return a.grounded;
+  if (a.node == b.node) return a.down > b.down + 1e-3f;
+  return a.score > b.score * 1.0001f;
 }
 
 struct ChestSplit {
@@ -552,15 +562,13 @@ HumanoidMap classify_full(const Skeleton& sk) {
   //    the ground first (a chest with long hanging arms has such a shape too), then the one
   //    whose shortest branch is longest; its parent when the legs hang from the first spine
   //    bone (3ds Max Biped): a parent named pelvis, or one the thighs sit nearer to.
-  //    First with glTF's +Y up, then (a file that ignores it) with no up assumed.
+  //    Each bone is tried with glTF's +Y up and with no up assumed (a file that ignores the
+  //    convention), the best of all taken.
   std::optional<PelvisSplit> best_split;
   for (std::optional<vec3> up : {std::optional<vec3>(vec3(0, 1, 0)), std::optional<vec3>()}) {
     for (size_t i = 0; i < sk.nodes.size(); ++i)
-      if (auto p = pelvis_split(g, static_cast<int>(i), up);
-          p && (!best_split || p->grounded > best_split->grounded ||
-                (p->grounded == best_split->grounded && p->score > best_split->score * 1.0001f)))
+      if (auto p = pelvis_split(g, static_cast<int>(i), up); p && (!best_split || better_split(*p, *best_split)))
         best_split = p;
-    if (best_split) break;
   }
   if (!best_split || best_split->score < 0.1f * g.scale)
     return refuse(m, "no pelvis: no bone has a spine above it and two legs below it");

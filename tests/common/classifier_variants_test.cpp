@@ -91,6 +91,29 @@ TEST_F(ClassifierVariants, WrappedInExtraTransforms) {
   expect_like_corpus(run_variant("wrapped", Strategy::full, make));
 }
 
+// Beyond the brief: two changes at once, and a file that ignores glTF's +Y up (lying on its
+// back along +Z, no wrapper). The sides must still be anatomical.
+TEST_F(ClassifierVariants, NamelessAndTurned) {
+  auto make = [](const Skeleton& s) { return test::turned(test::with_meaningless_names(s), 90.0f); };
+  VariantRun run = run_variant("Bone.### turned 90", Strategy::full, make);
+  EXPECT_GE(run.score.rig_pct(), 90.0);
+  EXPECT_EQ(run.score.swaps, 0);
+}
+
+TEST_F(ClassifierVariants, ZUpWithoutWrapper) {
+  auto make = [](const Skeleton& s) { return test::wrapped(s, {test::rotation_about({1, 0, 0}, 90.0f)}); };
+  VariantRun run = run_variant("Z up", Strategy::full, make);
+  EXPECT_GE(run.score.rig_pct(), 90.0);
+  EXPECT_EQ(run.score.swaps, 0);
+  for (const auto& [stem, m] : run.results)
+    if (m.humanoid) EXPECT_NEAR(m.up.z, 1.0f, 1e-3f) << stem;
+  VariantRun nameless = run_variant("Bone.### Z up", Strategy::full, [](const Skeleton& s) {
+    return test::wrapped(test::with_meaningless_names(s), {test::rotation_about({1, 0, 0}, 90.0f)});
+  });
+  EXPECT_GE(nameless.score.rig_pct(), 90.0);
+  EXPECT_EQ(nameless.score.swaps, 0);
+}
+
 TEST(SkeletonVariants, SideWordSwap) {
   EXPECT_EQ(test::swap_side_words("mixamorig:LeftUpLeg"), "mixamorig:RightUpLeg");
   EXPECT_EQ(test::swap_side_words("Bip001 L Thigh_00"), "Bip001 R Thigh_00");
