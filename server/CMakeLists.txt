@@ -15,6 +15,7 @@ add_library(embody_server_core
   listener.cpp
   websocket_session.cpp
   room.cpp
+  room_snapshot.cpp
   logging.cpp
   cluster_directory.cpp
   jwt.cpp

@@ -5,6 +5,7 @@
 #include "cluster_directory.hpp"
 #include "message_json.hpp"
 #include "room_manager.hpp"
+#include "room_snapshot.hpp"
 #include "server_state.hpp"
 #include "websocket_session.hpp"
 
@@ -13,9 +14,6 @@ namespace embody::server {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-protocol::Vec3 to_wire(const vec3& v) { return {v.x, v.y, v.z}; }
-protocol::Quat to_wire(const quat& q) { return {q.x, q.y, q.z, q.w}; }
 
 protocol::PeerInfo peer_info(const User& u) {
   const Avatar* a = u.avatar.load(std::memory_order_acquire);
@@ -28,6 +26,7 @@ Room::Room(net::io_context& ioc, ServerState& state, std::string name)
     : strand_(net::make_strand(ioc)), timer_(strand_), state_(state), name_(std::move(name)) {
   period_ = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / state.config.tick_rate));
   members_.reserve(state.config.limits.max_users_per_room);
+  user_ptrs_.reserve(state.config.limits.max_users_per_room);
 }
 
 void Room::start() {
@@ -68,45 +67,11 @@ void Room::tick(float dt) {
   ++tick_number_;
   SnapshotBuffer* buffer = pool_.acquire(protocol::snapshot_capacity(members_.size()));
   writer_.reset(std::span<uint8_t>(buffer->data(), buffer->capacity()));
-  (void)writer_.begin(tick_number_, members_.size());
-  const auto ik_started = Clock::now();
-  for (auto& m : members_) {
-    User& u = *m.user;
-    if (u.pose.take(u.last_input)) u.has_input = true;
-    const Avatar* avatar = u.avatar.load(std::memory_order_acquire);
-    if (avatar != u.solved_avatar) {
-      u.ik.reset();
-      u.solved_avatar = avatar;
-    }
-    if (float h = u.requested_height.exchange(0.0f, std::memory_order_acq_rel); h > 0.0f) {
-      u.calibration.height = h;
-      float span = u.requested_arm_span.exchange(0.0f, std::memory_order_acq_rel);
-      u.calibration.arm_span = span > 0.0f ? span : 0.0f;
-      u.ik.reset();
-    }
-    solve(*avatar->rig, Solver::full, u.calibration, u.last_input.frame, u.ik, dt, u.output);
-
-    entry_.id = u.id;
-    entry_.ack_seq = u.last_input.seq;
-    entry_.flags = u.has_input ? u.last_input.tracked_flags : 0;
-    entry_.root_position = to_wire(u.output.root_position);
-    entry_.root_rotation = to_wire(u.output.root_rotation);
-    entry_.scale = u.output.scale;
-    entry_.hips_translation = to_wire(u.output.hips_translation);
-    // The avatar's present body slots, in canonical order (the catalog's bone_order).
-    uint8_t n = 0;
-    for (size_t i = 0; i < kBodySlotCount; ++i)
-      if (avatar->humanoid.nodes[i] >= 0) entry_.bones[n++] = to_wire(u.output.local_rotation[i]);
-    entry_.bone_count = n;
-    const auto& f = u.last_input.frame;
-    entry_.buttons = {f.left_grip, f.left_trigger, f.right_grip, f.right_trigger};
-    (void)writer_.add(entry_);
-  }
-  const auto ik_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - ik_started).count();
-  state_.metrics.ik_ns.fetch_add(static_cast<uint64_t>(ik_ns), std::memory_order_relaxed);
-  state_.metrics.ik_solves.fetch_add(members_.size(), std::memory_order_relaxed);
-  auto bytes = writer_.finish();
-  buffer->set_size(bytes ? bytes->size() : 0);
+  TickTotals totals;
+  auto bytes = build_room_snapshot(user_ptrs_, tick_number_, dt, writer_, entry_, totals);
+  buffer->set_size(bytes.size());
+  state_.metrics.ik_ns.fetch_add(totals.ik_ns, std::memory_order_relaxed);
+  state_.metrics.ik_solves.fetch_add(totals.solved, std::memory_order_relaxed);
   // One buffer for everyone: each recipient holds a reference until it has written or replaced it.
   for (auto& m : members_) {
     buffer->retain();
@@ -133,6 +98,7 @@ void Room::join(std::shared_ptr<WebSocketSession> session, std::shared_ptr<User>
     session->joined(self, protocol::to_json(welcome));
     auto joined = std::make_shared<const std::string>(protocol::to_json(protocol::PeerJoined{peer_info(*user)}));
     self->broadcast_text(joined, user->id);
+    self->user_ptrs_.push_back(user.get());
     self->members_.push_back({std::move(session), std::move(user)});
     self->state_.metrics.users.fetch_add(1, std::memory_order_relaxed);
     if (self->stopped_) {
@@ -148,6 +114,7 @@ void Room::leave(uint32_t user_id) {
     auto it = std::find_if(self->members_.begin(), self->members_.end(),
                            [&](const Member& m) { return m.user->id == user_id; });
     if (it == self->members_.end()) return;
+    self->user_ptrs_.erase(std::find(self->user_ptrs_.begin(), self->user_ptrs_.end(), it->user.get()));
     self->members_.erase(it);
     self->claims.fetch_sub(1);
     self->state_.metrics.users.fetch_sub(1, std::memory_order_relaxed);

@@ -51,6 +51,7 @@ class Room : public std::enable_shared_from_this<Room> {
   ServerState& state_;
   std::string name_;
   std::vector<Member> members_;
+  std::vector<User*> user_ptrs_;        // members_' users, as the snapshot builder takes them
   SnapshotPool pool_;
   protocol::SnapshotWriter writer_;
   protocol::SnapshotEntry entry_;

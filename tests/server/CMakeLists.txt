@@ -25,3 +25,7 @@ target_link_libraries(security_tests PRIVATE embody_ws_test_client embody_server
   GTest::gtest_main nlohmann_json::nlohmann_json)
 add_dependencies(security_tests embody-server)
 gtest_discover_tests(security_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# One room tick (IK + encode) for 25 users, no network (target: under 100 us).
+add_executable(room_tick_bench room_tick_bench.cpp)
+target_link_libraries(room_tick_bench PRIVATE embody_server_core embody_test_support benchmark::benchmark)

@@ -1,0 +1,59 @@
+// One room tick without the network: 25 users' newest poses taken, IK solved, one snapshot
+// encoded (target: under 100 us). The users move every iteration so the solver does real work.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "avatar_registry.hpp"
+#include "room_snapshot.hpp"
+#include "test_paths.hpp"
+
+namespace {
+
+using namespace embody;
+using namespace embody::server;
+
+void BM_RoomTick(benchmark::State& state) {
+  static AvatarRegistry registry = AvatarRegistry::load(test::source_dir() / "assets" / "avatars", 20u << 20);
+  const size_t n = static_cast<size_t>(state.range(0));
+  std::vector<std::unique_ptr<User>> users;
+  std::vector<User*> ptrs;
+  for (size_t i = 0; i < n; ++i) {
+    auto u = std::make_unique<User>();
+    u->id = static_cast<uint32_t>(i + 1);
+    u->avatar.store(registry.avatars()[i % registry.avatars().size()].get());
+    ptrs.push_back(u.get());
+    users.push_back(std::move(u));
+  }
+  std::vector<uint8_t> buffer(protocol::snapshot_capacity(n));
+  protocol::SnapshotWriter writer(buffer);
+  protocol::SnapshotEntry entry;
+  TickTotals totals;
+  uint32_t tick = 0;
+  for (auto _ : state) {
+    ++tick;
+    const float t = tick / 72.0f;
+    for (size_t i = 0; i < n; ++i) {
+      PoseInput in;
+      in.seq = static_cast<uint16_t>(tick);
+      const float x = static_cast<float>(i) * 1.5f;
+      in.frame.head = {true, vec3(x + 0.05f * std::sin(t), 1.6f, 0.0f), quat(1, 0, 0, 0)};
+      in.frame.left = {true, vec3(x - 0.3f, 1.1f + 0.1f * std::sin(2 * t), -0.3f), quat(1, 0, 0, 0)};
+      in.frame.right = {true, vec3(x + 0.3f, 1.1f + 0.1f * std::cos(2 * t), -0.3f), quat(1, 0, 0, 0)};
+      in.tracked_flags = 7;
+      users[i]->pose.publish(in);
+    }
+    auto bytes = build_room_snapshot(ptrs, tick, 1.0f / 72.0f, writer, entry, totals);
+    benchmark::DoNotOptimize(bytes.data());
+  }
+  state.counters["bytes"] = static_cast<double>(protocol::snapshot_capacity(n));
+  state.counters["us_per_user"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate |
+                                                                                benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_RoomTick)->Arg(25)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
