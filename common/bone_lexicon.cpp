@@ -4,7 +4,10 @@
 #include <array>
 #include <cctype>
 #include <cstdint>
+#include <unordered_map>
+#include <unordered_set>
 #include <utility>
+#include <vector>
 
 namespace embody {
 namespace {
@@ -87,39 +90,49 @@ std::u32string fold(std::string_view name) {
 
 // ---- word lists ------------------------------------------------------------------------------
 
-template <size_t N>
-bool in(std::string_view w, const std::string_view (&list)[N]) {
-  return std::find(std::begin(list), std::end(list), w) != std::end(list);
-}
+// A word list with constant-time lookup (names are checked word by word against every list).
+class WordSet {
+ public:
+  WordSet(std::initializer_list<std::string_view> words) : words_(words), set_(words.begin(), words.end()) {}
+  bool has(std::string_view w) const { return set_.count(w) != 0; }
+  auto begin() const { return words_.begin(); }
+  auto end() const { return words_.end(); }
 
-constexpr std::string_view kLeft[] = {"l", "left", "lft", "lt", "izquierdo", "izquierda", "izq", "esquerdo", "esquerda",
+ private:
+  std::vector<std::string_view> words_;
+  std::unordered_set<std::string_view> set_;
+};
+
+
+
+const WordSet kLeft = {"l", "left", "lft", "lt", "izquierdo", "izquierda", "izq", "esquerdo", "esquerda",
                          "esq", "links", "linke", "linker", "gauche", "sx", "sinistro", "\xe5\xb7\xa6"};
-constexpr std::string_view kRight[] = {"r", "right", "rgt", "rt", "derecho", "derecha", "der", "direito", "direita",
+const WordSet kRight = {"r", "right", "rgt", "rt", "derecho", "derecha", "der", "direito", "direita",
                           "dir", "rechts", "rechte", "rechter", "droite", "dx", "destro", "\xe5\x8f\xb3"};
 
 // Leading words that tool chains put before every bone name.
-constexpr std::string_view kPrefixes[] = {"mixamorig", "def", "org", "j", "bip", "biped", "cc", "base", "valvebiped",
+const WordSet kPrefixes = {"mixamorig", "def", "org", "j", "bip", "biped", "cc", "base", "valvebiped",
                              "npc", "sk", "rig", "skeleton", "bn", "jnt", "b", "c"};
 // Words that carry no meaning of their own anywhere in a name.
-constexpr std::string_view kNoise[] = {"armature", "rig", "joint", "jnt", "jt", "bone", "bn", "grp", "group", "node",
+const WordSet kNoise = {"armature", "rig", "joint", "jnt", "jt", "bone", "bn", "grp", "group", "node",
                           "object", "obj", "transform", "xform", "sknode", "skeleton", "deform", "geo"};
 
-constexpr std::string_view kEnd[] = {"end", "nub", "tip", "tips", "top", "leaf", "effector", "terminator",
+const WordSet kEnd = {"end", "nub", "tip", "tips", "top", "leaf", "effector", "terminator",
                         "\xe5\x85\x88" /* 先 */};
-constexpr std::string_view kTwist[] = {"twist", "roll", "sub", "hojo", "twst", "rotate", "\xe6\x8d\xa9" /* 捩 */,
+const WordSet kTwist = {"twist", "roll", "sub", "hojo", "twst", "rotate", "\xe6\x8d\xa9" /* 捩 */,
                           "\xe8\xa3\x9c\xe5\x8a\xa9" /* 補助 */};
-constexpr std::string_view kHelper[] = {"helper", "aux", "adj", "corrective", "correct", "adjust", "bicep", "biceps", "tricep",
+const WordSet kHelper = {"helper", "aux", "adj", "corrective", "correct", "adjust", "bicep", "biceps", "tricep",
                            "triceps", "pectoral", "pec", "pecs", "latt", "lat", "lats", "trapezius", "trap",
                            "deltoid", "delt", "quadricep", "quadriceps", "quad", "glute", "gluteus", "scapula",
                            "shoulderblade", "blade", "ulna", "radius", "patella", "kneecap", "muscle",
                            "jiggle", "dyn", "dynamic", "phys", "physics", "spring", "collider", "collision",
                            "volume", "fix", "dummy", "null", "proxy", "offset", "share"};
-constexpr std::string_view kControl[] = {"ik", "pole", "target", "goal", "control", "ctrl", "ctl", "controller", "mch",
+const WordSet kControl = {"ik", "pole", "target", "goal", "control", "ctrl", "ctl", "controller", "mch",
                             "handle", "locator", "loc", "wgt", "driver", "aim", "constraint", "poletarget"};
-constexpr std::string_view kSocket[] = {"socket", "slot", "attach", "attachment", "mount", "holder", "prop", "physgun",
+const WordSet kSocket = {"socket", "slot", "attach", "attachment", "mount", "holder", "prop", "physgun",
                            "weapon", "gun", "rifle", "pistol", "sword", "shield", "forward", "anim", "grip",
                            "item", "camera", "cam", "light", "bow", "arrow", "staff", "wand"};
-constexpr std::string_view kAccessory[] = {"hair", "ponytail", "pony", "braid", "bang", "bangs", "fringe", "skirt", "dress",
+const WordSet kAccessory = {"hair", "ponytail", "pony", "braid", "bang", "bangs", "fringe", "skirt", "dress",
                               "tail", "breast", "bust", "boob", "oppai", "cape", "cloak", "coat", "jacket",
                               "cloth", "scarf", "tie", "ribbon", "bag", "hat", "helmet", "hood", "ear", "ears",
                               "wing", "wings", "horn", "horns", "belt", "sleeve", "hem", "tassel", "antenna",
@@ -127,10 +140,10 @@ constexpr std::string_view kAccessory[] = {"hair", "ponytail", "pony", "braid", 
                               "chain", "strap", "apron", "armor", "armour", "sec", "secondary", "robe", "mane", "tentacle", "feather", "sash", "bow",
                               "\xe9\xab\xaa" /* 髪 */, "\xe3\x82\xb9\xe3\x82\xab\xe3\x83\xbc\xe3\x83\x88" /* スカート */,
                               "\xe5\xb0\xbb\xe5\xb0\xbe" /* 尻尾 */, "\xe4\xb9\xb3" /* 乳 */};
-constexpr std::string_view kFace[] = {"eye", "eyes", "eyeball", "eyelid", "lid", "brow", "eyebrow", "jaw", "chin", "tongue",
+const WordSet kFace = {"eye", "eyes", "eyeball", "eyelid", "lid", "brow", "eyebrow", "jaw", "chin", "tongue",
                          "lip", "lips", "teeth", "tooth", "mouth", "nose", "cheek", "face", "facial", "mustache",
                          "beard", "pupil", "iris", "\xe7\x9b\xae" /* 目 */, "\xe7\x9c\xbc" /* 眼 */};
-constexpr std::string_view kGeneric[] = {"bone", "joint", "node", "object", "mesh", "group", "b", "j", "jnt", "null", "empty",
+const WordSet kGeneric = {"bone", "joint", "node", "object", "mesh", "group", "b", "j", "jnt", "null", "empty",
                             "transform", "armature", "dummy", "bn"};
 
 struct PartWord {
@@ -239,9 +252,34 @@ bool looks_hex_id(std::string_view w) {
 bool is_ascii_word(std::string_view w) { return !w.empty() && static_cast<unsigned char>(w[0]) < 0x80; }
 
 // The words a bone word may be glued to after a one-letter side ("lhand", "rthigh", "lcollar").
-constexpr std::string_view kGluable[] = {"hand", "arm", "leg", "foot", "thigh", "shin", "calf", "collar", "shoulder",
+const WordSet kGluable = {"hand", "arm", "leg", "foot", "thigh", "shin", "calf", "collar", "shoulder",
                             "shldr", "forearm", "uparm", "upleg", "hip", "knee", "elbow", "wrist", "toe",
                             "toes", "clavicle", "finger", "thumb", "index", "mid", "ring", "pinky", "eye"};
+
+// Every word list as one map, word -> the lists it is in (one lookup per word).
+enum WordCategory : uint32_t {
+  cLeft = 1u << 0, cRight = 1u << 1, cPrefixes = 1u << 2, cNoise = 1u << 3, cEnd = 1u << 4, cTwist = 1u << 5,
+  cHelper = 1u << 6, cControl = 1u << 7, cSocket = 1u << 8, cAccessory = 1u << 9, cFace = 1u << 10,
+  cGeneric = 1u << 11, cGluable = 1u << 12,
+};
+
+uint32_t categories(std::string_view w) {
+  static const std::unordered_map<std::string_view, uint32_t> map = [] {
+    std::unordered_map<std::string_view, uint32_t> m;
+    const std::pair<const WordSet*, uint32_t> lists[] = {
+        {&kLeft, cLeft},       {&kRight, cRight},     {&kPrefixes, cPrefixes}, {&kNoise, cNoise},
+        {&kEnd, cEnd},         {&kTwist, cTwist},     {&kHelper, cHelper},     {&kControl, cControl},
+        {&kSocket, cSocket},   {&kAccessory, cAccessory}, {&kFace, cFace},     {&kGeneric, cGeneric},
+        {&kGluable, cGluable}};
+    for (auto [list, bit] : lists)
+      for (std::string_view word : *list) m[word] |= bit;
+    return m;
+  }();
+  auto it = map.find(w);
+  return it == map.end() ? 0u : it->second;
+}
+
+bool in(std::string_view w, uint32_t category) { return (categories(w) & category) != 0; }
 
 }  // namespace
 
@@ -310,7 +348,7 @@ std::vector<std::string> split_bone_name(std::string_view raw) {
         break;
       }
     }
-    if (!split && w.size() > 1 && (w[0] == 'l' || w[0] == 'r') && in(std::string_view(w).substr(1), kGluable)) {
+    if (!split && w.size() > 1 && (w[0] == 'l' || w[0] == 'r') && in(std::string_view(w).substr(1), cGluable)) {
       out.push_back(w.substr(0, 1));
       out.push_back(w.substr(1));
       split = true;
@@ -327,39 +365,39 @@ BoneName analyze_bone_name(std::string_view raw) {
   // 1. Drop tool-chain prefixes at the front (with their numbers: "Bip01", "mixamorig12").
   size_t first = 0;
   while (first < words.size() && words.size() - first > 1 &&
-         (in(words[first], kPrefixes) || (first > 0 && all_digits(words[first]) && in(words[first - 1], kPrefixes))))
+         (in(words[first], cPrefixes) || (first > 0 && all_digits(words[first]) && in(words[first - 1], cPrefixes))))
     ++first;
   // 2. Drop exporter suffixes at the back: numbers after a noise word ("_Armature.001"), noise words.
   size_t last = words.size();
-  while (last > first + 1 && (in(words[last - 1], kNoise) ||
-                              (all_digits(words[last - 1]) && last >= 2 && in(words[last - 2], kNoise))))
+  while (last > first + 1 && (in(words[last - 1], cNoise) ||
+                              (all_digits(words[last - 1]) && last >= 2 && in(words[last - 2], cNoise))))
     --last;
   std::vector<std::string> kept(words.begin() + static_cast<long>(first), words.begin() + static_cast<long>(last));
 
   // 3. Sides on word boundaries only; the role and part from the remaining words.
   std::string joined;
   std::vector<std::string> meaningful;
+  std::vector<uint32_t> cats;
   for (const auto& w : kept) {
-    if (out.side == NameSide::none && in(w, kLeft)) {
-      out.side = NameSide::left;
+    const uint32_t c = categories(w);
+    if (c & (cLeft | cRight)) {
+      if (out.side == NameSide::none) out.side = (c & cLeft) ? NameSide::left : NameSide::right;
       continue;
     }
-    if (out.side == NameSide::none && in(w, kRight)) {
-      out.side = NameSide::right;
-      continue;
-    }
-    if (in(w, kLeft) || in(w, kRight)) continue;
     meaningful.push_back(w);
+    cats.push_back(c);
   }
-  for (const auto& w : meaningful) {
-    if (in(w, kEnd)) out.role = BoneRole::end;
-    else if (in(w, kControl)) out.role = BoneRole::control;
-    else if (in(w, kTwist) && out.role == BoneRole::body) out.role = BoneRole::twist;
-    else if (in(w, kHelper) && out.role == BoneRole::body) out.role = BoneRole::helper;
-    else if (in(w, kSocket) && out.role == BoneRole::body) out.role = BoneRole::socket;
-    else if (in(w, kAccessory) && out.role == BoneRole::body) out.role = BoneRole::accessory;
-    else if (in(w, kFace) && out.role == BoneRole::body) out.role = BoneRole::face;
-    if (!all_digits(w) && !in(w, kNoise)) joined += w;
+  for (size_t i = 0; i < meaningful.size(); ++i) {
+    const uint32_t c = cats[i];
+    const bool free = out.role == BoneRole::body;
+    if (c & cEnd) out.role = BoneRole::end;
+    else if (c & cControl) out.role = BoneRole::control;
+    else if ((c & cTwist) && free) out.role = BoneRole::twist;
+    else if ((c & cHelper) && free) out.role = BoneRole::helper;
+    else if ((c & cSocket) && free) out.role = BoneRole::socket;
+    else if ((c & cAccessory) && free) out.role = BoneRole::accessory;
+    else if ((c & cFace) && free) out.role = BoneRole::face;
+    if (!all_digits(meaningful[i]) && !(c & cNoise)) joined += meaningful[i];
   }
   // Roles glued into one word ("handslot", "thightwist", "armHelper" in lower case).
   if (out.role == BoneRole::body) {
@@ -428,7 +466,7 @@ BoneName analyze_bone_name(std::string_view raw) {
   // 6. Names that say nothing: only generic words, numbers and ids.
   bool informative = false;
   for (const auto& w : meaningful)
-    if (!all_digits(w) && !looks_hex_id(w) && !in(w, kGeneric) && !in(w, kNoise)) informative = true;
+    if (!all_digits(w) && !looks_hex_id(w) && !in(w, cGeneric | cNoise)) informative = true;
   std::string compact;  // the whole name as one word: a UUID or hash splits into letter/digit bits
   for (char c : raw)
     if (std::isalnum(static_cast<unsigned char>(c))) compact += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));

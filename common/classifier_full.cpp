@@ -670,6 +670,17 @@ HumanoidMap classify_full(const Skeleton& sk) {
   // 10. Guess Fingers on each hand (optional: a missing finger warns nothing, the body stands).
   find_fingers(g, m.node(Slot::leftHand), true, m);
   find_fingers(g, m.node(Slot::rightHand), false, m);
+
+  // 11. Optional slots that were not found warn; the body stands without them.
+  std::string absent;
+  for (Slot s : {Slot::chest, Slot::neck, Slot::leftShoulder, Slot::rightShoulder, Slot::leftToes, Slot::rightToes})
+    if (!m.has(s)) absent += (absent.empty() ? "" : ", ") + std::string(slot_name(s));
+  for (Slot thumb : {Slot::leftThumb, Slot::rightThumb}) {
+    bool any = false;
+    for (size_t f = 0; f < 5; ++f) any = any || m.nodes[index(thumb) + f] >= 0;
+    if (!any) absent += (absent.empty() ? "" : ", ") + std::string(thumb == Slot::leftThumb ? "left" : "right") + " fingers";
+  }
+  if (!absent.empty()) m.warnings.push_back("optional slots not found: " + absent);
   return m;
 }
 
