@@ -8,9 +8,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <algorithm>
+#include <fstream>
 #include <map>
+#include <random>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include "bvh.hpp"
 #include "classification_score.hpp"
@@ -108,6 +113,13 @@ TEST(ClassifierOwnAvatars, LabelledAvatarsAreFullyRight) {
   }
 }
 
+std::string detail_missing(const HumanoidMap& m) {
+  std::string out;
+  for (size_t i = 0; i < kSlotCount; ++i)
+    if (is_required(slot_at(i)) && !m.has(slot_at(i))) out += std::string(slot_name(slot_at(i))) + " ";
+  return out;
+}
+
 std::string name_of(const Skeleton& sk, const HumanoidMap& m, Slot s) {
   return m.has(s) ? sk.nodes[m.node(s)].name : "-";
 }
@@ -153,6 +165,37 @@ TEST(ClassifierRefuses, NonHumanoidsWithAReason) {
     EXPECT_FALSE(r.reason.empty()) << f;
     EXPECT_TRUE(r.body_slots().empty()) << f << ": a refusal carries no slots";
     std::printf("  %s: %s\n", f, r.reason.c_str());
+  }
+}
+
+// Scrambled rigs (names shuffled between bones, bones moved at random) never throw or crash,
+// and whatever comes back is either a refusal with a reason or a complete body.
+TEST(ClassifierRefuses, ScrambledRigsNeverThrow) {
+  auto corpus = test::corpus_dir();
+  if (!corpus) GTEST_SKIP() << test::corpus_missing_message();
+  std::mt19937 rng(1234);
+  for (const auto& a : test::corpus_avatars()) {
+    for (int round = 0; round < 4; ++round) {
+      Skeleton sk = a.skeleton;
+      std::vector<std::string> names;
+      for (const auto& n : sk.nodes) names.push_back(n.name);
+      std::shuffle(names.begin(), names.end(), rng);
+      std::uniform_real_distribution<float> jitter(-0.5f, 0.5f);
+      for (size_t i = 0; i < sk.nodes.size(); ++i) {
+        sk.nodes[i].name = names[i];
+        if (round >= 2) {
+          sk.nodes[i].rest.translation += vec3(jitter(rng), jitter(rng), jitter(rng));
+          sk.nodes[i].rest_local = sk.nodes[i].rest.matrix();
+        }
+      }
+      sk.update_world();
+      for (Strategy st : {Strategy::seed, Strategy::full}) {
+        HumanoidMap m;
+        EXPECT_NO_THROW(m = classify(sk, st)) << a.stem;
+        if (m.humanoid) EXPECT_EQ(detail_missing(m), "") << a.stem;
+        else EXPECT_FALSE(m.reason.empty()) << a.stem;
+      }
+    }
   }
 }
 
