@@ -181,6 +181,44 @@ TEST(ClassifierRigs, MmdJapaneseNames) {
   expect_genesis_slots(sk, classify(sk), kMmd, true);
 }
 
+// Blender Rigify deform bones: every spine bone (neck and head too) is "spine.00N", limbs are
+// split into two segments ("upper_arm.L", "upper_arm.L.001"), side pelvis bones beside the legs.
+TEST(ClassifierRigs, RigifyDeformBones) {
+  std::vector<Bone> v = {
+      {"DEF-spine", "", {0.0f, 1.0f, 0.0f}},         {"DEF-spine.001", "DEF-spine", {0.0f, 1.1f, 0.0f}},
+      {"DEF-spine.002", "DEF-spine.001", {0.0f, 1.22f, 0.0f}}, {"DEF-spine.003", "DEF-spine.002", {0.0f, 1.34f, 0.0f}},
+      {"DEF-spine.004", "DEF-spine.003", {0.0f, 1.5f, 0.0f}}, {"DEF-spine.005", "DEF-spine.004", {0.0f, 1.55f, 0.0f}},
+      {"DEF-spine.006", "DEF-spine.005", {0.0f, 1.6f, 0.01f}},
+  };
+  for (float sx : {1.0f, -1.0f}) {
+    std::string s = sx > 0 ? ".L" : ".R";
+    v.push_back({"DEF-pelvis" + s, "DEF-spine", {sx * 0.06f, 1.0f, 0.06f}});
+    v.push_back({"DEF-thigh" + s, "DEF-spine", {sx * 0.09f, 0.95f, 0.0f}});
+    v.push_back({"DEF-thigh" + s + ".001", "DEF-thigh" + s, {sx * 0.09f, 0.73f, 0.005f}});
+    v.push_back({"DEF-shin" + s, "DEF-thigh" + s + ".001", {sx * 0.09f, 0.52f, 0.01f}});
+    v.push_back({"DEF-shin" + s + ".001", "DEF-shin" + s, {sx * 0.09f, 0.3f, 0.0f}});
+    v.push_back({"DEF-foot" + s, "DEF-shin" + s + ".001", {sx * 0.09f, 0.08f, -0.02f}});
+    v.push_back({"DEF-toe" + s, "DEF-foot" + s, {sx * 0.09f, 0.01f, 0.12f}});
+    v.push_back({"DEF-breast" + s, "DEF-spine.003", {sx * 0.08f, 1.3f, 0.08f}});
+    v.push_back({"DEF-shoulder" + s, "DEF-spine.003", {sx * 0.03f, 1.45f, 0.0f}});
+    v.push_back({"DEF-upper_arm" + s, "DEF-shoulder" + s, {sx * 0.15f, 1.45f, 0.0f}});
+    v.push_back({"DEF-upper_arm" + s + ".001", "DEF-upper_arm" + s, {sx * 0.28f, 1.45f, 0.0f}});
+    v.push_back({"DEF-forearm" + s, "DEF-upper_arm" + s + ".001", {sx * 0.42f, 1.45f, 0.0f}});
+    v.push_back({"DEF-forearm" + s + ".001", "DEF-forearm" + s, {sx * 0.55f, 1.45f, 0.0f}});
+    v.push_back({"DEF-hand" + s, "DEF-forearm" + s + ".001", {sx * 0.68f, 1.45f, 0.0f}});
+  }
+  Skeleton sk = build(v);
+  HumanoidMap m = classify(sk);
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  const std::map<Slot, std::string> want = {
+      {Slot::hips, "DEF-spine"},           {Slot::spine, "DEF-spine.001"},       {Slot::chest, "DEF-spine.003"},
+      {Slot::neck, "DEF-spine.004"},       {Slot::head, "DEF-spine.006"},        {Slot::leftShoulder, "DEF-shoulder.L"},
+      {Slot::leftUpperArm, "DEF-upper_arm.L"}, {Slot::leftLowerArm, "DEF-forearm.L"}, {Slot::leftHand, "DEF-hand.L"},
+      {Slot::rightHand, "DEF-hand.R"},     {Slot::leftUpperLeg, "DEF-thigh.L"},  {Slot::leftLowerLeg, "DEF-shin.L"},
+      {Slot::leftFoot, "DEF-foot.L"},      {Slot::leftToes, "DEF-toe.L"},        {Slot::rightFoot, "DEF-foot.R"}};
+  for (const auto& [slot, name] : want) EXPECT_EQ(name_at(sk, m, slot), name) << slot_name(slot);
+}
+
 TEST(ClassifierRigs, NamesThatSayNothingStillFindTheBody) {
   Skeleton named = genesis_like(kDaz);
   Skeleton sk = test::with_meaningless_names(named);
