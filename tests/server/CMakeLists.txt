@@ -29,3 +29,11 @@ gtest_discover_tests(security_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 # One room tick (IK + encode) for 25 users, no network (target: under 100 us).
 add_executable(room_tick_bench room_tick_bench.cpp)
 target_link_libraries(room_tick_bench PRIVATE embody_server_core embody_test_support benchmark::benchmark)
+
+# Fault tests (issue 9): stalled reader, 200 drops, malformed flood, bad poses, SIGTERM under load.
+# Serial: they compare snapshot rates and open hundreds of sockets.
+add_executable(fault_tests fault_test.cpp)
+target_link_libraries(fault_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(fault_tests embody-server)
+gtest_discover_tests(fault_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
