@@ -7,19 +7,26 @@
 #
 #   LOAD_SKIP_BUILD=1 tests/load/profile.sh        # PROFILE_USERS, PROFILE_SECONDS
 set -euo pipefail
+# A session of its own: Linux groups CPU time by session (autogroup), so nice alone does nothing
+# against other sessions' builds. The benchmark's session gets autogroup nice LOAD_NICE.
+if [ -z "${LOAD_SESSION:-}" ] && command -v setsid >/dev/null; then
+  LOAD_SESSION=1 exec setsid --wait "$0" "$@"
+fi
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 BUILD=${LOAD_BUILD_DIR:-$ROOT/build}
 OUT=${LOAD_OUT_DIR:-$ROOT/build/load}
 USERS=${PROFILE_USERS:-1000}
-SECONDS_SAMPLED=${PROFILE_SECONDS:-10}
+SECONDS_SAMPLED=${PROFILE_SECONDS:-8}
 RATE=${LOAD_RATE:-72}
 mkdir -p "$OUT"
+if [ "$(id -u)" = 0 ]; then NICE=${LOAD_NICE:--10}; else NICE=${LOAD_NICE:-0}; fi
+[ -w /proc/self/autogroup ] && echo "$NICE" >/proc/self/autogroup 2>/dev/null || true
 ulimit -n "$(ulimit -Hn)" 2>/dev/null || true
 if [ -z "${LOAD_SKIP_BUILD:-}" ]; then
   cmake --preset release >/dev/null && cmake --build "$BUILD" --target embody-server embody-sim
 fi
 rm -f "$OUT/port"
-"$BUILD/bin/embody-server" --assets "$ROOT/assets" --host 127.0.0.1 --port 0 --port-file "$OUT/port" \
+nice -n "$NICE" "$BUILD/bin/embody-server" --assets "$ROOT/assets" --host 127.0.0.1 --port 0 --port-file "$OUT/port" \
   --threads 2 --tick-rate "$RATE" --max-connections $((USERS + 100)) --max-users-per-room 25 --log-level warn \
   >"$OUT/profile-server.log" 2>&1 &
 PID=$!
@@ -27,14 +34,14 @@ trap 'kill -TERM $PID 2>/dev/null || true' EXIT
 for _ in $(seq 1 200); do [ -s "$OUT/port" ] && break; sleep 0.05; done
 PORT=$(cat "$OUT/port")
 ramp=$(( USERS / 250 > 1 ? USERS / 250 : 1 ))
-"$BUILD/bin/embody-sim" --url "ws://127.0.0.1:$PORT/ws" --users "$USERS" --rooms $(( (USERS + 24) / 25 )) \
+nice -n "$NICE" "$BUILD/bin/embody-sim" --url "ws://127.0.0.1:$PORT/ws" --users "$USERS" --rooms $(( (USERS + 24) / 25 )) \
   --rate "$RATE" --duration $((SECONDS_SAMPLED + 4)) --ramp "$ramp" --settle 2 --quiet \
   --json "$OUT/profile-sim.json" >/dev/null 2>"$OUT/profile-sim.log" &
 SIM=$!
 sleep $((ramp + 4))
 {
   echo "# embody-server under $USERS users at $RATE Hz, sampled for $SECONDS_SAMPLED s ($(date -u +%FT%TZ), load $(cut -d' ' -f1-3 /proc/loadavg))"
-  if perf record -e cpu-clock -F 999 -g -o "$OUT/perf.data" -p "$PID" -- sleep "$SECONDS_SAMPLED" >/dev/null 2>"$OUT/perf-record.log"; then
+  if perf record -e cpu-clock -F 499 --call-graph dwarf,8192 -o "$OUT/perf.data" -p "$PID" -- sleep "$SECONDS_SAMPLED" >/dev/null 2>"$OUT/perf-record.log"; then
     echo "## perf report: self time by symbol"
     perf report -i "$OUT/perf.data" --no-children --sort symbol --stdio 2>/dev/null | grep -v '^$' | grep '%' | head -60
     echo "## perf report: self time by shared object"

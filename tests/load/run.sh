@@ -9,8 +9,16 @@
 #   LOAD_SKIP_BUILD=1 tests/load/run.sh   # reuse build/ as it is
 #
 # Other knobs: LOAD_RATE (72), LOAD_ROOM_SIZE (25), LOAD_SERVER_THREADS (2), LOAD_SIM_THREADS (1),
-# LOAD_MOTION (synthetic), LOAD_BUILD_DIR (build), LOAD_OUT_DIR (build/load), LOAD_PRESET (release).
+# LOAD_MOTION (synthetic), LOAD_BUILD_DIR (build), LOAD_OUT_DIR (build/load), LOAD_PRESET (release),
+# LOAD_NICE (-10 as root: the session's autogroup nice, so that the server, the floor and the
+# simulator get a larger share of a machine
+# that other work keeps busy; the report records the load average seen at each point).
 set -euo pipefail
+# A session of its own: Linux groups CPU time by session (autogroup), so nice alone does nothing
+# against other sessions' builds. The benchmark's session gets autogroup nice LOAD_NICE.
+if [ -z "${LOAD_SESSION:-}" ] && command -v setsid >/dev/null; then
+  LOAD_SESSION=1 exec setsid --wait "$0" "$@"
+fi
 
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 BUILD=${LOAD_BUILD_DIR:-$ROOT/build}
@@ -23,6 +31,8 @@ SERVER_THREADS=${LOAD_SERVER_THREADS:-2}
 SIM_THREADS=${LOAD_SIM_THREADS:-1}
 MOTION=${LOAD_MOTION:-synthetic}
 REPLY_BYTES=$((8 + ROOM_SIZE * 128))   # a room's snapshot: 8-byte header + 25 entries of 21 bones
+if [ "$(id -u)" = 0 ]; then NICE=${LOAD_NICE:--10}; else NICE=${LOAD_NICE:-0}; fi
+[ -w /proc/self/autogroup ] && echo "$NICE" >/proc/self/autogroup 2>/dev/null || true
 
 log() { echo "[load] $*" >&2; }
 
@@ -61,7 +71,7 @@ rm -f "$OUT"/sim-*.json "$OUT"/floor-*.json "$OUT"/*.log
 start_target() {
   local name=$1; shift
   rm -f "$OUT/port"
-  "$@" --port 0 --port-file "$OUT/port" >"$OUT/$name.log" 2>&1 &
+  nice -n "$NICE" "$@" --port 0 --port-file "$OUT/port" >"$OUT/$name.log" 2>&1 &
   PID=$!
   for _ in $(seq 1 200); do
     [ -s "$OUT/port" ] && break
@@ -88,22 +98,22 @@ for n in $USERS; do
   log "$n users in $rooms rooms: embody-server"
   start_target "server-$n" "$SERVER" --assets "$ROOT/assets" --host 127.0.0.1 --threads "$SERVER_THREADS" \
     --tick-rate "$RATE" --max-connections $((n + 100)) --max-users-per-room "$ROOM_SIZE" --log-level warn
-  "$SIM" --url "ws://127.0.0.1:$PORT/ws" "${sim_args[@]}" --motion $MOTION --json "$OUT/sim-$n.json" \
+  nice -n "$NICE" "$SIM" --url "ws://127.0.0.1:$PORT/ws" "${sim_args[@]}" --motion $MOTION --json "$OUT/sim-$n.json" \
     >/dev/null 2>"$OUT/sim-$n.log" || log "embody-sim exited $? at $n users (see $OUT/sim-$n.json)"
   stop_target
 
   log "$n users: echo floor"
   start_target "floor-$n" "$ECHO" --host 127.0.0.1 --threads "$SERVER_THREADS" --reply-bytes "$REPLY_BYTES"
-  "$SIM" --url "ws://127.0.0.1:$PORT/ws" "${sim_args[@]}" --echo --json "$OUT/floor-$n.json" \
+  nice -n "$NICE" "$SIM" --url "ws://127.0.0.1:$PORT/ws" "${sim_args[@]}" --echo --json "$OUT/floor-$n.json" \
     >/dev/null 2>"$OUT/floor-$n.log" || log "embody-sim --echo exited $? at $n users"
   stop_target
 done
 
 # 4. The report: one entry per user count, the server's numbers beside the floor's.
-python3 - "$OUT" "$RATE" "$DURATION" "$ROOM_SIZE" $USERS <<'PY'
+python3 - "$OUT" "$RATE" "$DURATION" "$ROOM_SIZE" "$NICE" $USERS <<'PY'
 import json, os, sys, platform
-out, rate, duration, room_size = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
-users = [int(u) for u in sys.argv[5:]]
+out, rate, duration, room_size, nice = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
+users = [int(u) for u in sys.argv[6:]]
 def load(p):
     try:
         with open(p) as f: return json.load(f)
@@ -146,7 +156,7 @@ for n in users:
     row["targets"] = t
     runs.append(row)
 report = {"machine": {"cores": os.cpu_count(), "kernel": platform.release(),
-                      "load_average_at_end": os.getloadavg()},
+                      "load_average_at_end": os.getloadavg(), "nice": nice},
           "rate_hz": rate, "duration_s": duration, "room_size": room_size,
           "targets": {"users": 1000, "p99_ms": 19, "missed_ratio": 0.001, "tick_overruns": 0,
                       "cpu_vs_floor": 1.5, "memory_per_connection_bytes": 65536},

@@ -122,7 +122,10 @@ int main(int argc, char** argv) {
   for (unsigned t = 0; t < o.threads; ++t) threads.emplace_back([&] { ioc.run(); });
 
   // The clock: ramp + settle, the window, then stop and wait (at most 5 s) for every user's bye.
-  const double begin_at = o.ramp + o.settle, end_at = begin_at + o.duration;
+  // The window starts when the ramp and settle are over and lasts `duration` from its actual start
+  // (a slow /metrics answer must not eat into it).
+  const double begin_at = o.ramp + o.settle;
+  double end_at = begin_at + o.duration;
   uint64_t ls = 0, lp = 0, li = 0, lo = 0;
   RunTimes times;
   double cpu_begin = 0;
@@ -134,13 +137,23 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_until(sh.t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(next_event)));
     const double t = elapsed();
     if (window_begin == Clock::time_point{} && t >= begin_at) {
-      scrape(server.begin);
       window_begin = Clock::now();
       cpu_begin = cpu_seconds();
       sh.window_begin_ns = sh.since_t0(window_begin);
+      scrape(server.begin);
+      // CPU and memory are read from the scrape: the window is counted from its answer.
+      const auto answered = Clock::now();
+      if (answered - window_begin > std::chrono::milliseconds(500))
+        sh.problems.add("/metrics took " +
+                        std::to_string(std::chrono::duration<double>(answered - window_begin).count()) +
+                        " s to answer at the window's start");
+      end_at = std::chrono::duration<double>(answered - sh.t0).count() + o.duration;
+      window_begin = answered;
+      sh.window_begin_ns = sh.since_t0(window_begin);
+      cpu_begin = cpu_seconds();
     }
     if (t >= second) {
-      if (!o.quiet) progress(sh, t, t < o.ramp ? "ramp" : t < begin_at ? "settle" : "measure", ls, lp, li, lo);
+      if (!o.quiet) progress(sh, elapsed(), t < o.ramp ? "ramp" : t < begin_at ? "settle" : "measure", ls, lp, li, lo);
       ++second;
     }
   }

@@ -30,7 +30,9 @@ nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& use
   for (const auto& u : users) {
     if (!u.welcomed) continue;
     ++welcomed;
-    const Missed m = missed_of(u, tick_rate, times.window_s, !echo);
+    Missed m = missed_of(u, tick_rate, times.window_s, !echo);
+    // The floor answers each pose: a missed reply is a pose that got none.
+    if (echo) m.expected = std::max(u.poses_in_window, u.received);
     expected += m.expected;
     received += m.received;
     poses_in_window += u.poses_in_window;

@@ -36,14 +36,20 @@ struct Counters {
   std::atomic<uint32_t> tick_rate{0};                 // from welcome
 };
 
-// The newest snapshot of one room, decoded once and shared by the users of that room: every
-// member receives the same bytes, so a user compares its bytes with the cached ones and decodes
-// only when they differ. The lock is held for a memcmp or one decode.
+// The recent snapshots of one room, each decoded once and shared by the users of that room:
+// every member receives the same bytes for a tick, so a user looks its tick up, compares its
+// bytes with the cached ones and decodes only when they differ. Several ticks are kept because
+// members that lag (a loaded machine) read different ticks at the same moment. The lock is held
+// for a memcmp or one decode.
 struct RoomView {
+  static constexpr size_t kSlots = 16;
+  struct Slot {
+    std::vector<uint8_t> bytes;
+    protocol::Snapshot snapshot;
+    bool valid = false;
+  };
   std::mutex mutex;
-  std::vector<uint8_t> bytes;
-  protocol::Snapshot snapshot;
-  bool valid = false;
+  std::array<Slot, kSlots> slots;  // by tick % kSlots
 };
 
 // First few distinct problems, for the report ("error room_full: ...", "disconnect: ...").

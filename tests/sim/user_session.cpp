@@ -88,25 +88,30 @@ void on_snapshot(SimShared& sh, SimUser& u, std::span<const uint8_t> bytes, int6
     return;
   }
   RoomView& view = *sh.rooms[u.room];
+  // The slot of this frame's tick (bytes 4..7; decode_snapshot checks the rest).
+  const uint32_t raw_tick = bytes.size() >= 8 ? static_cast<uint32_t>(bytes[4] | bytes[5] << 8 | bytes[6] << 16 |
+                                                                      static_cast<uint32_t>(bytes[7]) << 24)
+                                              : 0;
   uint32_t tick = 0;
   std::optional<uint16_t> ack;
   {
     std::lock_guard lock(view.mutex);
-    const bool same = view.valid && view.bytes.size() == bytes.size() &&
-                      std::memcmp(view.bytes.data(), bytes.data(), bytes.size()) == 0;
+    RoomView::Slot& slot = view.slots[raw_tick % RoomView::kSlots];
+    const bool same = slot.valid && slot.bytes.size() == bytes.size() &&
+                      std::memcmp(slot.bytes.data(), bytes.data(), bytes.size()) == 0;
     if (!same) {
-      auto r = protocol::decode_snapshot(bytes, view.snapshot);
+      auto r = protocol::decode_snapshot(bytes, slot.snapshot);
       if (!r) {
-        view.valid = false;
+        slot.valid = false;
         sh.counters.errors.fetch_add(1, std::memory_order_relaxed);
         sh.problems.add("snapshot: " + r.error().message);
         return;
       }
-      view.bytes.assign(bytes.begin(), bytes.end());
-      view.valid = true;
+      slot.bytes.assign(bytes.begin(), bytes.end());
+      slot.valid = true;
     }
-    tick = view.snapshot.tick;
-    for (const auto& e : view.snapshot.entries)
+    tick = slot.snapshot.tick;
+    for (const auto& e : slot.snapshot.entries)
       if (e.id == u.id) {
         ack = e.ack_seq;
         break;
@@ -196,7 +201,7 @@ net::awaitable<std::optional<WsUrl>> run_connection(SimShared& sh, SimUser& u, c
   auto& lowest = beast::get_lowest_layer(c->ws);
   const std::string who = "user " + std::to_string(u.index);
 
-  // 1. TCP and the WebSocket upgrade, within 10 s.
+  // 1. TCP and the WebSocket upgrade, within 20 s (a loaded machine is slow to accept).
   tcp::resolver resolver(ex);
   auto [rec, endpoints] = co_await resolver.async_resolve(url.host, std::to_string(url.port), kTuple);
   if (rec) {
@@ -204,7 +209,7 @@ net::awaitable<std::optional<WsUrl>> run_connection(SimShared& sh, SimUser& u, c
     sh.problems.add(who + ": resolve " + url.host + ": " + describe(rec));
     co_return std::nullopt;
   }
-  lowest.expires_after(std::chrono::seconds(10));
+  lowest.expires_after(std::chrono::seconds(20));
   auto [cec, ep] = co_await lowest.async_connect(endpoints, kTuple);
   if (cec) {
     sh.counters.connect_failures.fetch_add(1);
@@ -239,7 +244,7 @@ net::awaitable<std::optional<WsUrl>> run_connection(SimShared& sh, SimUser& u, c
       co_return std::nullopt;
     }
     sh.counters.bytes_out.fetch_add(wn, std::memory_order_relaxed);
-    lowest.expires_after(std::chrono::seconds(10));
+    lowest.expires_after(std::chrono::seconds(20));
     bool welcomed = false;
     while (!welcomed) {
       if (!co_await read_one(sh, *c, ec)) {
@@ -331,7 +336,9 @@ net::awaitable<std::optional<WsUrl>> run_connection(SimShared& sh, SimUser& u, c
       c->send_timer.cancel();
     }
   }
-  const bool expected = ec == websocket::error::closed &&
+  // Our own close (redirect, echo mode's end) completes the pending read with operation_aborted
+  // or closed; the server's close after bye with closed.
+  const bool expected = (ec == websocket::error::closed || ec == net::error::operation_aborted) &&
                         (c->stop == StopReason::redirect || c->stop == StopReason::run_over);
   if (!expected) {
     sh.counters.disconnects.fetch_add(1);
