@@ -27,30 +27,41 @@ names=()
 for t in "${targets[@]}"; do names+=("${t}_fuzz"); done
 cmake --build "$build" --target "${names[@]}" -- -j"$jobs"
 
+run_one() {
+  local t=$1 dir=$build/fuzz/$1
+  mkdir -p "$dir/corpus"
+  UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1} \
+    "$build/bin/${t}_fuzz" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -print_final_stats=1 \
+    -dict="$src/tests/fuzz/$t.dict" -artifact_prefix="$dir/" "$dir/corpus" "$build/tests/fuzz/seeds/$t" \
+    >"$dir/log.txt" 2>&1
+  echo $? >"$dir/exit"
+}
+
+# EMBODY_FUZZ_PARALLEL=1 runs the targets at the same time (same wall time for all of them).
+if [ "${EMBODY_FUZZ_PARALLEL:-0}" = 1 ]; then
+  echo "== ${targets[*]}: ${seconds}s each, in parallel"
+  for t in "${targets[@]}"; do run_one "$t" & done
+  wait
+else
+  for t in "${targets[@]}"; do
+    echo "== $t: ${seconds}s"
+    run_one "$t"
+  done
+fi
+
 status=0
-summary=()
 for t in "${targets[@]}"; do
   dir=$build/fuzz/$t
-  mkdir -p "$dir/corpus"
-  dict=$src/tests/fuzz/$t.dict
-  echo "== $t: ${seconds}s"
-  set +e
-  "$build/bin/${t}_fuzz" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -print_final_stats=1 \
-    -dict="$dict" -artifact_prefix="$dir/" "$dir/corpus" "$build/tests/fuzz/seeds/$t" >"$dir/log.txt" 2>&1
-  rc=$?
-  set -e
-  execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$dir/log.txt" | awk '{print $2}' | tail -1)
-  cov=$(grep -oE '(cov|ft): [0-9]+' "$dir/log.txt" | tail -2 | tr '\n' ' ')
-  crashes=$(ls "$dir" | grep -cE '^(crash|leak|timeout|oom|slow-unit)-' || true)
+  rc=$(cat "$dir/exit")
+  execs=$(grep -ao 'stat::number_of_executed_units: [0-9]*' "$dir/log.txt" | awk '{print $2}' | tail -1)
+  cov=$(grep -aoE '(cov|ft): [0-9]+' "$dir/log.txt" | tail -2 | tr '\n' ' ')
+  artifacts=$(ls "$dir" | grep -cE '^(crash|leak|timeout|oom|slow-unit)-' || true)
   corpus=$(ls "$dir/corpus" | wc -l)
-  line="$t: exit $rc, ${execs:-?} executions in ${seconds}s, ${cov:-cov ?}, corpus $corpus, artifacts $crashes"
-  summary+=("$line")
-  echo "$line"
-  if [ $rc -ne 0 ]; then
+  echo "$t: exit $rc, ${execs:-?} executions in ${seconds}s, ${cov:-cov ?}, corpus $corpus, artifacts $artifacts"
+  if [ "$rc" != 0 ]; then
     status=1
-    grep -m1 -A12 -E 'ERROR: (AddressSanitizer|libFuzzer)|runtime error|fuzz property failed' "$dir/log.txt" || true
+    grep -a -m1 -A14 -E 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error|fuzz property failed' \
+      "$dir/log.txt" || true
   fi
 done
-echo
-printf '%s\n' "${summary[@]}"
 exit $status

@@ -189,14 +189,19 @@ TEST(FaultTest, StalledReaderIsClosedWhileTheRoomKeepsItsRate) {
   const auto start = Clock::now();
   const int during = count_snapshots(healthy, 4000ms);
   const double rss_during = metric(port, "process_resident_memory_bytes");
-  const double stalled_closed = metric(port, "embody_stalled_closed_total");
+  // Both closed by now, or soon: kernel buffers take a moment to fill before a write blocks.
+  double stalled_closed = metric(port, "embody_stalled_closed_total");
+  while (stalled_closed < 2 && Clock::now() - start < 15s) {
+    std::this_thread::sleep_for(100ms);
+    stalled_closed = metric(port, "embody_stalled_closed_total");
+  }
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   stop = true;
   pinger.join();
-  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
 
   const double base_rate = baseline / 1.5, rate = during / 4.0;
   std::printf("[ stall ] healthy client: %.1f snapshots/s before, %.1f during; rss %.1f -> %.1f MB; "
-              "%ld pings sent by the chatty stalled client; stalled_closed %.0f after %.1f s\n",
+              "%ld pings sent by the chatty stalled client; stalled_closed %.0f at %.1f s\n",
               base_rate, rate, rss_before / 1e6, rss_during / 1e6, pings.load(), stalled_closed, seconds);
   EXPECT_GE(rate, 0.5 * base_rate) << "the room slowed down for a client that does not read";
   // Bounded: a client that does not read costs at most a snapshot buffer and the replies of one
