@@ -42,17 +42,23 @@ sleep $((ramp + 4))
 {
   echo "# embody-server under $USERS users at $RATE Hz, sampled for $SECONDS_SAMPLED s ($(date -u +%FT%TZ), load $(cut -d' ' -f1-3 /proc/loadavg))"
   if perf record -e cpu-clock -F 499 --call-graph dwarf,8192 -o "$OUT/perf.data" -p "$PID" -- sleep "$SECONDS_SAMPLED" >/dev/null 2>"$OUT/perf-record.log"; then
-    echo "## perf report: self time by symbol"
-    perf report -i "$OUT/perf.data" --no-children --sort symbol --stdio 2>/dev/null | grep -v '^$' | grep '%' | head -60
-    echo "## perf report: self time by shared object"
-    perf report -i "$OUT/perf.data" --no-children --sort dso --stdio 2>/dev/null | grep '%' | head -15
-    echo "## perf report: inclusive time (children) by symbol"
-    perf report -i "$OUT/perf.data" --children --sort symbol --stdio -g none 2>/dev/null | grep '%' | head -60
+    set +o pipefail  # head closes the pipe early
+    report() { perf report -i "$OUT/perf.data" --stdio -g none "$@" 2>/dev/null | grep '%' | cut -c1-160; }
+    perf report -i "$OUT/perf.data" --stdio -g none 2>/dev/null | grep -m2 -E '^# (Samples|Event count)'
+    echo "## self time by shared object"
+    report --no-children --sort dso | head -8
+    echo "## self time by symbol"
+    report --no-children --sort symbol | head -45
+    echo "## inclusive time (self + callees) of the server's own entry points"
+    report --children --sort symbol | grep -E 'Room::tick|Room::on_tick|embody::solve|solve_full|SnapshotWriter|pack_quat|offer_snapshot|maybe_write|on_write|on_read|handle_binary|decode_pose|validate_tracking|__libc_sendmsg|__libc_recvmsg|tcp_sendmsg|tcp_recvmsg|malloc|_int_free|strand_executor_service::do_execute|scheduler::do_run_one' | head -40
+    set -o pipefail
   else
     echo "## perf unavailable ($(head -1 "$OUT/perf-record.log")): gdb stack samples"
+    set +o pipefail
     for _ in $(seq 1 40); do
       gdb -p "$PID" -batch -ex "thread apply all bt 12" 2>/dev/null | grep '^#' ; echo ----; sleep 0.2
     done | awk '/^#/ { sub(/^#[0-9]+ +(0x[0-9a-f]+ in )?/, ""); sub(/ \(.*/, ""); c[$0]++ } END { for (k in c) print c[k], k }' | sort -rn | head -50
+    set -o pipefail
   fi
 } >"$OUT/profile.txt"
 wait "$SIM" || true

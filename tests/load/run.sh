@@ -132,6 +132,8 @@ for n in users:
             "bytes_in": s["bytes_in"], "bytes_out": s["bytes_out"],
             "tick_overruns": srv.get("tick_overruns"), "server_cpu_cores": srv.get("cpu_cores"),
             "server_cpu_per_user_tick_us": srv.get("cpu_per_user_tick_us"),
+            "server_cpu_per_snapshot_us": srv.get("cpu_per_snapshot_us"),
+            "ik_seconds": srv.get("ik_seconds"), "ticks": srv.get("ticks"),
             "memory_per_connection_bytes": srv.get("memory_per_connection_bytes"),
             "tick_mean_ms": srv.get("tick_mean_ms"), "snapshots_replaced": srv.get("snapshots_replaced"),
             "sim_cpu_per_user_tick_us": s["sim"]["cpu_per_user_tick_us"], "load_average_1m": s["load_average_1m"],
@@ -142,10 +144,15 @@ for n in users:
         row["floor"] = {"latency_ms": f["latency_ms"], "replies_per_user_per_s": f["snapshots_per_user_per_s"],
                         "missed_ratio": f["missed_ratio"], "cpu_cores": fs.get("cpu_cores"),
                         "cpu_per_user_tick_us": fs.get("cpu_per_user_tick_us"),
+                        "cpu_per_reply_us": fs.get("cpu_per_snapshot_us"),
                         "memory_per_connection_bytes": fs.get("memory_per_connection_bytes"),
                         "errors": f["errors"], "disconnects": f["disconnects"]}
-        if s and fs.get("cpu_per_user_tick_us") and row.get("server_cpu_per_user_tick_us") is not None:
-            row["cpu_vs_floor"] = row["server_cpu_per_user_tick_us"] / fs["cpu_per_user_tick_us"]
+        # The ratio per frame actually written (snapshot vs reply): at overload both sides do
+        # less than the nominal users x rate, and differently much.
+        if s and fs.get("cpu_per_snapshot_us") and row.get("server_cpu_per_snapshot_us"):
+            row["cpu_vs_floor"] = row["server_cpu_per_snapshot_us"] / fs["cpu_per_snapshot_us"]
+        if s and fs.get("cpu_per_user_tick_us") and row.get("server_cpu_per_user_tick_us"):
+            row["cpu_vs_floor_nominal"] = row["server_cpu_per_user_tick_us"] / fs["cpu_per_user_tick_us"]
     t = {}
     if s:
         t["p99_le_19ms"] = s["latency_ms"]["p99"] <= 19.0
@@ -163,7 +170,8 @@ report = {"machine": {"cores": os.cpu_count(), "kernel": platform.release(),
           "runs": runs}
 with open(f"{out}/report.json", "w") as fh: json.dump(report, fh, indent=2)
 with open(f"{out}/report.dat", "w") as fh:
-    fh.write("# users p50 p90 p99 p999 max server_cpu_us floor_cpu_us floor_p50 floor_p99 missed_pct\n")
+    fh.write("# users p50 p90 p99 p999 max server_cpu_us floor_cpu_us floor_p50 floor_p99 missed_pct"
+             " server_cpu_per_snapshot_us floor_cpu_per_reply_us\n")
     for r in runs:
         if "latency_ms" not in r: continue
         l, fl = r["latency_ms"], r.get("floor", {})
@@ -172,15 +180,18 @@ with open(f"{out}/report.dat", "w") as fh:
         fh.write(f'{r["users"]} {l["p50"]} {l["p90"]} {l["p99"]} {l["p999"]} {l["max"]} '
                  f'{r["server_cpu_per_user_tick_us"] if r["server_cpu_per_user_tick_us"] is not None else "NaN"} '
                  f'{fc if fc is not None else "NaN"} {fp.get("p50", "NaN")} {fp.get("p99", "NaN")} '
-                 f'{100 * r["missed_ratio"]}\n')
+                 f'{100 * r["missed_ratio"]} {r.get("server_cpu_per_snapshot_us") or "NaN"} '
+                 f'{fl.get("cpu_per_reply_us") or "NaN"}\n')
 print(f"{'users':>6} {'p50':>7} {'p90':>7} {'p99':>7} {'p99.9':>7} {'max':>7} {'missed%':>8} {'snap/s':>7} "
-      f"{'cpu us':>7} {'floor':>7} {'x':>5} {'mem KB':>7} {'overrun':>7}")
+      f"{'cpu us':>7} {'floor':>7} {'x':>5} {'us/snap':>7} {'us/rep':>7} {'x':>5} {'mem KB':>7} {'overrun':>7}")
 for r in runs:
     if "latency_ms" not in r: print(f"{r['users']:>6} (no report)"); continue
     l = r["latency_ms"]; fc = r.get("floor", {}).get("cpu_per_user_tick_us") or float("nan")
     print(f"{r['users']:>6} {l['p50']:7.2f} {l['p90']:7.2f} {l['p99']:7.2f} {l['p999']:7.2f} {l['max']:7.1f} "
           f"{100*r['missed_ratio']:8.3f} {r['snapshots_per_user_per_s']:7.2f} "
-          f"{r['server_cpu_per_user_tick_us'] or float('nan'):7.2f} {fc:7.2f} {r.get('cpu_vs_floor', float('nan')):5.2f} "
+          f"{r['server_cpu_per_user_tick_us'] or float('nan'):7.2f} {fc:7.2f} {r.get('cpu_vs_floor_nominal', float('nan')):5.2f} "
+          f"{r.get('server_cpu_per_snapshot_us') or float('nan'):7.2f} {r.get('floor', {}).get('cpu_per_reply_us') or float('nan'):7.2f} "
+          f"{r.get('cpu_vs_floor', float('nan')):5.2f} "
           f"{(r['memory_per_connection_bytes'] or 0)/1024:7.1f} {r['tick_overruns'] if r['tick_overruns'] is not None else '-':>7}")
 PY
 
@@ -193,8 +204,9 @@ set multiplot layout 1,2 title "Embody load benchmark: rooms of $ROOM_SIZE, $RAT
 set logscale x
 set xlabel "users"
 set grid
-set key top left
+set key bottom right
 set xtics (100, 250, 500, 1000, 2000)
+set xrange [70:2800]
 set ylabel "pose -> covering snapshot latency (ms)"
 set logscale y
 set title "End-to-end latency"
@@ -206,11 +218,14 @@ plot "$OUT/report.dat" using 1:2 with linespoints lw 2 title "p50", \
      19 with lines dt 3 lw 2 lc rgb "red" title "target p99 19 ms"
 unset logscale y
 set title "Server CPU per user-tick (one pose in, one snapshot out)"
-set ylabel "CPU microseconds per user-tick"
+set ylabel "CPU microseconds"
 set yrange [0:*]
-plot "$OUT/report.dat" using 1:7 with linespoints lw 2 lc rgb "blue" title "embody-server", \
-     "" using 1:8 with linespoints dt 2 lw 2 lc rgb "gray40" title "echo floor (bare Beast, same frames)", \
-     "" using 1:(1.5*\$8) with lines dt 3 lw 2 lc rgb "red" title "target: 1.5 x floor"
+set key top right
+plot "$OUT/report.dat" using 1:7 with linespoints lw 2 lc rgb "blue" title "embody-server, per nominal user-tick", \
+     "" using 1:12 with linespoints lw 2 lc rgb "dark-green" title "embody-server, per snapshot written", \
+     "" using 1:8 with linespoints dt 2 lw 2 lc rgb "gray40" title "echo floor, per nominal user-tick", \
+     "" using 1:13 with linespoints dt 2 lw 2 lc rgb "dark-olivegreen" title "echo floor, per reply written", \
+     "" using 1:(1.5*\$13) with lines dt 3 lw 2 lc rgb "red" title "target: 1.5 x floor (per frame written)"
 unset multiplot
 GP
   log "wrote $OUT/report.json and $OUT/report.png"

@@ -1,6 +1,7 @@
-// A fixed-resolution latency histogram that any thread may add to (relaxed atomics, no locks,
-// no allocation after construction): 10 us buckets up to 2 s, one overflow bucket, the exact
-// maximum kept on the side. Percentiles are read back in milliseconds.
+// A latency histogram that any thread may add to (relaxed atomics, no locks, no allocation after
+// construction): 10 us buckets up to 2 s, then 10 ms buckets up to 120 s (an overloaded server
+// queues for seconds), one overflow bucket, the exact maximum kept on the side. Percentiles are
+// read back in milliseconds (the upper edge of the bucket, never above the maximum).
 #pragma once
 
 #include <algorithm>
@@ -14,13 +15,26 @@ namespace embody::sim {
 class LatencyHistogram {
  public:
   static constexpr int64_t kBucketNs = 10'000;
-  static constexpr size_t kBuckets = 200'000;  // 2 s
+  static constexpr size_t kFine = 200'000;         // 10 us buckets: 0 .. 2 s
+  static constexpr int64_t kCoarseNs = 10'000'000;
+  static constexpr size_t kCoarse = 11'800;        // 10 ms buckets: 2 .. 120 s
+  static constexpr size_t kBuckets = kFine + kCoarse;
+
+  static size_t bucket_of(int64_t ns) {
+    const int64_t fine_end = static_cast<int64_t>(kFine) * kBucketNs;
+    if (ns < fine_end) return static_cast<size_t>(ns / kBucketNs);
+    return std::min<size_t>(kFine + static_cast<size_t>((ns - fine_end) / kCoarseNs), kBuckets);
+  }
+  static double upper_ms(size_t i) {
+    if (i < kFine) return static_cast<double>((i + 1) * kBucketNs) / 1e6;
+    return (static_cast<double>(kFine) * kBucketNs + static_cast<double>(i - kFine + 1) * kCoarseNs) / 1e6;
+  }
 
   LatencyHistogram() : buckets_(std::make_unique<std::atomic<uint32_t>[]>(kBuckets + 1)) {}
 
   void record(int64_t ns) {
     if (ns < 0) ns = 0;
-    const size_t i = std::min<size_t>(static_cast<size_t>(ns / kBucketNs), kBuckets);
+    const size_t i = bucket_of(ns);
     buckets_[i].fetch_add(1, std::memory_order_relaxed);
     count_.fetch_add(1, std::memory_order_relaxed);
     sum_ns_.fetch_add(static_cast<uint64_t>(ns), std::memory_order_relaxed);
@@ -45,7 +59,7 @@ class LatencyHistogram {
     uint64_t seen = 0;
     for (size_t i = 0; i <= kBuckets; ++i) {
       seen += buckets_[i].load(std::memory_order_relaxed);
-      if (seen >= rank) return std::min(static_cast<double>((i + 1) * kBucketNs) / 1e6, max_ms());
+      if (seen >= rank) return std::min(upper_ms(i), max_ms());
     }
     return max_ms();
   }

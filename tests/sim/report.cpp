@@ -90,6 +90,12 @@ nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& use
     s["cpu_per_user_tick_us"] = user_seconds > 0 ? cpu / (user_seconds * tick_rate) * 1e6 : 0.0;
     s["ticks"] = metric(e, "embody_ticks_total") - metric(b, "embody_ticks_total");
     s["snapshots_sent"] = metric(e, "embody_snapshots_sent_total") - metric(b, "embody_snapshots_sent_total");
+    // Per unit of work actually done (an overloaded server runs fewer ticks than the nominal
+    // users x rate): CPU per snapshot written (the floor: per reply written).
+    const double written = echo ? metric(e, "embody_frames_out_total") - metric(b, "embody_frames_out_total")
+                                : metric(e, "embody_snapshots_sent_total") - metric(b, "embody_snapshots_sent_total");
+    s["frames_written"] = written;
+    s["cpu_per_snapshot_us"] = written > 0 ? cpu / written * 1e6 : 0.0;
     s["snapshots_replaced"] = metric(e, "embody_snapshots_replaced_total") - metric(b, "embody_snapshots_replaced_total");
     s["ik_seconds"] = metric(e, "embody_ik_seconds_total") - metric(b, "embody_ik_seconds_total");
     s["errors"] = metric_sum(e, "embody_errors_total") - metric_sum(b, "embody_errors_total");

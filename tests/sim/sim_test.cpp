@@ -89,6 +89,10 @@ TEST(LatencyHistogram, Percentiles) {
   EXPECT_NEAR(h.percentile_ms(0.99), 9.9, 0.011);
   EXPECT_NEAR(h.max_ms(), 10.0, 1e-9);
   EXPECT_EQ(h.count(), 1000u);
+  // Seconds of queueing land in the coarse buckets, not in an overflow.
+  h.record(5'000'000'000LL);
+  EXPECT_NEAR(h.percentile_ms(1.0), 5000.0, 10.01);
+  EXPECT_NEAR(h.max_ms(), 5000.0, 1e-9);
 }
 
 // Runs a program to completion; returns its exit status (-1 if it could not start).
