@@ -69,6 +69,7 @@ nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& use
   j["bytes_out"] = c.bytes_out.load();
   j["errors"] = c.errors.load();
   j["disconnects"] = c.disconnects.load();
+  j["unclean_stops"] = c.unclean_stops.load();
   j["redirects"] = c.redirects.load();
   j["late_sends"] = c.late_sends.load();
   j["snapshots_missing_self"] = c.missing_self.load();

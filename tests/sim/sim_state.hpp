@@ -28,6 +28,7 @@ struct Counters {
   std::atomic<uint64_t> errors{0};                    // error messages and undecodable frames
   std::atomic<uint64_t> connect_failures{0};          // TCP, handshake, refused hello
   std::atomic<uint64_t> disconnects{0};               // closed before the end of the run
+  std::atomic<uint64_t> unclean_stops{0};             // after the stop: no clean close (a backlog)
   std::atomic<uint64_t> redirects{0};
   std::atomic<uint64_t> late_sends{0};                // pose deadlines the simulator missed
   std::atomic<uint64_t> missing_self{0};              // snapshots without this user's entry

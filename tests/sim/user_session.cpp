@@ -340,7 +340,12 @@ net::awaitable<std::optional<WsUrl>> run_connection(SimShared& sh, SimUser& u, c
   // or closed; the server's close after bye with closed.
   const bool expected = (ec == websocket::error::closed || ec == net::error::operation_aborted) &&
                         (c->stop == StopReason::redirect || c->stop == StopReason::run_over);
-  if (!expected) {
+  if (!expected && sh.stopping.load()) {
+    // The run was over and this user was still reading a backlog when the stream went: not a
+    // disconnect of the measured run, but worth a number.
+    sh.counters.unclean_stops.fetch_add(1);
+    if (c->stop == StopReason::none) c->stop = StopReason::broken;
+  } else if (!expected) {
     sh.counters.disconnects.fetch_add(1);
     sh.problems.add(who + ": disconnected: " + describe(ec) + " (close " + std::to_string(c->ws.reason().code) +
                     " " + std::string(c->ws.reason().reason.data(), c->ws.reason().reason.size()) + ")");
