@@ -100,6 +100,7 @@ nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& use
     s["snapshots_replaced"] = metric(e, "embody_snapshots_replaced_total") - metric(b, "embody_snapshots_replaced_total");
     s["ik_seconds"] = metric(e, "embody_ik_seconds_total") - metric(b, "embody_ik_seconds_total");
     s["errors"] = metric_sum(e, "embody_errors_total") - metric_sum(b, "embody_errors_total");
+    s["stalled_closed"] = metric(e, "embody_stalled_closed_total") - metric(b, "embody_stalled_closed_total");
     const double tc = metric(e, "embody_tick_duration_seconds_count") - metric(b, "embody_tick_duration_seconds_count");
     const double ts = metric(e, "embody_tick_duration_seconds_sum") - metric(b, "embody_tick_duration_seconds_sum");
     s["tick_mean_ms"] = tc > 0 ? ts / tc * 1e3 : 0.0;

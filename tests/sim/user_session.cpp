@@ -155,8 +155,12 @@ net::awaitable<void> send_loop(SimShared& sh, SimUser& u, std::shared_ptr<Connec
     c->ws.binary(true);
     auto [ec, n] = co_await c->ws.async_write(net::buffer(frame), kTuple);
     if (ec) {
+      // Beast fails the whole stream: the pending read ends with operation_aborted, so the
+      // cause is named here (a reset from the server's stall guard, for one).
+      if (c->stop == StopReason::none && !sh.stopping.load())
+        sh.problems.add("user " + std::to_string(u.index) + ": pose write: " + ec.message());
       if (c->stop == StopReason::none) c->stop = StopReason::broken;
-      co_return;  // the reader sees the error too and counts it
+      co_return;
     }
     sh.counters.bytes_out.fetch_add(n, std::memory_order_relaxed);
     sh.counters.poses.fetch_add(1, std::memory_order_relaxed);
