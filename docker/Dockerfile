@@ -28,22 +28,28 @@ RUN --mount=type=cache,target=/src/build,id=embody-server-build,sharing=locked \
  && strip --strip-debug -o /out/embody-server build/bin/embody-server \
  && strip --strip-debug -o /out/embody-avatar build/bin/embody-avatar
 
-# ---- web: three.js from npm (node_modules/ stays out of the build context) ----
-FROM debian:bookworm AS web
+# ---- web: three.js from the npm registry (node_modules/ stays out of the build context) ----
+FROM debian:bookworm-slim AS web
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q \
- && apt-get install -y -q --no-install-recommends nodejs npm ca-certificates \
+ && apt-get install -y -q --no-install-recommends curl ca-certificates openssl \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /web
-# docker/ is always there, so the copy works whether or not package.json/package-lock.json exist yet.
-COPY docker/three-version.cjs package*.json ./
-# Only three.js is served to browsers (/node_modules/three/...): the version the lock file (or
-# package.json) pins, else the fallback below.
+# docker/ is always there, so the copy works whether or not package.json/package-lock.json exist.
+COPY docker/three-version.sh package*.json ./
+# Only three.js is served to browsers (/node_modules/three/...): the version package-lock.json pins
+# (its tarball checked against the lock's integrity), else package.json's, else the fallback.
 ARG THREE_FALLBACK=0.187.0
-RUN v="$(node three-version.cjs "$THREE_FALLBACK")" \
- && echo "three@$v" \
- && rm -f package.json package-lock.json \
- && npm install --no-save --no-package-lock --no-audit --no-fund --loglevel=error "three@$v" \
+# Behind a TLS-intercepting proxy: mount its CA bundle for the build and point this at it
+# (docker/test.sh does: -v /etc/ssl/certs/ca-certificates.crt:/run/host-ca-certificates.crt:ro).
+ARG CURL_CA_BUNDLE=/etc/ssl/certs/ca-certificates.crt
+RUN eval "$(sh three-version.sh "$THREE_FALLBACK")" \
+ && echo "three@$version" \
+ && curl -fsSL --retry 3 -o three.tgz "https://registry.npmjs.org/three/-/three-$version.tgz" \
+ && { [ -z "$integrity" ] || [ "sha512-$(openssl dgst -sha512 -binary three.tgz | openssl base64 -A)" = "$integrity" ]; } \
+ && mkdir -p node_modules/three \
+ && tar -xzf three.tgz -C node_modules/three --strip-components=1 --no-same-owner \
+ && rm three.tgz \
  && test -f node_modules/three/build/three.module.js
 
 # ---- runtime ----

@@ -15,6 +15,8 @@
 # debian:bookworm-slim too.
 #   EMBODY_IMAGE   tag of the image to build (default localhost/embody-server:test)
 #   EMBODY_PODMAN_DIR  podman storage and config (default /var/tmp/embody-podman)
+#   EMBODY_TEST_BUILD=0   test the image already built instead of building it
+#   EMBODY_TEST_NETWORK=host   use host networking even when bridge networking works
 set -uo pipefail
 cd "$(dirname "$0")/.."
 T0=$(date +%s)
@@ -142,10 +144,24 @@ publish() {
 }
 
 # ---- images ----
-log "building $IMAGE (compiles the server; cached layers are reused)"
-"${PODMAN[@]}" build --format docker "${LIMITS[@]}" "${BUILD_NET[@]}" -f docker/Dockerfile -t "$IMAGE" . > "$W/build.log" 2>&1 ||
-  { tail -40 "$W/build.log"; fail "podman build failed (full log: $W/build.log)"; }
-phase image-build
+if [ "${EMBODY_TEST_BUILD:-1}" = 0 ] && "${PODMAN[@]}" image exists "$IMAGE"; then
+  log "EMBODY_TEST_BUILD=0: testing the existing $IMAGE"
+else
+  # The web stage fetches three.js over HTTPS: trust what this host trusts (a proxy's CA, say),
+  # through a bind mount that only the build's RUN steps see (nothing of it lands in the image).
+  CA=()
+  if [ -f /etc/ssl/certs/ca-certificates.crt ]; then
+    CA=(-v /etc/ssl/certs/ca-certificates.crt:/run/host-ca-certificates.crt:ro
+        --build-arg CURL_CA_BUNDLE=/run/host-ca-certificates.crt)
+  fi
+  blog=$W/build-$ID.log
+  log "building $IMAGE (compiles the server; cached layers and the build folder are reused; log: $blog)"
+  "${PODMAN[@]}" build --format docker "${LIMITS[@]}" "${BUILD_NET[@]}" "${CA[@]}" -f docker/Dockerfile -t "$IMAGE" . > "$blog" 2>&1 ||
+    { tail -40 "$blog"; fail "podman build failed (full log: $blog)"; }
+  "${PODMAN[@]}" image exists "$IMAGE" || fail "podman build ended without an image $IMAGE (log: $blog)"
+  mv -f "$blog" "$W/build.log"
+  phase image-build
+fi
 size=$("${PODMAN[@]}" image inspect -f '{{.Size}}' "$IMAGE")
 log "image $IMAGE: $((size / 1000000)) MB"
 if ! "${PODMAN[@]}" image exists "$REDIS_IMAGE"; then
