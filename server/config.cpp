@@ -79,6 +79,7 @@ const std::vector<Option>& options() {
       limit<uint32_t>("stall-timeout-ms", "close a client that has not drained for this long", &Limits::stall_timeout_ms, 100, 600000),
       limit<uint32_t>("hello-timeout-ms", "time a client has to say hello", &Limits::hello_timeout_ms, 100, 600000),
       limit<size_t>("max-avatar-bytes", "refuse avatar files larger than this", &Limits::max_avatar_bytes, 1024, size_t(1) << 32),
+      limit<uint32_t>("socket-send-buffer", "kernel send buffer of a WebSocket, bytes (0: OS default)", &Limits::socket_send_buffer, 0, 64u << 20),
       limit<float>("max-tracking-radius", "refuse poses further than this from the room origin, metres", &Limits::max_tracking_radius_m, 1.0f, 100000.0f),
   };
   return all;

@@ -25,6 +25,10 @@ struct Limits {
   uint32_t hello_timeout_ms = 10000;     // time allowed between upgrade and hello
   size_t max_avatar_bytes = 20u << 20;   // avatar files over this are refused at start
   float max_tracking_radius_m = 50.0f;   // poses further from the room origin are refused
+  // A WebSocket's kernel send buffer (0: the OS default, often megabytes). Small, so that a slow
+  // reader's snapshots wait in our one-deep slot, where a newer one replaces them, instead of
+  // queueing seconds deep in the kernel.
+  uint32_t socket_send_buffer = 16384;
 };
 
 struct Config {

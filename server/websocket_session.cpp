@@ -68,6 +68,11 @@ void WebSocketSession::run(beast::http::request<beast::http::string_body> req) {
   ws_.set_option(t);
   // Beast drops a message over read_message_max without a word; leave headroom so that a
   // message a little over our own limit still gets a frame_too_large error before the close.
+  if (state_.config.limits.socket_send_buffer) {
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().set_option(
+        net::socket_base::send_buffer_size(static_cast<int>(state_.config.limits.socket_send_buffer)), ignored);
+  }
   ws_.read_message_max(std::max<size_t>(64 * 1024, 4 * state_.config.limits.max_frame_bytes));
   ws_.auto_fragment(false);
   ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_from_this()));
