@@ -37,6 +37,6 @@ function(embody_fuzz_target name iterations)
   endif()
 endfunction()
 
-embody_fuzz_target(gltf 300 embody_common)
+embody_fuzz_target(gltf 3000 embody_common)
 embody_fuzz_target(bvh 20000 embody_common)
 embody_fuzz_target(http 50000 embody_server_core embody_test_support Boost::headers)
