@@ -226,7 +226,7 @@ ids=$(curl -s http://127.0.0.1:$P2/api/avatars | python3 -c 'import json,sys; j=
 [ "$ids" = embody_mixamo_t ] || fail "configured node: /api/avatars should list only the mounted avatar, got '$ids'"
 out=$(python3 docker/ws_probe.py session ws://127.0.0.1:$P2/ws studio) || { echo "$out"; fail "configured node: WebSocket session"; }
 grep -q 'tick_rate 30' <<<"$out" || { echo "$out"; fail "configured node: EMBODY_TICK_RATE=30 not applied"; }
-"${PODMAN[@]}" logs $ID-config 2>&1 | head -1 | python3 -c 'import json,sys; json.loads(sys.stdin.readline())' ||
+"${PODMAN[@]}" logs $ID-config 2>&1 | grep -q '^{"time":.*"msg":"embody-server listening' ||
   fail "configured node: EMBODY_LOG_FORMAT=json not applied"
 [ "$(container_health $ID-config)" = healthy ] || fail "configured node: HEALTHCHECK failed with EMBODY_PORT=9000"
 log "configured node: EMBODY_PORT/TICK_RATE/LOG_FORMAT applied, mounted avatars folder served ($ids), healthy"
