@@ -99,6 +99,8 @@ int main(int argc, char** argv) {
   // SIGTERM / SIGINT: stop accepting, close every session with 1001, give them a moment to go, exit 0.
   net::signal_set signals(ioc, SIGINT, SIGTERM);
   net::steady_timer grace(ioc);
+  std::chrono::steady_clock::time_point give_up;
+  std::function<void(beast::error_code)> check;
   signals.async_wait([&](beast::error_code ec, int sig) {
     if (ec) return;
     spdlog::info("signal {}: closing {} sessions", sig, state.sessions->size());
@@ -106,8 +108,9 @@ int main(int argc, char** argv) {
     listener->stop();
     for (auto& s : state.sessions->all()) s->shut_down();
     // Exit once every session has closed, or after two seconds whatever the stragglers do.
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-    std::function<void(beast::error_code)> check = [&](beast::error_code) {
+    // (give_up and check live beside `grace`: the timer calls back after this handler returned.)
+    give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    check = [&](beast::error_code) {
       if (state.sessions->size() == 0 || std::chrono::steady_clock::now() > give_up) return ioc.stop();
       grace.expires_after(std::chrono::milliseconds(20));
       grace.async_wait(check);
