@@ -21,6 +21,7 @@ using protocol::protocol_error;
 
 namespace {
 
+constexpr size_t kMaxQueuedTexts = 1024;  // control messages waiting for a client that does not read
 constexpr int kMaxErrorsPerSecond = 20;  // past this a client is closed: it is not a client we can help
 
 TrackedPose to_tracked(bool valid, const protocol::TrackedPose& p) {
@@ -332,6 +333,16 @@ void WebSocketSession::send_text(std::shared_ptr<const std::string> text) {
 
 void WebSocketSession::queue_text(std::shared_ptr<const std::string> text) {
   if (closing_ && !close_after_drain_) return;
+  if (text_queue_.size() >= kMaxQueuedTexts) {
+    // A client that asks (pings) but never reads: its answers would pile up without bound.
+    state_.metrics.stalled_closed.fetch_add(1, std::memory_order_relaxed);
+    state_.metrics.count_error(std::string(protocol::wire_code(protocol_error::stalled)));
+    spdlog::info("closing user {}: {} control messages unread", user_ ? user_->id : 0, text_queue_.size());
+    leave_room();
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().close(ignored);
+    return finish();
+  }
   text_queue_.push_back(std::move(text));
   maybe_write();
 }
