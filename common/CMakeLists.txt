@@ -4,6 +4,7 @@ add_library(embody_common
   gltf_loader.cpp
   vrm_humanoid.cpp
   humanoid.cpp
+  process_stats.cpp
   bone_lexicon.cpp
   rig_graph.cpp
   body_geometry.cpp

@@ -1,8 +1,5 @@
 #include "metrics.hpp"
 
-#include <sys/resource.h>
-#include <unistd.h>
-
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -83,19 +80,6 @@ std::string Metrics::render() const {
   line(s, "process_cpu_seconds_total", "counter", "user and system CPU time", process_cpu_seconds());
   line(s, "process_resident_memory_bytes", "gauge", "resident memory", static_cast<double>(process_resident_bytes()));
   return s.str();
-}
-
-double process_cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
-}
-
-uint64_t process_resident_bytes() {
-  std::ifstream in("/proc/self/statm");
-  uint64_t size = 0, resident = 0;
-  in >> size >> resident;
-  return resident * static_cast<uint64_t>(sysconf(_SC_PAGESIZE));
 }
 
 }  // namespace embody::server

@@ -10,6 +10,8 @@
 #include <mutex>
 #include <string>
 
+#include "process_stats.hpp"
+
 namespace embody::server {
 
 class Histogram {
@@ -58,9 +60,7 @@ struct Metrics {
   std::map<std::string, uint64_t> errors_;
 };
 
-// The process's user + system CPU time in seconds.
-double process_cpu_seconds();
-// Resident memory in bytes.
-uint64_t process_resident_bytes();
+using embody::process_cpu_seconds;
+using embody::process_resident_bytes;
 
 }  // namespace embody::server

@@ -5,6 +5,7 @@
 // tick. GET /metrics reports process CPU and memory under the server's names.
 //
 //   echo_floor [--host 127.0.0.1] [--port 0] [--port-file F] [--threads 2] [--reply-bytes 3208]
+#include "process_stats.hpp"
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -48,18 +49,9 @@ struct Options {
 std::atomic<long> g_connections{0};
 std::atomic<unsigned long long> g_frames_in{0}, g_frames_out{0};
 
-double cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
-}
+double cpu_seconds() { return embody::process_cpu_seconds(); }
 
-double rss_bytes() {
-  std::ifstream in("/proc/self/statm");
-  double size = 0, resident = 0;
-  in >> size >> resident;
-  return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
-}
+double rss_bytes() { return static_cast<double>(embody::process_resident_bytes()); }
 
 std::string metrics_text() {
   char buf[512];

@@ -1,6 +1,7 @@
 // embody-sim: many simulated users in one process against an embody-server on this machine.
 // The main thread keeps the clock (ramp, settle, window, stop), prints a progress line every
 // second and reads the server's /metrics; one or two worker threads run the users' coroutines.
+#include "process_stats.hpp"
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -21,18 +22,9 @@ using namespace embody::sim;
 
 namespace {
 
-double cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
-}
+double cpu_seconds() { return embody::process_cpu_seconds(); }
 
-double rss_bytes() {
-  std::ifstream in("/proc/self/statm");
-  double size = 0, resident = 0;
-  in >> size >> resident;
-  return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
-}
+double rss_bytes() { return static_cast<double>(embody::process_resident_bytes()); }
 
 double load_average() {
   double l[1] = {-1};
