@@ -332,7 +332,8 @@ void WebSocketSession::send_text(std::shared_ptr<const std::string> text) {
 }
 
 void WebSocketSession::queue_text(std::shared_ptr<const std::string> text) {
-  if (closing_ && !close_after_drain_) return;
+  // Texts already posted when the session closed: dropped, and not counted as another stall.
+  if (finished_ || (closing_ && !close_after_drain_)) return;
   if (text_queue_.size() >= kMaxQueuedTexts) {
     // A client that asks (pings) but never reads: its answers would pile up without bound.
     state_.metrics.stalled_closed.fetch_add(1, std::memory_order_relaxed);

@@ -208,13 +208,11 @@ TEST(FaultTest, StalledReaderIsClosedWhileTheRoomKeepsItsRate) {
   // Bounded: a client that does not read costs at most a snapshot buffer and the replies of one
   // stall timeout, far under 64 MB (a queue growing with what the client sends would not be).
   EXPECT_LT(rss_during - rss_before, 64e6);
-  // The chatty one's replies back up at once: it must be closed. The quiet one's snapshots alone
-  // (~36 KB/s) may take longer to fill the loopback buffers than this test waits (see the note
-  // printed): it is reported, not asserted.
-  EXPECT_GE(stalled_closed, 1) << server.log().substr(0, 4000);
+  // Both are closed: the chatty one as soon as its unread replies pass the queue bound, the quiet
+  // one when its snapshots have filled its 4 KB window and no write drained for the stall timeout.
+  EXPECT_GE(stalled_closed, 2) << server.log().substr(0, 4000);
   EXPECT_TRUE(chatty.closed_by_server(5s));
-  const bool quiet_closed = stalled_closed >= 2;
-  std::printf("[ stall ] quiet non-reader closed within %.1f s: %s\n", seconds, quiet_closed ? "yes" : "no");
+  EXPECT_TRUE(quiet.closed_by_server(5s)) << "the quiet non-reader was never closed";
   EXPECT_NE(server.log().find("no write drained for 1000 ms"), std::string::npos);
   // And the room goes on for the healthy one.
   EXPECT_GT(snapshot_rate(healthy, 500ms), 10);
