@@ -103,6 +103,8 @@ IkEvalResult evaluate_ik(const BvhClip& clip, const Skeleton& skeleton, const Hu
   std::vector<double> times;
   std::vector<mat4> world, avatar_world;
   std::vector<Stat> per_joint(nj);
+  std::vector<glm::dvec3> per_joint_bias(nj, glm::dvec3(0.0));
+  const int up_leg[2] = {rig.node(Slot::leftUpperLeg), rig.node(Slot::rightUpperLeg)};
   Stat all, up, lo, hands, hands_reach, rot, avatar_hand, avatar_reach;
   double hands_reach_max = 0, drift = 0;
   size_t hand_frames = 0, reach_frames = 0, avatar_hand_frames = 0, avatar_reach_frames = 0;
@@ -119,10 +121,17 @@ IkEvalResult evaluate_ik(const BvhClip& clip, const Skeleton& skeleton, const Hu
     apply_ik_output(skeleton, rig, out, world);
     std::vector<vec3> pos(nj);
     for (size_t j = 0; j < nj; ++j) pos[j] = vec3(world[j][3]) + up_shift;
+    // The clip's heading: right from the left hip joint to the right one, forward = up x right.
+    vec3 right = cp[f][up_leg[1]] - cp[f][up_leg[0]];
+    right.y = 0.0f;
+    right = glm::length(right) > 1e-6f ? glm::normalize(right) : vec3(1, 0, 0);
+    const vec3 forward = glm::cross(vec3(0, 1, 0), right);
     for (int j : joints) {
-      double e = glm::length(pos[j] - cp[f][j]) * 100.0;
+      const vec3 d = pos[j] - cp[f][j];
+      double e = glm::length(d) * 100.0;
       all.add(e);
       per_joint[j].add(e);
+      per_joint_bias[j] += glm::dvec3(glm::dot(d, right), d.y, glm::dot(d, forward)) * 100.0;
       rot.add(angle_deg(decompose(world[j]).rotation, cr[f][j]));
     }
     for (int j : upper) up.add(glm::length(pos[j] - cp[f][j]) * 100.0);
@@ -194,7 +203,10 @@ IkEvalResult evaluate_ik(const BvhClip& clip, const Skeleton& skeleton, const Hu
   for (size_t f = 1; f < sp.size(); ++f)
     for (int j : joints) vel.add(glm::length((sp[f][j] - sp[f - 1][j]) - (cpe[f][j] - cpe[f - 1][j])) / dt * 100.0);
   r.frames = sp.size();
-  for (int j : joints) r.per_joint_cm.emplace_back(clip.joints[j].name, per_joint[j].mean());
+  for (int j : joints) {
+    r.per_joint_cm.emplace_back(clip.joints[j].name, per_joint[j].mean());
+    r.per_joint_bias_cm.push_back(vec3(per_joint_bias[j] / double(std::max<size_t>(1, per_joint[j].n))));
+  }
   r.mpjpe_cm = all.mean();
   r.upper_cm = up.mean();
   r.lower_cm = lo.mean();

@@ -36,6 +36,9 @@ struct IkEvalResult {
   double jitter = 0, clip_jitter = 0, jitter_ratio = 0;  // mean |third difference| / dt^3, m/s^3
   double solve_us_mean = 0, solve_us_median = 0;
   std::vector<std::pair<std::string, double>> per_joint_cm;  // mean position error per joint
+  // Per joint (same order as per_joint_cm): the mean signed error (solved - clip) in the clip's
+  // heading frame (x: the subject's right, y: up, z: forward; from the clip's hip joints), cm.
+  std::vector<vec3> per_joint_bias_cm;
   // With an avatar.
   bool avatar = false;
   double avatar_hand_cm = 0, avatar_hand_reachable_cm = 0, avatar_reachable_fraction = 0;

@@ -37,9 +37,10 @@ struct Tuning {
   float pole_smoothing = 0.04f;       // seconds
   float pole_chest_weight = 0.35f;
   float forearm_twist = 0.5f;
-  float step_threshold = 0.2f;       // of leg length, standing
+  float step_threshold = 0.45f;      // of leg length, standing: a foot this far from its place steps
+  float balance_margin = 0.2f;        // of leg length: the weight this far outside the feet is a step
   float step_threshold_per_speed = 0.3f;  // seconds: moving, feet stay planted this much longer
-  float step_turn = 0.6f;             // radians
+  float step_turn = 0.8f;             // radians
   float step_time = 0.45f;            // swing duration standing, shorter when walking fast
   float step_time_per_speed = 0.1f;
   float step_time_min = 0.3f;
@@ -53,7 +54,12 @@ struct Tuning {
   float sway_smoothing = 0.04f;
   float bob_min_period = 0.25f;       // seconds between the head's low points while walking
   float bob_max_period = 1.0f;
-  float bob_swing_share = 0.8f;       // of the bob period a foot is in the air
+  float bob_swing_share = 0.85f;      // of the bob period a foot is in the air
+  float walk_step_time_max = 0.6f;    // seconds
+  float aim_smoothing = 0.05f;        // seconds: a swinging foot's landing follows the body
+  float bob_min_drop = 0.012f;        // of leg length: the head's drop into a low point
+  float swing_keep = 0.5f;            // a foot this far into its swing at the head's low point keeps swinging
+  float land_time = 0.06f;            // seconds: a late foot lands within this
   float support_head_share = 0.3f;    // feet under hips + this share of the hips->head offset
   float velocity_smoothing = 0.25f;
 };
@@ -173,7 +179,11 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
   float step_time = std::max(kT.step_time_min, kT.step_time - kT.step_time_per_speed * speed);
   // Gait clock: walking, the head is lowest when a foot lands and the other lifts.
   const float vy = st.head_velocity.y;
-  const bool bob_low = st.head_vy_prev < 0.0f && vy >= 0.0f && st.since_bob > kT.bob_min_period;
+  // A low point is one the head dropped to from its last high (a wobble at the top is none).
+  st.head_y_peak = std::max(st.head_y_peak, head.y);
+  const bool bob_low = st.head_vy_prev < 0.0f && vy >= 0.0f && st.since_bob > kT.bob_min_period &&
+                       st.head_y_peak - head.y > kT.bob_min_drop * leg;
+  if (bob_low) st.head_y_peak = head.y;
   st.head_vy_prev = vy;
   st.since_bob += dt;
   if (bob_low) {
@@ -183,25 +193,36 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
   }
   if (st.since_bob > kT.bob_max_period) st.bob_period = 0.0f;
   const bool walking = speed > kT.sway_min_speed && st.bob_period > 0.0f;
-  if (walking) step_time = std::clamp(kT.bob_swing_share * st.bob_period, kT.step_time_min, kT.step_time);
+  if (walking) step_time = std::clamp(kT.bob_swing_share * st.bob_period, kT.step_time_min, kT.walk_step_time_max);
+  bool lift_now = false;
   if (walking && bob_low) {
-    // Land whatever is in the air, lift the foot that is further behind.
-    for (auto& f : st.feet)
-      if (f.step_t < 1.0f) {
-        f.step_t = 1.0f;
-        f.planted = f.to;
-        f.planted_yaw = f.to_yaw;
+    // The head's low point: one foot lands, the other lifts. A foot that has just lifted is the
+    // one that should be in the air; one late in its swing lands quickly (never a jump), and the
+    // foot further behind lifts.
+    bool swinging = false;
+    for (auto& f : st.feet) {
+      if (f.step_t >= 1.0f) continue;
+      if (f.step_t < kT.swing_keep) {
+        swinging = true;
+      } else {
+        f.duration = std::min(f.duration, kT.land_time / std::max(1e-3f, 1.0f - f.step_t));
       }
+    }
+    lift_now = !swinging;
+  }
+  if (lift_now) {
     int pick = glm::dot(st.feet[0].planted - desired[0], vel) < glm::dot(st.feet[1].planted - desired[1], vel) ? 0 : 1;
+    if (st.feet[pick].step_t < 1.0f) pick = 1 - pick;
     auto& f = st.feet[pick];
-    f.from = f.planted;
-    f.from_yaw = f.planted_yaw;
-    f.to = desired[pick] + lead_for(step_time + kT.step_lead);
-    f.to_yaw = body_yaw;
-    f.step_t = 0.0f;
-    f.duration = step_time;
-    st.last_step = pick;
-    return;
+    if (f.step_t >= 1.0f) {
+      f.from = f.planted;
+      f.from_yaw = f.planted_yaw;
+      f.to = desired[pick] + lead_for(step_time + kT.step_lead);
+      f.to_yaw = body_yaw;
+      f.step_t = 0.0f;
+      f.duration = step_time;
+      st.last_step = pick;
+    }
   }
   bool stepping = false;
   for (int s = 0; s < 2; ++s) {
@@ -210,8 +231,8 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
       f.step_t = std::min(1.0f, f.step_t + dt / f.duration);
       // Re-aim the landing while in the air (the body keeps moving).
       vec3 aim = desired[s] + lead_for(f.duration * (1.0f - f.step_t) + kT.step_lead);
-      f.to = glm::mix(f.to, aim, std::min(1.0f, dt * 6.0f));
-      f.to_yaw = f.to_yaw + wrap_angle(body_yaw - f.to_yaw) * std::min(1.0f, dt * 6.0f);
+      f.to = glm::mix(f.to, aim, filter_gain(dt, kT.aim_smoothing));
+      f.to_yaw = f.to_yaw + wrap_angle(body_yaw - f.to_yaw) * filter_gain(dt, kT.aim_smoothing);
       float e = smootherstep01(f.step_t);
       float lift = std::sin(kPi * f.step_t);
       f.planted = glm::mix(f.from, f.to, e);
@@ -221,14 +242,26 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
     }
   }
   if (stepping || walking) return;
-  // Which foot is furthest from where it should be, and does it need a step? Moving, a foot
-  // stays planted longer (it lands ahead and is left behind).
+  // Standing, a step is taken when the body's weight leaves the base of support (the segment
+  // between the ankles, widened by a margin): a sway or a lean over one foot is no step. A foot
+  // also steps when it is far from where it should be, turned far from the body or its leg is
+  // overstretched. Which foot: the one furthest from where it should be. Moving, a foot stays
+  // planted longer (it lands ahead and is left behind).
   const float threshold = kT.step_threshold * leg + kT.step_threshold_per_speed * speed;
+  bool off_balance = false;
+  {
+    const vec3 c = horizontal(0.5f * (desired[0] + desired[1]));
+    const vec3 a = horizontal(st.feet[0].planted), ab = horizontal(st.feet[1].planted) - a;
+    const float ll = glm::dot(ab, ab);
+    const float t = ll > 1e-8f ? std::clamp(glm::dot(c - a, ab) / ll, 0.0f, 1.0f) : 0.0f;
+    off_balance = glm::length(c - (a + t * ab)) > kT.balance_margin * leg + kT.step_threshold_per_speed * speed;
+  }
   int pick = -1;
   float worst = 0.0f;
   for (int s = 0; s < 2; ++s) {
     const auto& f = st.feet[s];
-    float e = glm::length(horizontal(f.planted - desired[s])) / threshold;
+    const float off = glm::length(horizontal(f.planted - desired[s])) / threshold;
+    float e = off_balance ? std::max(off, 1.0f) * (0.5f + off) : off;
     e = std::max(e, std::abs(wrap_angle(f.planted_yaw - body_yaw)) / kT.step_turn);
     const float reach = (rig.leg_a_[s] + rig.leg_b_[s]) * w.scale;
     if (glm::length(f.planted - w.p[leg_slot(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);

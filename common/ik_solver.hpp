@@ -81,6 +81,7 @@ struct IkState {
   vec3 last_head{0.0f};                       // head joint last tick (room)
   vec3 head_velocity{0.0f};                   // lightly smoothed: the gait's sway and bob
   float head_vy_prev = 0.0f;
+  float head_y_peak = 0.0f;                   // highest head joint since the bob's last low point
   float since_bob = 0.0f;                     // seconds since the head's last low point
   float bob_period = 0.0f;                    // seconds between low points while walking, 0 unknown
 

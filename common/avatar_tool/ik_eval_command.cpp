@@ -1,5 +1,5 @@
 // `embody-avatar ik-eval --bvh FILE [--avatar FILE] [--solver full|baseline] [--json]
-//  [--dump FILE] [--units M]`: IK from three trackers measured against motion capture.
+//  [--dump FILE] [--units M] [--per-joint]`: IK from three trackers measured against motion capture.
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -19,7 +19,7 @@ namespace {
 int usage_error(const char* what) {
   std::fprintf(stderr, "embody-avatar ik-eval: %s\n"
                        "usage: embody-avatar ik-eval --bvh FILE [--avatar FILE] [--solver full|baseline] [--json]\n"
-                       "                             [--dump FILE] [--units METRES_PER_UNIT]\n", what);
+                       "                             [--dump FILE] [--units METRES_PER_UNIT] [--per-joint]\n", what);
   return 2;
 }
 
@@ -28,7 +28,7 @@ int usage_error(const char* what) {
 int ik_eval_command(const Args& args) {
   std::string bvh_path, avatar_path, dump_path;
   Solver solver = Solver::full;
-  bool json = false;
+  bool json = false, per_joint = false;
   float units = kCmuBvhUnit;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -56,6 +56,8 @@ int ik_eval_command(const Args& args) {
       if (end == v.c_str() || *end || !(units > 0.0f)) return usage_error("--units must be a positive number");
     } else if (a == "--json") {
       json = true;
+    } else if (a == "--per-joint") {
+      per_joint = true;
     } else {
       return usage_error(("unknown option '" + a + "'").c_str());
     }
@@ -134,6 +136,14 @@ int ik_eval_command(const Args& args) {
     nlohmann::json per = nlohmann::json::object();
     for (const auto& [name, e] : r.per_joint_cm) per[name] = e;
     j["per_joint_cm"] = per;
+    if (per_joint) {
+      nlohmann::json bias = nlohmann::json::object();
+      for (size_t k = 0; k < r.per_joint_cm.size(); ++k) {
+        const vec3 b = r.per_joint_bias_cm[k];
+        bias[r.per_joint_cm[k].first] = {b.x, b.y, b.z};
+      }
+      j["per_joint_bias_cm"] = bias;  // [right, up, forward] in the clip's heading frame
+    }
     if (r.avatar) {
       j["avatar"] = {{"file", avatar_path},
                      {"hand_error_cm", r.avatar_hand_cm},
@@ -153,6 +163,15 @@ int ik_eval_command(const Args& args) {
     if (r.avatar)
       std::printf("  avatar %s: hand error %.2f cm (reachable %.2f cm, %.0f%%), bone length drift %.2e\n", avatar_path.c_str(),
                   r.avatar_hand_cm, r.avatar_hand_reachable_cm, 100.0 * r.avatar_reachable_fraction, r.avatar_bone_drift);
+    if (per_joint) {
+      // Mean error per joint, and its systematic part: the mean signed offset (solved - clip) in
+      // the clip's heading frame (right, up, forward).
+      std::printf("  %-18s %8s %8s %8s %8s\n", "joint", "mean cm", "right", "up", "forward");
+      for (size_t k = 0; k < r.per_joint_cm.size(); ++k) {
+        const vec3 b = r.per_joint_bias_cm[k];
+        std::printf("  %-18s %8.2f %8.2f %8.2f %8.2f\n", r.per_joint_cm[k].first.c_str(), r.per_joint_cm[k].second, b.x, b.y, b.z);
+      }
+    }
   }
   return 0;
 }
