@@ -6,7 +6,9 @@
 #   EMBODY_* configuration and an avatars folder mounted at /app/assets/avatars;
 #   a cluster: Redis and two node containers on a podman network; a hello to node 2 for a room that
 #     lives on node 1 gets {"type":"redirect","url":...}, and following it joins the first user;
-#     Redis stopped: nodes degraded but healthy, back to ok when it returns.
+#     Redis stopped: nodes degraded but healthy, back to ok when it returns;
+#   docker/compose.yaml as the README gives it, with podman-compose: Redis and two nodes on 8081/8082
+#     healthy, a redirect from node2 to node1 (skipped when podman-compose is missing or the ports are taken).
 # Prints "SKIPPED: <reason>" and exits 0 when podman cannot run containers on this machine.
 #
 # Podman set-up (see /work/shared/design/ENVIRONMENT.md): runc runtime, lowered ulimits, vfs storage in
@@ -17,6 +19,7 @@
 #   EMBODY_PODMAN_DIR  podman storage and config (default /var/tmp/embody-podman)
 #   EMBODY_TEST_BUILD=0   test the image already built instead of building it
 #   EMBODY_TEST_NETWORK=host   use host networking even when bridge networking works
+#   EMBODY_TEST_COMPOSE=0   skip the compose.yaml check
 set -uo pipefail
 cd "$(dirname "$0")/.."
 T0=$(date +%s)
@@ -226,7 +229,9 @@ ids=$(curl -s http://127.0.0.1:$P2/api/avatars | python3 -c 'import json,sys; j=
 [ "$ids" = embody_mixamo_t ] || fail "configured node: /api/avatars should list only the mounted avatar, got '$ids'"
 out=$(python3 docker/ws_probe.py session ws://127.0.0.1:$P2/ws studio) || { echo "$out"; fail "configured node: WebSocket session"; }
 grep -q 'tick_rate 30' <<<"$out" || { echo "$out"; fail "configured node: EMBODY_TICK_RATE=30 not applied"; }
-"${PODMAN[@]}" logs $ID-config 2>&1 | grep -q '^{"time":.*"msg":"embody-server listening' ||
+# (into a variable first: with pipefail, grep -q quitting early would fail the pipe by SIGPIPE)
+config_log=$("${PODMAN[@]}" logs $ID-config 2>&1)
+grep -q '^{"time":.*"msg":"embody-server listening' <<<"$config_log" ||
   fail "configured node: EMBODY_LOG_FORMAT=json not applied"
 [ "$(container_health $ID-config)" = healthy ] || fail "configured node: HEALTHCHECK failed with EMBODY_PORT=9000"
 log "configured node: EMBODY_PORT/TICK_RATE/LOG_FORMAT applied, mounted avatars folder served ($ids), healthy"
@@ -264,6 +269,34 @@ h=$(health http://127.0.0.1:$N1 degraded 30) || fail "cluster: Redis stopped, no
 h=$(health http://127.0.0.1:$N1 ok 30) || fail "cluster: Redis back, node 1 should say ok again: $h"
 log "cluster: Redis stopped -> degraded (container still healthy), started -> ok"
 phase cluster
+
+# ---- compose.yaml: the README's cluster, as written (Redis + node1 on 8081 + node2 on 8082) ----
+port_free() { python3 -c 'import socket,sys; s=socket.socket(); s.bind(("0.0.0.0",int(sys.argv[1])))' "$1" 2>/dev/null; }
+if [ "${EMBODY_TEST_COMPOSE:-1}" = 0 ]; then log "compose skipped: EMBODY_TEST_COMPOSE=0"
+elif ! command -v podman-compose >/dev/null; then log "compose skipped: podman-compose is not installed (apt-get install podman-compose)"
+elif [ $NETMODE != bridge ]; then log "compose skipped: it needs bridge networking"
+elif ! port_free 8081 || ! port_free 8082; then log "compose skipped: port 8081 or 8082 is in use"
+else
+  # compose.yaml names embody-server:latest and redis:7-bookworm: the image just built, and the
+  # registry's Redis when it was pulled, else the local Debian one (podman finds short names in localhost/).
+  "${PODMAN[@]}" tag "$IMAGE" localhost/embody-server:latest
+  "${PODMAN[@]}" image exists docker.io/library/redis:7-bookworm || "${PODMAN[@]}" tag "$REDIS_IMAGE" localhost/redis:7-bookworm
+  PROJECT=$ID-compose
+  COMPOSE=(podman-compose -p "$PROJECT" -f docker/compose.yaml)
+  compose_down() { "${COMPOSE[@]}" down -t 5 >>"$W/compose.log" 2>&1; }
+  : > "$W/compose.log"
+  "${COMPOSE[@]}" up -d --no-build >>"$W/compose.log" 2>&1 || { compose_down; tail -20 "$W/compose.log"; fail "podman-compose up failed"; }
+  for port in 8081 8082; do
+    h=$(health http://127.0.0.1:$port ok 90) || { compose_down; fail "compose: node on $port never said ok: $h (log: $W/compose.log)"; }
+    grep -q '"redis":"up"' <<<"$h" || { compose_down; fail "compose: node on $port does not see Redis: $h"; }
+  done
+  out=$(python3 docker/ws_probe.py redirect ws://127.0.0.1:8081/ws ws://127.0.0.1:8082/ws "compose-$$") ||
+    { echo "$out"; compose_down; fail "compose: redirect from node2 to node1"; }
+  sed 's/^/    /' <<<"$out"
+  compose_down
+  log "compose: podman-compose up of docker/compose.yaml -> Redis and both nodes ok, node2 redirects to node1, down"
+  phase compose
+fi
 
 total=$(($(date +%s) - T0))
 echo "docker/test.sh: PASSED in ${total}s (${TIMES[*]})"
