@@ -28,8 +28,11 @@ struct WorkPose {
 };
 
 inline float wrap_angle(float a) {
-  a = std::remainder(a, 2.0f * kPi);
-  return a;
+  // Nearly every angle is already within a turn or two: no library call for those.
+  if (a > kPi) a -= 2.0f * kPi;
+  else if (a < -kPi) a += 2.0f * kPi;
+  if (a >= -kPi && a <= kPi) return a;
+  return std::remainder(a, 2.0f * kPi);
 }
 inline quat yaw_quat(float y) { return quat(std::cos(0.5f * y), 0.0f, std::sin(0.5f * y), 0.0f); }
 // Heading of a viewer rotation (yaw about +Y; 0 looks toward -Z), robust looking straight down/up.

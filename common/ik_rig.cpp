@@ -251,6 +251,17 @@ IkRig::IkRig(const Skeleton& skeleton, const HumanoidMap& map) {
     float stand = ankle_height_[side] + 0.98f * (leg_a_[side] + leg_b_[side]) - hip_joint.y;
     hips_stand_ = side == 0 ? stand : std::min(hips_stand_, stand);
   }
+  for (size_t i = 0; i < kBodySlotCount; ++i) {
+    const float l = glm::length(bone_[i]);
+    bone_dir_[i] = l > 1e-12f ? bone_[i] / l : vec3(0.0f);
+  }
+  for (int side = 0; side < 2; ++side) {
+    const int o = side == 0 ? 0 : 4;
+    const vec3 ua = bone_dir_[index(Slot::leftUpperArm) + o], la = bone_dir_[index(Slot::leftLowerArm) + o];
+    const vec3 ul = bone_dir_[index(Slot::leftUpperLeg) + o], ll = bone_dir_[index(Slot::leftLowerLeg) + o];
+    arm_planar_[side] = std::abs(glm::dot(ua, elbow_hinge_[side])) < 1e-5f && std::abs(glm::dot(la, elbow_hinge_[side])) < 1e-5f;
+    leg_planar_[side] = std::abs(glm::dot(ul, knee_hinge_[side])) < 1e-5f && std::abs(glm::dot(ll, knee_hinge_[side])) < 1e-5f;
+  }
   if (!(eye_height_ > 0.0f)) {
     error_ = "degenerate rest pose: the eyes are not above the floor";
     return;

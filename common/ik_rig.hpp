@@ -66,6 +66,10 @@ class IkRig {
   std::array<quat, 2> hand_frame_{};
   std::array<vec3, 2> elbow_hinge_{};                  // rest elbow bend axis, body frame
   std::array<vec3, 2> knee_hinge_{};
+  // Unit rest bone directions, and whether each limb's rest bones lie in its hinge's plane (the
+  // lower bone then follows the upper by a turn about the hinge).
+  std::array<vec3, kBodySlotCount> bone_dir_{};
+  std::array<uint8_t, 2> arm_planar_{}, leg_planar_{};
   std::array<float, 2> ankle_height_{};                // rest foot joint above the floor
   std::array<vec3, 2> stance_{};                       // standing foot joint relative to hips (xz)
   float hips_stand_ = 1.0f;                            // standing hips height above the floor

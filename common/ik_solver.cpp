@@ -109,7 +109,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
   // 2. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
   //    space; smoothed over time.
-  const vec3 f0 = glm::normalize(rig.bone_[la]);
+  const vec3 f0 = rig.bone_dir_[la];
   const vec3 elbow_from_hand = target.position - d_hand * (w.yaw * f0) * b;
   vec3 chest_pole = d_chest * (w.yaw * glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f)));
   vec3 hand_pole = elbow_from_hand - u;
@@ -134,8 +134,9 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   TwoBoneResult r = solve_two_bone(u, target.position, a, b, hs.pole, out_side, kT.arm_soft);
   const vec3 hinge0 = w.yaw * rig.elbow_hinge_[side];
   const vec3 upper_dir = (r.mid - u) / a, lower_dir = (r.end - r.mid) / b;
-  w.d[ua] = align_frames(w.yaw * glm::normalize(rig.bone_[ua]), hinge0, upper_dir, r.hinge);
-  quat d_lower = align_frames(w.yaw * f0, hinge0, lower_dir, r.hinge);
+  w.d[ua] = align_frames(w.yaw * rig.bone_dir_[ua], hinge0, upper_dir, r.hinge);
+  quat d_lower = rig.arm_planar_[side] ? turn_about_hinge(w.d[ua], w.yaw * f0, lower_dir, r.hinge)
+                                       : align_frames(w.yaw * f0, hinge0, lower_dir, r.hinge);
   // Forearm takes part of the hand's twist about the forearm axis.
   quat rel = conj(d_lower) * d_hand;
   quat tw = twist_about(rel, w.yaw * f0);
@@ -298,8 +299,9 @@ void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foo
   TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, w.yaw * vec3(0, 0, -1), kT.leg_soft);
   // The knee's hinge: the bend axis of the solved plane (the shin bends backward).
   const vec3 hinge0 = w.yaw * rig.knee_hinge_[side];
-  w.d[ul] = align_frames(w.yaw * glm::normalize(rig.bone_[ul]), hinge0, (r.mid - w.p[ul]) / a, r.hinge);
-  w.d[ll] = align_frames(w.yaw * glm::normalize(rig.bone_[ll]), hinge0, (r.end - r.mid) / b, r.hinge);
+  w.d[ul] = align_frames(w.yaw * rig.bone_dir_[ul], hinge0, (r.mid - w.p[ul]) / a, r.hinge);
+  w.d[ll] = rig.leg_planar_[side] ? turn_about_hinge(w.d[ul], w.yaw * rig.bone_dir_[ll], (r.end - r.mid) / b, r.hinge)
+                                  : align_frames(w.yaw * rig.bone_dir_[ll], hinge0, (r.end - r.mid) / b, r.hinge);
   w.p[ll] = r.mid;
   w.p[ft] = r.end;
   w.d[ft] = d_foot;
@@ -416,9 +418,10 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   w.p[head] = head_t;
 
   // 5. Arms.
+  const quat head_yaw_q = yaw_quat(head_yaw);
   for (int side = 0; side < 2; ++side) {
     const TrackedPose& tp = side == 0 ? tf.left : tf.right;
-    HandTarget t = hand_target(rig, side, tp, head_t, yaw_quat(head_yaw), w.yaw, s, dt, st.hands[side]);
+    HandTarget t = hand_target(rig, side, tp, head_t, head_yaw_q, w.yaw, s, dt, st.hands[side]);
     solve_arm(rig, w, side, t, st.hands[side], dt);
   }
 

@@ -41,23 +41,28 @@ TwoBoneResult solve_two_bone(const vec3& root, const vec3& target, float a, floa
 }
 
 quat align_frames(const vec3& dir0, const vec3& hinge0, const vec3& dir1, const vec3& hinge1) {
-  // Swing dir0 onto dir1, then turn about dir1 until the carried hinge meets hinge1's
-  // perpendicular part. Two shortest arcs, no matrix: this runs a dozen times per solve.
-  const quat swing = rotation_between(dir0, dir1);
-  vec3 h0 = swing * hinge0;
-  h0 -= dir1 * glm::dot(h0, dir1);
+  // The rotation between two orthonormal frames (dir, hinge, dir x hinge), the hinges made
+  // perpendicular to their dirs first: one matrix product and one quaternion extraction (this
+  // runs eight times per solve). Degenerate hinges: the shortest arc alone.
+  vec3 h0 = hinge0 - dir0 * glm::dot(hinge0, dir0);
   vec3 h1 = hinge1 - dir1 * glm::dot(hinge1, dir1);
   const float l0 = glm::dot(h0, h0), l1 = glm::dot(h1, h1);
-  if (l0 < 1e-12f || l1 < 1e-12f) return swing;
-  const float inv = 1.0f / std::sqrt(l0 * l1);
-  const float c = std::clamp(glm::dot(h0, h1) * inv, -1.0f, 1.0f);
-  const float sn = glm::dot(glm::cross(h0, h1), dir1) * inv;
-  // Half-angle quaternion about dir1 from cos/sin of the full angle.
-  float hw = std::sqrt(0.5f * (1.0f + c));
+  if (l0 < 1e-12f || l1 < 1e-12f) return rotation_between(dir0, dir1);
+  h0 *= 1.0f / std::sqrt(l0);
+  h1 *= 1.0f / std::sqrt(l1);
+  const glm::mat3 b0(dir0, h0, glm::cross(dir0, h0)), b1(dir1, h1, glm::cross(dir1, h1));
+  return glm::quat_cast(b1 * glm::transpose(b0));  // unit: both frames are orthonormal
+}
+
+quat turn_about_hinge(const quat& upper, const vec3& dir0, const vec3& dir1, const vec3& hinge) {
+  const vec3 v = upper * dir0;
+  const float c = std::clamp(glm::dot(v, dir1), -1.0f, 1.0f);
+  const float sn = glm::dot(glm::cross(v, dir1), hinge);
+  const float hw = std::sqrt(0.5f * (1.0f + c));
   float hs = std::sqrt(0.5f * (1.0f - c));
   if (sn < 0.0f) hs = -hs;
-  const quat turn(hw, dir1.x * hs, dir1.y * hs, dir1.z * hs);
-  return turn * swing;  // both unit: no renormalisation needed
+  const quat turn(hw, hinge.x * hs, hinge.y * hs, hinge.z * hs);
+  return turn * upper;
 }
 
 quat twist_about(const quat& q, const vec3& axis) {

@@ -27,6 +27,11 @@ TwoBoneResult solve_two_bone(const vec3& root, const vec3& target, float a, floa
 // part of `hinge1` perpendicular to dir1.
 quat align_frames(const vec3& dir0, const vec3& hinge0, const vec3& dir1, const vec3& hinge1);
 
+// `upper` turned about the unit `hinge` until it carries unit `dir0` onto unit `dir1` (both
+// perpendicular to the hinge once carried): the lower bone of a two-bone chain from the upper
+// one's rotation, when both rest bones lie in the hinge's plane. Cheaper than align_frames.
+quat turn_about_hinge(const quat& upper, const vec3& dir0, const vec3& dir1, const vec3& hinge);
+
 // Twist part of q about unit `axis` (swing-twist decomposition), shortest arc.
 quat twist_about(const quat& q, const vec3& axis);
 
