@@ -205,6 +205,7 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
       if (f.step_t >= 1.0f) continue;
       if (f.step_t < kT.swing_keep) {
         swinging = true;
+        f.duration = std::max(f.duration, step_time);  // a swing begun before the gait was known
       } else {
         f.duration = std::min(f.duration, kT.land_time / std::max(1e-3f, 1.0f - f.step_t));
       }
@@ -220,7 +221,8 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
       f.from_yaw = f.planted_yaw;
       f.to = desired[pick] + lead_for(step_time + kT.step_lead);
       f.to_yaw = body_yaw;
-      f.step_t = 0.0f;
+      // The low point is seen late (the head's velocity is smoothed): the swing is that far on.
+      f.step_t = std::min(0.5f, kT.sway_smoothing / step_time);
       f.duration = step_time;
       st.last_step = pick;
     }
