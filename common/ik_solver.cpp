@@ -29,6 +29,7 @@ struct Tuning {
   std::array<float, 4> lean_share{0.55f, 0.8f, 1.0f, 1.0f};   // hips, spine, chest, neck
   std::array<float, 4> twist_share{0.0f, 0.3f, 0.65f, 0.85f};
   float neck_share = 0.5f;            // neck's part of the head's rotation relative to the chest
+  float neutral_gaze_pitch = 0.22f;   // radians below the horizon where the neck is straight
   float clavicle_start = 0.75f;       // reach (of arm length) where clavicles start to help
   float clavicle_max = 0.45f;         // radians
   float clavicle_drop = 0.15f;        // share of a downward reach the clavicle follows
@@ -409,7 +410,13 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   }
   if (rig.node_[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
   quat d_upper = rig.node_[index(Slot::chest)] >= 0 ? w.d[index(Slot::chest)] : w.d[index(Slot::spine)];
-  if (rig.node_[index(Slot::neck)] >= 0) w.d[index(Slot::neck)] = glm::normalize(nlerp(d_upper, d_head, kT.neck_share));
+  if (rig.node_[index(Slot::neck)] >= 0) {
+    // The neck is neutral when the eyes look a little down (the normal line of sight, 10-15
+    // degrees below the horizon): it bends by its share of the head's turn away from that.
+    const quat pitch_up(std::cos(0.5f * kT.neutral_gaze_pitch), std::sin(0.5f * kT.neutral_gaze_pitch), 0.0f, 0.0f);
+    const quat d_head_neutral = qmul(d_head, qmul(qmul(w.yaw, pitch_up), conj(w.yaw)));
+    w.d[index(Slot::neck)] = glm::normalize(nlerp(d_upper, d_head_neutral, kT.neck_share));
+  }
   w.d[head] = d_head;
   w.p[hips] = vec3(0.0f);
   for (size_t sl : {index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
