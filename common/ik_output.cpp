@@ -26,25 +26,28 @@ void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
   // Posed world rotation of slot s: G_s * A_s with G_s = D_s * yaw and A_s its rest rotation;
   // its glTF parent's: G_p * P_s (the parent slot's G; intermediate nodes are rigid). Without a
   // mirror the local rotation is conj(G_p * P_s) * (G_s * A_s), since A_s = P_s * rest_local.
-  std::array<quat, kBodySlotCount> g;
-  for (size_t s = 0; s < kBodySlotCount; ++s) g[s] = qmul(w.d[s], w.yaw);
+  // When the glTF parent is the parent slot's own node, P_s = A_p: its posed rotation is reused.
+  std::array<quat, kBodySlotCount> h;
+  for (size_t s = 0; s < kBodySlotCount; ++s)
+    if (rig.node_[s] >= 0) h[s] = qmul(qmul(w.d[s], w.yaw), rig.rest_rot_[s]);
   for (size_t s = 0; s < kBodySlotCount; ++s) {
     if (rig.node_[s] < 0) {
       out.local_rotation[s] = quat(1, 0, 0, 0);
       continue;
     }
     const int ps = rig.parent_slot_[s];
-    const quat gp = ps >= 0 ? g[ps] : w.yaw;
     quat l;
     if (!rig.parent_reflect_[s]) {
-      l = qmul_conj(qmul(gp, rig.parent_rot_[s]), qmul(g[s], rig.rest_rot_[s]));
+      const quat parent = ps >= 0 && rig.parent_is_slot_[s] ? h[ps]
+                                                           : qmul(ps >= 0 ? qmul(w.d[ps], w.yaw) : w.yaw, rig.parent_rot_[s]);
+      l = qmul_conj(parent, h[s]);
     } else {
       // Seen through a mirrored parent the relative turn is reflected (F q F, F = diag(-1, 1, 1)).
       quat q = ps >= 0 ? conj(w.d[ps]) * w.d[s] : w.d[s];
       quat rp = w.yaw * rig.parent_rot_[s];
       l = reflect_x(conj(rp) * q * rp) * rig.rest_local_rot_[s];
     }
-    float n = 1.0f / std::sqrt(l.w * l.w + l.x * l.x + l.y * l.y + l.z * l.z);
+    float n = rsqrt_near_one(l.w * l.w + l.x * l.x + l.y * l.y + l.z * l.z);
     if (l.w < 0.0f) n = -n;
     out.local_rotation[s] = quat(l.w * n, l.x * n, l.y * n, l.z * n);
   }

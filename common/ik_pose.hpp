@@ -26,6 +26,19 @@ struct WorkPose {
 
   WorkPose() { d.fill(quat(1, 0, 0, 0)); }
 };
+// A fresh work pose to copy from (one block copy instead of filling per solve).
+inline const WorkPose kFreshWorkPose{};
+
+// 1 / sqrt(x) for x near 1 (renormalising unit quaternions): the hardware estimate and one
+// Newton step (relative error ~1e-7), no division.
+inline float rsqrt_near_one(float x) {
+#if defined(__SSE2__)
+  const float y = _mm_cvtss_f32(_mm_rsqrt_ss(_mm_set_ss(x)));
+  return y * (1.5f - 0.5f * x * y * y);
+#else
+  return 1.0f / std::sqrt(x);
+#endif
+}
 
 inline float wrap_angle(float a) {
   // Nearly every angle is already within a turn or two: no library call for those.

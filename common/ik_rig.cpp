@@ -89,6 +89,7 @@ IkRig::IkRig(const Skeleton& skeleton, const HumanoidMap& map) {
       auto it = std::find(node_.begin(), node_.end(), p);
       if (it != node_.end()) {
         parent_slot_[i] = static_cast<int>(it - node_.begin());
+        parent_is_slot_[i] = p == sn.parent ? 1 : 0;
         break;
       }
     }

@@ -53,6 +53,7 @@ class IkRig {
   std::array<quat, kBodySlotCount> rest_rot_{};        // body frame, proper rotation part
   std::array<quat, kBodySlotCount> parent_rot_{};      // rest world rotation of the glTF parent
   std::array<uint8_t, kBodySlotCount> parent_reflect_{};  // the glTF parent's world flips X
+  std::array<uint8_t, kBodySlotCount> parent_is_slot_{};  // the glTF parent is the parent slot's node
   std::array<quat, kBodySlotCount> rest_local_rot_{};  // the node's own rest rotation
   // Rest vector from the slot to the next slot down its chain (body frame), 0 for ends.
   std::array<vec3, kBodySlotCount> bone_{};

@@ -317,7 +317,7 @@ void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foo
 }  // namespace
 
 void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt, IkOutput& out) {
-  WorkPose w;
+  WorkPose w = kFreshWorkPose;
   w.scale = st.scale;
   const float s = st.scale;
   const vec3 hmd_p = st.head.position;
