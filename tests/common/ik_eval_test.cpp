@@ -96,6 +96,11 @@ TEST(IkEval, EveryClipMeetsTheAbsoluteTargets) {
     EXPECT_LE(r.full.hands_reachable_max_cm, 1.0) << name;
     EXPECT_LE(r.full.jitter_ratio, 2.0) << name;
     EXPECT_LT(r.full.hands_cm, r.baseline.hands_cm) << name;
+    // The per-joint breakdown (ik-eval --per-joint): one entry per joint, its systematic part
+    // (the mean signed offset) never larger than its mean error.
+    ASSERT_EQ(r.full.per_joint_bias_cm.size(), r.full.per_joint_cm.size()) << name;
+    for (size_t k = 0; k < r.full.per_joint_cm.size(); ++k)
+      EXPECT_LE(glm::length(r.full.per_joint_bias_cm[k]), r.full.per_joint_cm[k].second + 1e-3) << name << " " << r.full.per_joint_cm[k].first;
   }
   EXPECT_GE(clips, 1);
 }

@@ -350,6 +350,79 @@ TEST(IkSolver, BodyYawHasADeadZoneAndFollowsPastIt) {
   EXPECT_LE(st.body_yaw, 1.2f + 1e-3f);
 }
 
+// Standing still but swaying (the head moves 10 cm side to side): no step. Walking (the head
+// travels at 1.2 m/s and bobs twice per stride): the feet alternate, keep up with the body and
+// never jump from one tick to the next.
+TEST(IkSolver, SwayTakesNoStepAndWalkingAlternatesFeetWithoutJumps) {
+  test::TestRig r = test::make_test_rig({});
+  IkRig rig(r.skeleton, r.map);
+  Calibration cal;
+  const float scale = cal.height * kEyeHeightRatio / rig.eye_height();
+  const float dt = 1.0f / 72.0f;
+  std::vector<mat4> world;
+  auto feet = [&](const IkOutput& out, vec3& l, vec3& rr) {
+    apply_ik_output(r.skeleton, rig, out, world);
+    l = pos_of(world, rig.node(Slot::leftFoot));
+    rr = pos_of(world, rig.node(Slot::rightFoot));
+  };
+  {
+    IkState st;
+    IkOutput out;
+    TrackingFrame f = standing_frame(rig, scale, 0.0f, vec3(-0.3f, 1.0f, -0.3f), vec3(0.3f, 1.0f, -0.3f));
+    vec3 l0, r0, l, rr;
+    bool stepped = false;
+    for (int i = 0; i < 5 * 72; ++i) {
+      f.head.position.x = 0.1f * std::sin(2.0f * i * dt);
+      solve(rig, Solver::full, cal, f, st, dt, out);
+      if (i == 0) feet(out, l0, r0);
+      stepped = stepped || st.feet[0].step_t < 1.0f || st.feet[1].step_t < 1.0f;
+    }
+    feet(out, l, rr);
+    EXPECT_FALSE(stepped) << "a sway is no step";
+    EXPECT_LT(glm::length(l - l0), 0.01f);
+    EXPECT_LT(glm::length(rr - r0), 0.01f);
+  }
+  IkState st;
+  IkOutput out;
+  TrackingFrame f = standing_frame(rig, scale, 0.0f, vec3(-0.3f, 1.0f, -0.3f), vec3(0.3f, 1.0f, -0.3f));
+  f.left.valid = f.right.valid = false;
+  const float eye = f.head.position.y, speed = 1.2f, bob_period = 0.55f;
+  vec3 pl, pr;
+  int lifts[2] = {0, 0}, alternations = 0, last = -1;
+  bool was_up[2] = {false, false};
+  float worst_speed = 0.0f, worst_lag = 0.0f;
+  for (int i = 0; i < 6 * 72; ++i) {
+    const float t = i * dt;
+    f.head.position = vec3(0.0f, eye - 0.02f + 0.02f * std::cos(2.0f * 3.14159265f * t / bob_period), -speed * t);
+    solve(rig, Solver::full, cal, f, st, dt, out);
+    vec3 l, rr;
+    feet(out, l, rr);
+    if (i > 0) worst_speed = std::max(worst_speed, std::max(glm::length(l - pl), glm::length(rr - pr)) / dt);
+    pl = l;
+    pr = rr;
+    for (int s = 0; s < 2; ++s) {
+      const bool up = st.feet[s].step_t < 1.0f;
+      if (up && !was_up[s]) {
+        ++lifts[s];
+        if (last >= 0 && last != s) ++alternations;
+        last = s;
+      }
+      was_up[s] = up;
+    }
+    if (t > 2.0f) {
+      const float body = f.head.position.z;
+      worst_lag = std::max(worst_lag, std::max(std::abs(l.z - body), std::abs(rr.z - body)));
+    }
+  }
+  const int steps = lifts[0] + lifts[1];
+  EXPECT_GE(steps, 9) << "a 6 s walk at 1.2 m/s takes about a step per bob (11 bobs)";
+  EXPECT_GE(alternations, steps - 3) << "the feet alternate";
+  // A landing forced in one tick moved a foot ~0.9 m at once (60 m/s); a swing peaks near 8 m/s.
+  EXPECT_LT(worst_speed, 12.0f * scale) << "no foot jumps";
+  const float leg = (rig.thigh_length(0) + rig.shin_length(0)) * scale;
+  EXPECT_LT(worst_lag, 0.9f * leg) << "the feet keep up with the body";
+}
+
 TEST(IkSolver, SolveDoesNotAllocate) {
   test::TestRig r = test::make_test_rig({});
   IkRig rig(r.skeleton, r.map);
