@@ -65,7 +65,9 @@ TEST_F(ClassifierVariants, MirroredNamesKeepAnatomicalSides) {
                                   [&](const test::CorpusAvatar& c) { return c.stem == lab.stem; });
     int arm = lab.node_index.at("leftUpperArm");
     bool named = analyze_bone_name(a.skeleton.nodes[arm].name).side != NameSide::none || a.skeleton.vrm.has_value();
-    if (named) EXPECT_TRUE(run.results[lab.stem].names_mirrored) << lab.stem;
+    if (named) {
+      EXPECT_TRUE(run.results[lab.stem].names_mirrored) << lab.stem;
+    }
   }
 }
 
@@ -106,7 +108,9 @@ TEST_F(ClassifierVariants, ZUpWithoutWrapper) {
   EXPECT_GE(run.score.rig_pct(), 90.0);
   EXPECT_EQ(run.score.swaps, 0);
   for (const auto& [stem, m] : run.results)
-    if (m.humanoid) EXPECT_NEAR(m.up.z, 1.0f, 1e-3f) << stem;
+    if (m.humanoid) {
+      EXPECT_NEAR(m.up.z, 1.0f, 1e-3f) << stem;
+    }
   VariantRun nameless = run_variant("Bone.### Z up", Strategy::full, [](const Skeleton& s) {
     return test::wrapped(test::with_meaningless_names(s), {test::rotation_about({1, 0, 0}, 90.0f)});
   });
