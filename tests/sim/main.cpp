@@ -1,13 +1,13 @@
 // embody-sim: many simulated users in one process against an embody-server on this machine.
 // The main thread keeps the clock (ramp, settle, window, stop), prints a progress line every
-// second and reads the server's /metrics; one or two worker threads run the users' coroutines.
+// second and reads the server's /metrics; one or two worker threads (shards, each with an
+// io_context of its own) run the users' coroutines and a pacer that sends their poses.
 #include "process_stats.hpp"
 #include <sys/resource.h>
 #include <unistd.h>
 
 #include <boost/asio/co_spawn.hpp>
 #include <boost/asio/io_context.hpp>
-#include <boost/asio/strand.hpp>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -72,7 +72,6 @@ int main(int argc, char** argv) {
     }
     sh.motions.push_back(std::move(m));
   }
-  for (size_t r = 0; r < o.rooms; ++r) sh.rooms.push_back(std::make_unique<RoomView>());
   std::vector<SimUser> users(o.users);
   for (size_t i = 0; i < users.size(); ++i) {
     users[i].index = i;
@@ -92,26 +91,32 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  // The users: one coroutine each, on a strand of their own when there are two threads.
-  net::io_context ioc(static_cast<int>(o.threads));
+  // The users: one coroutine each, dealt round-robin to the shards (one thread each).
+  std::vector<std::unique_ptr<net::io_context>> contexts;
+  std::vector<std::unique_ptr<Shard>> shards;
+  for (unsigned t = 0; t < o.threads; ++t) {
+    contexts.push_back(std::make_unique<net::io_context>(1));
+    shards.push_back(std::make_unique<Shard>(sh, *contexts.back()));
+  }
   std::atomic<size_t> finished{0};
+  auto escaped = [&sh](const std::string& who, std::exception_ptr e) {
+    if (!e) return;
+    try {
+      std::rethrow_exception(e);
+    } catch (const std::exception& x) {
+      sh.problems.add(who + ": escaped: " + x.what());
+    }
+    sh.counters.errors.fetch_add(1);
+  };
   sh.t0 = Clock::now();
-  for (auto& u : users) {
-    auto ex = o.threads > 1 ? net::any_io_executor(net::make_strand(ioc)) : net::any_io_executor(ioc.get_executor());
-    net::co_spawn(ex, run_user(sh, u), [&sh, &finished, i = u.index](std::exception_ptr e) {
-      if (e) {
-        try {
-          std::rethrow_exception(e);
-        } catch (const std::exception& x) {
-          sh.problems.add("user " + std::to_string(i) + ": escaped: " + x.what());
-        }
-        sh.counters.errors.fetch_add(1);
-      }
+  for (auto& u : users)
+    shards[u.index % shards.size()]->spawn_user(u, [&, i = u.index](std::exception_ptr e) {
+      escaped("user " + std::to_string(i), e);
       finished.fetch_add(1);
     });
-  }
+  for (auto& s : shards) s->spawn_pacer([&](std::exception_ptr e) { escaped("pacer", e); });
   std::vector<std::thread> threads;
-  for (unsigned t = 0; t < o.threads; ++t) threads.emplace_back([&] { ioc.run(); });
+  for (auto& c : contexts) threads.emplace_back([&ioc = *c] { ioc.run(); });
 
   // The clock: ramp + settle, the window, then stop and wait (at most 5 s) for every user's bye.
   // The window starts when the ramp and settle are over and lasts `duration` from its actual start
@@ -162,8 +167,9 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   if (finished.load() < users.size())
     sh.problems.add(std::to_string(users.size() - finished.load()) + " users did not finish within 5 s of the stop");
-  ioc.stop();
+  for (auto& c : contexts) c->stop();
   for (auto& t : threads) t.join();
+  for (auto& s : shards) s->flush_counters();
 
   const auto report = build_report(sh, users, server, times);
   const std::string text = report.dump(2);

@@ -72,6 +72,7 @@ nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& use
   j["unclean_stops"] = c.unclean_stops.load();
   j["redirects"] = c.redirects.load();
   j["late_sends"] = c.late_sends.load();
+  j["blocked_sends"] = c.blocked_sends.load();
   j["snapshots_missing_self"] = c.missing_self.load();
   j["problems"] = sh.problems.items();
   j["sim"] = {{"cpu_seconds", times.sim_cpu_s},

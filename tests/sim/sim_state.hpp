@@ -1,6 +1,6 @@
-// What the simulated users share (counters, the latency histogram, the phase flags, one decoded
-// snapshot per room) and what each user keeps for itself. A user's own fields are touched only
-// from its executor (a strand when the simulator runs two threads) until the run is over.
+// What the simulated users share (counters, the latency histogram, the phase flags) and what each
+// user keeps for itself. A user's own fields are touched only from its shard's thread until the
+// run is over.
 #pragma once
 
 #include <array>
@@ -31,26 +31,11 @@ struct Counters {
   std::atomic<uint64_t> unclean_stops{0};             // after the stop: no clean close (a backlog)
   std::atomic<uint64_t> redirects{0};
   std::atomic<uint64_t> late_sends{0};                // pose deadlines the simulator missed
+  std::atomic<uint64_t> blocked_sends{0};             // poses dropped: the socket was full
   std::atomic<uint64_t> missing_self{0};              // snapshots without this user's entry
   std::atomic<int64_t> connected{0};                  // welcomed and not yet closed
   std::atomic<int64_t> ever_connected{0};
   std::atomic<uint32_t> tick_rate{0};                 // from welcome
-};
-
-// The recent snapshots of one room, each decoded once and shared by the users of that room:
-// every member receives the same bytes for a tick, so a user looks its tick up, compares its
-// bytes with the cached ones and decodes only when they differ. Several ticks are kept because
-// members that lag (a loaded machine) read different ticks at the same moment. The lock is held
-// for a memcmp or one decode.
-struct RoomView {
-  static constexpr size_t kSlots = 16;
-  struct Slot {
-    std::vector<uint8_t> bytes;
-    protocol::Snapshot snapshot;
-    bool valid = false;
-  };
-  std::mutex mutex;
-  std::array<Slot, kSlots> slots;  // by tick % kSlots
 };
 
 // First few distinct problems, for the report ("error room_full: ...", "disconnect: ...").
@@ -76,7 +61,6 @@ struct SimShared {
   Counters counters;
   LatencyHistogram latency;           // measurement window
   LatencyHistogram recent;            // cleared every second by the progress line
-  std::vector<std::unique_ptr<RoomView>> rooms;
   ProblemLog problems;
   Clock::time_point t0;               // the run's start: ramp offsets and motion time
   std::atomic<int64_t> window_begin_ns{INT64_MAX};  // since t0; poses sent in [begin, end) count
