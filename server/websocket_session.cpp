@@ -23,6 +23,7 @@ namespace {
 
 constexpr size_t kMaxQueuedTexts = 1024;  // control messages waiting for a client that does not read
 constexpr int kMaxErrorsPerSecond = 20;  // past this a client is closed: it is not a client we can help
+constexpr auto kIdleTimeout = std::chrono::seconds(20);  // nothing heard this long: a half-open peer
 
 TrackedPose to_tracked(bool valid, const protocol::TrackedPose& p) {
   TrackedPose t;
@@ -61,12 +62,14 @@ void WebSocketSession::run(beast::http::request<beast::http::string_body> req) {
   opened_at_ = Clock::now();
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(beast::http::field::server, "embody"); }));
-  // Half-open connections: Beast pings after half the idle time and drops the peer if nothing
-  // at all came back by the end of it.
+  // Half-open connections: on_timer pings after half the idle time and drops the peer if nothing
+  // at all came back by the end of it. Not Beast's idle timeout: that one re-arms a timer on every
+  // frame read (a cancel, a handler and a new wait per pose frame).
   websocket::stream_base::timeout t = websocket::stream_base::timeout::suggested(beast::role_type::server);
-  t.idle_timeout = std::chrono::seconds(20);
-  t.keep_alive_pings = true;
+  t.idle_timeout = websocket::stream_base::none();
+  t.keep_alive_pings = false;
   ws_.set_option(t);
+  ws_.control_callback([this](websocket::frame_type, beast::string_view) { last_heard_ = Clock::now(); });
   // Beast drops a message over read_message_max without a word; leave headroom so that a
   // message a little over our own limit still gets a frame_too_large error before the close.
   if (state_.config.limits.socket_send_buffer) {
@@ -94,6 +97,7 @@ void WebSocketSession::on_accept(beast::error_code ec) {
                                 "this server has its maximum of " + std::to_string(state_.config.limits.max_connections) +
                                     " connections; try again later"));
   }
+  last_heard_ = Clock::now();
   timer_.expires_after(std::chrono::seconds(1));
   timer_.async_wait(beast::bind_front_handler(&WebSocketSession::on_timer, shared_from_this()));
   do_read();
@@ -113,6 +117,7 @@ void WebSocketSession::on_read(beast::error_code ec, size_t bytes) {
     if (ec != websocket::error::closed) fail(ec, "websocket read");
     return finish();
   }
+  last_heard_ = Clock::now();
   state_.metrics.frames_in.fetch_add(1, std::memory_order_relaxed);
   state_.metrics.bytes_in.fetch_add(bytes, std::memory_order_relaxed);
   auto data = read_buffer_.cdata();
@@ -439,6 +444,20 @@ void WebSocketSession::on_timer(beast::error_code ec) {
     beast::error_code ignored;
     beast::get_lowest_layer(ws_).socket().close(ignored);
     return finish();
+  }
+  if (now - last_heard_ > kIdleTimeout) {
+    // Nothing at all (not even a pong) for the whole idle time: a half-open peer.
+    spdlog::info("closing user {}: nothing heard for {} s", user_ ? user_->id : 0,
+                 std::chrono::duration_cast<std::chrono::seconds>(kIdleTimeout).count());
+    leave_room();
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().close(ignored);
+    return finish();
+  }
+  if (now - last_heard_ > kIdleTimeout / 2 && now - last_ping_ > kIdleTimeout / 2 && !ping_in_flight_ && !closing_) {
+    ping_in_flight_ = true;  // Beast allows one ping at a time
+    last_ping_ = now;
+    ws_.async_ping({}, [self = shared_from_this()](beast::error_code) { self->ping_in_flight_ = false; });
   }
   if (!hello_done_ && !closing_ && now - opened_at_ > std::chrono::milliseconds(state_.config.limits.hello_timeout_ms))
     refuse(protocol::make_error(protocol_error::hello_timeout, "no hello within " +

@@ -90,6 +90,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   bool join_pending_ = false;
   bool hello_done_ = false;
   Clock::time_point opened_at_;
+  Clock::time_point last_heard_{};      // the last frame of any kind from the client (idle check)
+  Clock::time_point last_ping_{};       // keep-alive pings: one per half idle time
+  bool ping_in_flight_ = false;
   // Pose rate (token bucket) and error budget.
   double pose_tokens_ = 0;
   Clock::time_point pose_refill_at_{};
