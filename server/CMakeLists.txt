@@ -12,6 +12,7 @@ add_library(embody_server_core
   session_registry.cpp
   http_routes.cpp
   http_session.cpp
+  tls_context.cpp
   listener.cpp
   websocket_session.cpp
   room.cpp
@@ -23,8 +24,8 @@ add_library(embody_server_core
 )
 target_include_directories(embody_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_server_core
-  PUBLIC embody_common embody_protocol Boost::headers spdlog::spdlog Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json PkgConfig::HIREDIS OpenSSL::Crypto)
+  PUBLIC embody_common embody_protocol Boost::headers spdlog::spdlog Threads::Threads OpenSSL::SSL OpenSSL::Crypto
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
 
 add_executable(embody-server main.cpp)
 target_link_libraries(embody-server PRIVATE embody_server_core)

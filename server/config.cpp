@@ -65,6 +65,8 @@ const std::vector<Option>& options() {
       number<uint32_t>("lease-ms", "node and room lease in Redis; renewed every third of it", &Config::lease_ms, 300, 600000),
       text("auth-secret", "require a JWT (HS256) signed with this secret in hello (empty: anyone may join)", &Config::auth_secret),
       text("allowed-origins", "comma-separated Origins allowed to open /ws (empty: any)", &Config::allowed_origins),
+      text("tls-cert", "PEM certificate (chain) file: serve https and wss instead of http and ws (needs --tls-key)", &Config::tls_cert),
+      text("tls-key", "PEM private key file of --tls-cert", &Config::tls_key),
       text("port-file", "write the bound port to this file once listening (with --port 0)", &Config::port_file),
       text("log-level", "trace | debug | info | warn | error", &Config::log_level,
            {"trace", "debug", "info", "warn", "error"}),
@@ -78,6 +80,7 @@ const std::vector<Option>& options() {
       limit<size_t>("max-connections", "open WebSocket connections", &Limits::max_connections, 1, 1000000),
       limit<uint32_t>("stall-timeout-ms", "close a client that has not drained for this long", &Limits::stall_timeout_ms, 100, 600000),
       limit<uint32_t>("hello-timeout-ms", "time a client has to say hello", &Limits::hello_timeout_ms, 100, 600000),
+      limit<uint32_t>("tls-handshake-timeout-ms", "with TLS: time a connection has to finish its handshake", &Limits::tls_handshake_timeout_ms, 100, 600000),
       limit<size_t>("max-avatar-bytes", "refuse avatar files larger than this", &Limits::max_avatar_bytes, 1024, size_t(1) << 32),
       limit<uint32_t>("socket-send-buffer", "kernel send buffer of a WebSocket, bytes (0: OS default)", &Limits::socket_send_buffer, 0, 64u << 20),
       limit<float>("max-tracking-radius", "refuse poses further than this from the room origin, metres", &Limits::max_tracking_radius_m, 1.0f, 100000.0f),
@@ -176,6 +179,11 @@ ConfigResult parse_config(const std::vector<std::string>& args, char** envp) {
       if (!o) return {std::nullopt, 2, config_file + ": unknown setting '" + name + "'"};
       if (auto err = o->set(c, value); !err.empty()) return {std::nullopt, 2, name + ": " + err};
     }
+  // Half a TLS setup is a mistake, not a request for plain http: refuse to start.
+  if (!c.tls_cert.empty() && c.tls_key.empty())
+    return {std::nullopt, 2, "tls-cert '" + c.tls_cert + "' given without tls-key (the certificate's private key)"};
+  if (c.tls_cert.empty() && !c.tls_key.empty())
+    return {std::nullopt, 2, "tls-key '" + c.tls_key + "' given without tls-cert (the certificate it belongs to)"};
   if (c.threads == 0) c.threads = std::max(1u, std::thread::hardware_concurrency());
   return {c, 0, ""};
 }

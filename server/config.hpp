@@ -23,6 +23,7 @@ struct Limits {
   size_t max_connections = 5000;
   uint32_t stall_timeout_ms = 5000;      // a client that has not drained its snapshots this long is closed
   uint32_t hello_timeout_ms = 10000;     // time allowed between upgrade and hello
+  uint32_t tls_handshake_timeout_ms = 5000;  // with TLS: time a new connection has to finish its handshake
   size_t max_avatar_bytes = 20u << 20;   // avatar files over this are refused at start
   float max_tracking_radius_m = 50.0f;   // poses further from the room origin are refused
   // A WebSocket's kernel send buffer (0: the OS default, often megabytes). Small, so that a slow
@@ -39,7 +40,7 @@ struct Config {
   unsigned threads = 0;                  // 0: the number of cores
   std::string log_format = "text";       // text | json
   std::string log_level = "info";
-  std::string port_file;
+  std::string port_file;                 // write the bound port here once listening (tests, scripts)
   // Cluster (empty redis: a single node).
   std::string redis;                     // HOST:PORT of the room directory
   std::string public_url;                // ws://host:port/ws other nodes send clients to
@@ -47,7 +48,9 @@ struct Config {
   uint32_t lease_ms = 3000;
   // Security.
   std::string auth_secret;               // non-empty: hello must carry an HS256 JWT signed with it
-  std::string allowed_origins;           // comma-separated; empty: any Origin may connect                 // write the bound port here once listening (tests, scripts)
+  std::string allowed_origins;           // comma-separated; empty: any Origin may connect
+  std::string tls_cert;                  // PEM certificate chain; with tls_key: https and wss on `port`
+  std::string tls_key;                   // PEM private key of tls_cert; both or neither
   Limits limits;
 };
 

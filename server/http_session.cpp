@@ -2,6 +2,7 @@
 
 #include <boost/beast/websocket.hpp>
 #include <chrono>
+#include <type_traits>
 
 #include "http_routes.hpp"
 #include "origin_check.hpp"
@@ -11,21 +12,25 @@ namespace embody::server {
 
 namespace http = beast::http;
 
-HttpSession::HttpSession(tcp::socket&& socket, ServerState& state) : stream_(std::move(socket)), state_(state) {}
+template <class Stream>
+HttpSession<Stream>::HttpSession(Stream&& stream, ServerState& state) : stream_(std::move(stream)), state_(state) {}
 
-void HttpSession::run() {
-  net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, shared_from_this()));
+template <class Stream>
+void HttpSession<Stream>::run() {
+  net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, this->shared_from_this()));
 }
 
-void HttpSession::do_read() {
+template <class Stream>
+void HttpSession<Stream>::do_read() {
   parser_.emplace();
   parser_->header_limit(8 * 1024);
   parser_->body_limit(16 * 1024);  // the server takes no uploads
-  stream_.expires_after(std::chrono::seconds(30));
-  http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+  beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(30));
+  http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, this->shared_from_this()));
 }
 
-void HttpSession::on_read(beast::error_code ec, size_t) {
+template <class Stream>
+void HttpSession<Stream>::on_read(beast::error_code ec, size_t) {
   if (ec == http::error::end_of_stream) return do_close();
   if (ec) return fail(ec, "http read");
   auto req = parser_->release();
@@ -42,11 +47,13 @@ void HttpSession::on_read(beast::error_code ec, size_t) {
         res->keep_alive(false);
         res->prepare_payload();
         response_ = res;
-        http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), false));
+        http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, this->shared_from_this(), false));
         return;
       }
-      stream_.expires_never();
-      std::make_shared<WebSocketSession>(stream_.release_socket(), state_)->run(std::move(req));
+      // The WebSocket has its own timeouts from here on; it takes the stream (and, for TLS, the
+      // session keys) over as it is.
+      beast::get_lowest_layer(stream_).expires_never();
+      std::make_shared<WebSocketSession<Stream>>(std::move(stream_), state_)->run(std::move(req));
       return;
     }
   }
@@ -54,24 +61,39 @@ void HttpSession::on_read(beast::error_code ec, size_t) {
   if (routed.text) {
     auto res = std::make_shared<HttpResponse>(std::move(*routed.text));
     response_ = res;
-    http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), res->keep_alive()));
+    http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, this->shared_from_this(), res->keep_alive()));
   } else {
     auto res = std::make_shared<FileResponse>(std::move(*routed.file));
     response_ = res;
-    http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), res->keep_alive()));
+    http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, this->shared_from_this(), res->keep_alive()));
   }
 }
 
-void HttpSession::on_write(bool keep_alive, beast::error_code ec, size_t) {
+template <class Stream>
+void HttpSession<Stream>::on_write(bool keep_alive, beast::error_code ec, size_t) {
   response_.reset();
   if (ec) return fail(ec, "http write");
   if (!keep_alive) return do_close();
   do_read();
 }
 
-void HttpSession::do_close() {
-  beast::error_code ec;
-  stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+template <class Stream>
+void HttpSession<Stream>::do_close() {
+  if constexpr (std::is_same_v<Stream, TlsStream>) {
+    // TLS says goodbye with close_notify before the TCP shutdown; a peer that never answers it
+    // is cut off by the timeout.
+    beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(5));
+    stream_.async_shutdown([self = this->shared_from_this()](beast::error_code ec) {
+      if (ec && ec != net::ssl::error::stream_truncated) fail(ec, "tls shutdown");
+      beast::get_lowest_layer(self->stream_).close();
+    });
+  } else {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+  }
 }
+
+template class HttpSession<PlainStream>;
+template class HttpSession<TlsStream>;
 
 }  // namespace embody::server

@@ -1,4 +1,6 @@
-// One TCP connection speaking HTTP/1.1: serves routes, or upgrades /ws to a WebSocketSession.
+// One connection speaking HTTP/1.1: serves routes, or upgrades /ws to a WebSocketSession on the
+// same stream. A template on the byte stream (PlainStream for http, TlsStream for https, whose
+// handshake the listener has already done), instantiated for both in http_session.cpp.
 #pragma once
 
 #include <boost/beast/http.hpp>
@@ -7,12 +9,14 @@
 
 #include "net.hpp"
 #include "server_state.hpp"
+#include "streams.hpp"
 
 namespace embody::server {
 
-class HttpSession : public std::enable_shared_from_this<HttpSession> {
+template <class Stream>
+class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
  public:
-  HttpSession(tcp::socket&& socket, ServerState& state);
+  HttpSession(Stream&& stream, ServerState& state);
   void run();
 
  private:
@@ -21,11 +25,15 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void on_write(bool keep_alive, beast::error_code ec, size_t bytes);
   void do_close();
 
-  beast::tcp_stream stream_;
+  Stream stream_;
   beast::flat_buffer buffer_;
   ServerState& state_;
   std::optional<beast::http::request_parser<beast::http::string_body>> parser_;
   std::shared_ptr<void> response_;  // keeps the response alive while it is written
 };
+
+// Defined and instantiated in http_session.cpp.
+extern template class HttpSession<PlainStream>;
+extern template class HttpSession<TlsStream>;
 
 }  // namespace embody::server

@@ -15,7 +15,8 @@
 #include "room_manager.hpp"
 #include "server_state.hpp"
 #include "session_registry.hpp"
-#include "websocket_session.hpp"
+#include "tls_context.hpp"
+#include "client_session.hpp"
 
 extern char** environ;
 
@@ -31,6 +32,19 @@ int main(int argc, char** argv) {
   ServerState state;
   state.config = *parsed.config;
   setup_logging(state.config.log_format, state.config.log_level);
+
+  // TLS first: a bad certificate stops the start (before seconds of avatar loading), and it never
+  // falls back to plain http.
+  TlsSetup tls;
+  if (!state.config.tls_cert.empty()) {
+    tls = make_tls_context(state.config.tls_cert, state.config.tls_key);
+    if (!tls.context) {
+      spdlog::error("{}", tls.error);
+      return 2;
+    }
+    state.metrics.tls = 1;
+  }
+  const bool use_tls = tls.context != nullptr;
 
   const std::filesystem::path assets = state.config.assets;
   state.web_root = assets / "web";
@@ -56,7 +70,8 @@ int main(int argc, char** argv) {
 
   std::shared_ptr<Listener> listener;
   try {
-    listener = std::make_shared<Listener>(ioc, tcp::endpoint(net::ip::make_address(state.config.host), state.config.port), state);
+    listener = std::make_shared<Listener>(ioc, tcp::endpoint(net::ip::make_address(state.config.host), state.config.port),
+                                          state, tls.context.get());
   } catch (const std::exception& e) {
     spdlog::error("cannot listen on {}:{}: {}", state.config.host, state.config.port, e.what());
     return 1;
@@ -69,7 +84,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     const std::string host = state.config.host == "0.0.0.0" || state.config.host == "::" ? "127.0.0.1" : state.config.host;
-    cc.public_url = state.config.public_url.empty() ? "ws://" + host + ":" + std::to_string(listener->port()) + "/ws"
+    cc.public_url = state.config.public_url.empty() ? (use_tls ? "wss://" : "ws://") + host + ":" + std::to_string(listener->port()) + "/ws"
                                                     : state.config.public_url;
     char hostname[256] = "node";
     gethostname(hostname, sizeof hostname - 1);
@@ -90,8 +105,9 @@ int main(int argc, char** argv) {
       std::rename(tmp.c_str(), state.config.port_file.c_str());
     }
   }
-  spdlog::info("embody-server listening on http://{}:{} ({} threads, {} Hz)", state.config.host, listener->port(),
-               state.config.threads, state.config.tick_rate);
+  spdlog::info("embody-server listening on {}://{}:{} ({} threads, {} Hz, tls {})", use_tls ? "https" : "http",
+               state.config.host, listener->port(), state.config.threads, state.config.tick_rate, use_tls ? "on" : "off");
+  if (use_tls) spdlog::info("tls on: certificate {}; https and wss only (TLS 1.2+)", state.config.tls_cert);
   if (state.config.auth_secret.empty()) spdlog::warn("no --auth-secret: anyone may join any room");
   else spdlog::info("tokens required: hello must carry an HS256 JWT");
   if (state.config.allowed_origins.empty()) spdlog::info("no --allowed-origins: pages from any origin may connect");

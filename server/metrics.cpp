@@ -71,6 +71,10 @@ std::string Metrics::render() const {
   line(s, "embody_stalled_closed_total", "counter", "clients closed for not draining", stalled_closed.load());
   if (redis_up.load() >= 0) line(s, "embody_redis_up", "gauge", "1 when the cluster directory (Redis) answers", redis_up.load());
   line(s, "embody_redirects_total", "counter", "clients sent to the node that owns their room", redirects.load());
+  line(s, "embody_tls", "gauge", "1 when this server speaks https and wss (--tls-cert), 0 for plain http and ws", tls.load());
+  if (tls.load())
+    line(s, "embody_tls_handshakes_failed_total", "counter", "connections dropped before their TLS handshake finished",
+         tls_handshakes_failed.load());
   line(s, "embody_http_requests_total", "counter", "HTTP requests served", http_requests.load());
   s << "# HELP embody_errors_total protocol errors sent, by code\n# TYPE embody_errors_total counter\n";
   {

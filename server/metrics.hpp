@@ -49,6 +49,8 @@ struct Metrics {
   std::atomic<int64_t> avatars_refused{0};
   std::atomic<int64_t> redis_up{-1};              // -1: no cluster configured
   std::atomic<uint64_t> redirects{0};
+  std::atomic<int64_t> tls{0};                    // 1: https and wss (--tls-cert)
+  std::atomic<uint64_t> tls_handshakes_failed{0}; // plain http on the TLS port, bad clients, timeouts
   Histogram tick_seconds;
 
   void count_error(const std::string& code);

@@ -7,7 +7,7 @@
 #include "room_manager.hpp"
 #include "room_snapshot.hpp"
 #include "server_state.hpp"
-#include "websocket_session.hpp"
+#include "client_session.hpp"
 
 namespace embody::server {
 
@@ -80,7 +80,7 @@ void Room::tick(float dt) {
   buffer->release();
 }
 
-void Room::join(std::shared_ptr<WebSocketSession> session, std::shared_ptr<User> user) {
+void Room::join(std::shared_ptr<ClientSession> session, std::shared_ptr<User> user) {
   net::dispatch(strand_, [self = shared_from_this(), session = std::move(session), user = std::move(user)]() mutable {
     if (self->members_.size() >= self->state_.config.limits.max_users_per_room) {
       self->claims.fetch_sub(1);

@@ -16,7 +16,7 @@
 
 namespace embody::server {
 
-class WebSocketSession;
+class ClientSession;
 struct ServerState;
 
 class Room : public std::enable_shared_from_this<Room> {
@@ -27,7 +27,7 @@ class Room : public std::enable_shared_from_this<Room> {
   void start();
   // Adds the member; on success the session gets `welcome` and the others `peer_joined`; when
   // the room is full the session gets a room_full error instead.
-  void join(std::shared_ptr<WebSocketSession> session, std::shared_ptr<User> user);
+  void join(std::shared_ptr<ClientSession> session, std::shared_ptr<User> user);
   void leave(uint32_t user_id);
   void announce_avatar(uint32_t user_id, std::string avatar_id);
 
@@ -37,7 +37,7 @@ class Room : public std::enable_shared_from_this<Room> {
 
  private:
   struct Member {
-    std::shared_ptr<WebSocketSession> session;
+    std::shared_ptr<ClientSession> session;
     std::shared_ptr<User> user;
   };
 

@@ -9,18 +9,18 @@
 
 namespace embody::server {
 
-class WebSocketSession;
+class ClientSession;
 
 class SessionRegistry {
  public:
-  void add(const std::shared_ptr<WebSocketSession>& s);
-  void remove(WebSocketSession* s);
-  std::vector<std::shared_ptr<WebSocketSession>> all() const;
+  void add(const std::shared_ptr<ClientSession>& s);
+  void remove(ClientSession* s);
+  std::vector<std::shared_ptr<ClientSession>> all() const;
   size_t size() const;
 
  private:
   mutable std::mutex mutex_;
-  std::unordered_map<WebSocketSession*, std::weak_ptr<WebSocketSession>> sessions_;
+  std::unordered_map<ClientSession*, std::weak_ptr<ClientSession>> sessions_;
 };
 
 }  // namespace embody::server

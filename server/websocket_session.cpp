@@ -48,16 +48,19 @@ protocol::ParseLimits parse_limits(const Limits& l) {
 
 }  // namespace
 
-WebSocketSession::WebSocketSession(tcp::socket&& socket, ServerState& state)
-    : ws_(std::move(socket)), state_(state), timer_(ws_.get_executor()) {}
+template <class Stream>
+WebSocketSession<Stream>::WebSocketSession(Stream&& stream, ServerState& state)
+    : ws_(std::move(stream)), state_(state), timer_(ws_.get_executor()) {}
 
-WebSocketSession::~WebSocketSession() {
+template <class Stream>
+WebSocketSession<Stream>::~WebSocketSession() {
   // Buffers still held go back to their room's pool (room_ keeps that pool alive until here).
   if (auto* p = pending_snapshot_.exchange(nullptr)) p->release();
   if (snapshot_in_flight_) snapshot_in_flight_->release();
 }
 
-void WebSocketSession::run(beast::http::request<beast::http::string_body> req) {
+template <class Stream>
+void WebSocketSession<Stream>::run(beast::http::request<beast::http::string_body> req) {
   opened_at_ = Clock::now();
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(beast::http::field::server, "embody"); }));
@@ -76,15 +79,16 @@ void WebSocketSession::run(beast::http::request<beast::http::string_body> req) {
   }
   ws_.read_message_max(std::max<size_t>(64 * 1024, 4 * state_.config.limits.max_frame_bytes));
   ws_.auto_fragment(false);
-  ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_from_this()));
+  ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_this()));
 }
 
-void WebSocketSession::on_accept(beast::error_code ec) {
+template <class Stream>
+void WebSocketSession<Stream>::on_accept(beast::error_code ec) {
   if (ec) return fail(ec, "websocket accept");
   state_.metrics.connections_total.fetch_add(1, std::memory_order_relaxed);
   const auto open = state_.metrics.connections.fetch_add(1, std::memory_order_relaxed) + 1;
   counted_connection_ = true;
-  state_.sessions->add(shared_from_this());
+  state_.sessions->add(shared_this());
   if (state_.shutting_down) {
     start_close(websocket::close_code::going_away, "server is shutting down");
     return;
@@ -95,15 +99,17 @@ void WebSocketSession::on_accept(beast::error_code ec) {
                                     " connections; try again later"));
   }
   timer_.expires_after(std::chrono::seconds(1));
-  timer_.async_wait(beast::bind_front_handler(&WebSocketSession::on_timer, shared_from_this()));
+  timer_.async_wait(beast::bind_front_handler(&WebSocketSession::on_timer, shared_this()));
   do_read();
 }
 
-void WebSocketSession::do_read() {
-  ws_.async_read(read_buffer_, beast::bind_front_handler(&WebSocketSession::on_read, shared_from_this()));
+template <class Stream>
+void WebSocketSession<Stream>::do_read() {
+  ws_.async_read(read_buffer_, beast::bind_front_handler(&WebSocketSession::on_read, shared_this()));
 }
 
-void WebSocketSession::on_read(beast::error_code ec, size_t bytes) {
+template <class Stream>
+void WebSocketSession<Stream>::on_read(beast::error_code ec, size_t bytes) {
   if (ec == websocket::error::message_too_big || ec == websocket::error::buffer_overflow) {
     // Beast has already failed the stream: say why on the way out, as far as it can be said.
     state_.metrics.count_error(std::string(protocol::wire_code(protocol_error::frame_too_large)));
@@ -130,7 +136,8 @@ void WebSocketSession::on_read(beast::error_code ec, size_t bytes) {
   do_read();
 }
 
-void WebSocketSession::handle_text(std::string_view text) {
+template <class Stream>
+void WebSocketSession<Stream>::handle_text(std::string_view text) {
   auto parsed = protocol::parse_client_message(text, parse_limits(state_.config.limits));
   if (!parsed) return refuse(parsed.error());
   auto& msg = *parsed;
@@ -202,7 +209,8 @@ void WebSocketSession::handle_text(std::string_view text) {
   }
 }
 
-void WebSocketSession::handle_binary(std::span<const uint8_t> frame) {
+template <class Stream>
+void WebSocketSession<Stream>::handle_binary(std::span<const uint8_t> frame) {
   if (!hello_done_) return refuse(protocol::make_error(protocol_error::hello_required, "pose frame: say hello first"));
   protocol::PoseLimits limits;
   limits.max_radius = state_.config.limits.max_tracking_radius_m;
@@ -245,7 +253,8 @@ void WebSocketSession::handle_binary(std::span<const uint8_t> frame) {
   user_->pose.publish(in);
 }
 
-void WebSocketSession::refuse(const protocol::Error& error) {
+template <class Stream>
+void WebSocketSession<Stream>::refuse(const protocol::Error& error) {
   state_.metrics.count_error(std::string(protocol::wire_code(error.code)));
   protocol::ErrorMessage msg = protocol::to_message(error);
   uint16_t close = error.fatal() ? error.close_code() : 0;
@@ -261,7 +270,8 @@ void WebSocketSession::refuse(const protocol::Error& error) {
   }
 }
 
-bool WebSocketSession::over_error_budget() {
+template <class Stream>
+bool WebSocketSession<Stream>::over_error_budget() {
   const auto now = Clock::now();
   if (now - error_window_ > std::chrono::seconds(1)) {
     error_window_ = now;
@@ -270,11 +280,12 @@ bool WebSocketSession::over_error_budget() {
   return ++errors_this_second_ > kMaxErrorsPerSecond;
 }
 
-void WebSocketSession::enter_room(const std::string& room_name) {
+template <class Stream>
+void WebSocketSession<Stream>::enter_room(const std::string& room_name) {
   if (state_.cluster && !state_.rooms->hosts(room_name)) {
     // Ask the directory who owns the room (off this strand: Redis is never waited on here).
     join_pending_ = true;
-    state_.cluster->claim(room_name, [self = shared_from_this(), room_name](Claim claim) {
+    state_.cluster->claim(room_name, [self = shared_this(), room_name](Claim claim) {
       net::dispatch(self->ws_.get_executor(), [self, room_name, claim = std::move(claim)] {
         self->join_pending_ = false;
         if (self->closing_) return;
@@ -287,24 +298,27 @@ void WebSocketSession::enter_room(const std::string& room_name) {
   join_local(room_name);
 }
 
-void WebSocketSession::redirect(const std::string& url) {
+template <class Stream>
+void WebSocketSession<Stream>::redirect(const std::string& url) {
   state_.metrics.redirects.fetch_add(1, std::memory_order_relaxed);
   queue_text(std::make_shared<const std::string>(protocol::to_json(protocol::Redirect{url})));
   start_close(websocket::close_code::normal, "redirect");
 }
 
-void WebSocketSession::join_local(const std::string& room_name) {
+template <class Stream>
+void WebSocketSession<Stream>::join_local(const std::string& room_name) {
   auto room = state_.rooms->get_or_create(room_name);
   if (!room)
     return refuse(protocol::make_error(protocol_error::too_many_rooms,
                                        "hello.room: this server has its maximum of " +
                                            std::to_string(state_.config.limits.max_rooms) + " rooms"));
   join_pending_ = true;
-  room->join(shared_from_this(), user_);
+  room->join(shared_this(), user_);
 }
 
-void WebSocketSession::joined(std::shared_ptr<Room> room, std::string welcome) {
-  net::dispatch(ws_.get_executor(), [self = shared_from_this(), room = std::move(room), welcome = std::move(welcome)]() mutable {
+template <class Stream>
+void WebSocketSession<Stream>::joined(std::shared_ptr<Room> room, std::string welcome) {
+  net::dispatch(ws_.get_executor(), [self = shared_this(), room = std::move(room), welcome = std::move(welcome)]() mutable {
     self->join_pending_ = false;
     self->room_ = std::move(room);
     self->in_room_ = true;
@@ -313,25 +327,29 @@ void WebSocketSession::joined(std::shared_ptr<Room> room, std::string welcome) {
   });
 }
 
-void WebSocketSession::refuse_join(protocol::Error error) {
-  net::dispatch(ws_.get_executor(), [self = shared_from_this(), error = std::move(error)] {
+template <class Stream>
+void WebSocketSession<Stream>::refuse_join(protocol::Error error) {
+  net::dispatch(ws_.get_executor(), [self = shared_this(), error = std::move(error)] {
     self->join_pending_ = false;
     self->refuse(error);
   });
 }
 
-void WebSocketSession::leave_room() {
+template <class Stream>
+void WebSocketSession<Stream>::leave_room() {
   if (in_room_ && room_ && user_) room_->leave(user_->id);
   in_room_ = false;
 }
 
-void WebSocketSession::send_text(std::shared_ptr<const std::string> text) {
-  net::dispatch(ws_.get_executor(), [self = shared_from_this(), text = std::move(text)]() mutable {
+template <class Stream>
+void WebSocketSession<Stream>::send_text(std::shared_ptr<const std::string> text) {
+  net::dispatch(ws_.get_executor(), [self = shared_this(), text = std::move(text)]() mutable {
     self->queue_text(std::move(text));
   });
 }
 
-void WebSocketSession::queue_text(std::shared_ptr<const std::string> text) {
+template <class Stream>
+void WebSocketSession<Stream>::queue_text(std::shared_ptr<const std::string> text) {
   if (closing_ && !close_after_drain_) return;
   if (text_queue_.size() >= kMaxQueuedTexts) {
     // A client that asks (pings) but never reads: its answers would pile up without bound.
@@ -347,20 +365,22 @@ void WebSocketSession::queue_text(std::shared_ptr<const std::string> text) {
   maybe_write();
 }
 
-void WebSocketSession::offer_snapshot(SnapshotBuffer* buffer) {
+template <class Stream>
+void WebSocketSession<Stream>::offer_snapshot(SnapshotBuffer* buffer) {
   // Latest wins: a snapshot this client has not started writing yet is replaced, never queued.
   if (auto* old = pending_snapshot_.exchange(buffer, std::memory_order_acq_rel)) {
     old->release();
     state_.metrics.snapshots_replaced.fetch_add(1, std::memory_order_relaxed);
   }
   if (!wake_posted_.exchange(true, std::memory_order_acq_rel))
-    net::post(ws_.get_executor(), [self = shared_from_this()] {
+    net::post(ws_.get_executor(), [self = shared_this()] {
       self->wake_posted_.store(false, std::memory_order_release);
       self->maybe_write();
     });
 }
 
-void WebSocketSession::maybe_write() {
+template <class Stream>
+void WebSocketSession<Stream>::maybe_write() {
   if (writing_ || finished_) return;
   if (!text_queue_.empty()) {
     text_in_flight_ = std::move(text_queue_.front());
@@ -369,14 +389,14 @@ void WebSocketSession::maybe_write() {
     write_started_ = Clock::now();
     ws_.text(true);
     ws_.async_write(net::buffer(*text_in_flight_),
-                    beast::bind_front_handler(&WebSocketSession::on_write, shared_from_this(), false));
+                    beast::bind_front_handler(&WebSocketSession::on_write, shared_this(), false));
     return;
   }
   if (close_after_drain_) {
     const uint16_t code = close_after_drain_;
     close_after_drain_ = 0;
     writing_ = true;
-    ws_.async_close(websocket::close_reason(static_cast<websocket::close_code>(code), close_reason_), [self = shared_from_this()](beast::error_code ec) {
+    ws_.async_close(websocket::close_reason(static_cast<websocket::close_code>(code), close_reason_), [self = shared_this()](beast::error_code ec) {
       self->writing_ = false;
       if (ec) fail(ec, "websocket close");
     });
@@ -389,11 +409,12 @@ void WebSocketSession::maybe_write() {
     write_started_ = Clock::now();
     ws_.binary(true);
     ws_.async_write(net::buffer(s->data(), s->size()),
-                    beast::bind_front_handler(&WebSocketSession::on_write, shared_from_this(), true));
+                    beast::bind_front_handler(&WebSocketSession::on_write, shared_this(), true));
   }
 }
 
-void WebSocketSession::on_write(bool snapshot, beast::error_code ec, size_t bytes) {
+template <class Stream>
+void WebSocketSession<Stream>::on_write(bool snapshot, beast::error_code ec, size_t bytes) {
   writing_ = false;
   if (snapshot) {
     snapshot_in_flight_->release();
@@ -411,14 +432,16 @@ void WebSocketSession::on_write(bool snapshot, beast::error_code ec, size_t byte
   maybe_write();
 }
 
-void WebSocketSession::shut_down() {
-  net::dispatch(ws_.get_executor(), [self = shared_from_this()] {
+template <class Stream>
+void WebSocketSession<Stream>::shut_down() {
+  net::dispatch(ws_.get_executor(), [self = shared_this()] {
     if (self->closing_) return;
     self->refuse(protocol::make_error(protocol_error::server_shutdown, "the server is shutting down"));
   });
 }
 
-void WebSocketSession::start_close(uint16_t code, std::string reason) {
+template <class Stream>
+void WebSocketSession<Stream>::start_close(uint16_t code, std::string reason) {
   if (closing_) return;
   closing_ = true;
   close_after_drain_ = code;
@@ -426,7 +449,8 @@ void WebSocketSession::start_close(uint16_t code, std::string reason) {
   maybe_write();
 }
 
-void WebSocketSession::on_timer(beast::error_code ec) {
+template <class Stream>
+void WebSocketSession<Stream>::on_timer(beast::error_code ec) {
   if (ec || finished_) return;
   const auto now = Clock::now();
   const auto stall = std::chrono::milliseconds(state_.config.limits.stall_timeout_ms);
@@ -444,10 +468,11 @@ void WebSocketSession::on_timer(beast::error_code ec) {
     refuse(protocol::make_error(protocol_error::hello_timeout, "no hello within " +
                                                                    std::to_string(state_.config.limits.hello_timeout_ms) + " ms"));
   timer_.expires_after(std::chrono::milliseconds(250));
-  timer_.async_wait(beast::bind_front_handler(&WebSocketSession::on_timer, shared_from_this()));
+  timer_.async_wait(beast::bind_front_handler(&WebSocketSession::on_timer, shared_this()));
 }
 
-void WebSocketSession::finish() {
+template <class Stream>
+void WebSocketSession<Stream>::finish() {
   if (finished_) return;
   finished_ = true;
   leave_room();
@@ -457,5 +482,8 @@ void WebSocketSession::finish() {
   counted_connection_ = false;
   state_.sessions->remove(this);
 }
+
+template class WebSocketSession<PlainStream>;
+template class WebSocketSession<TlsStream>;
 
 }  // namespace embody::server

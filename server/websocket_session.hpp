@@ -2,6 +2,8 @@
 // room's snapshots. Owns exactly one write path: control messages queue (they are rare and must
 // all arrive), snapshots do not (at most one pending; a newer one replaces it). Every handler runs
 // on the session's strand, except offer_snapshot and send_text, which any thread may call.
+// A template on the byte stream (PlainStream for ws, TlsStream for wss), instantiated for both in
+// websocket_session.cpp; rooms and the registry hold it as a ClientSession.
 #pragma once
 
 #include <atomic>
@@ -14,36 +16,37 @@
 #include <optional>
 #include <string>
 
+#include "client_session.hpp"
 #include "jwt.hpp"
 #include "net.hpp"
 #include "protocol_error.hpp"
 #include "server_state.hpp"
+#include "streams.hpp"
 
 namespace embody::server {
 
-class Room;
-class SnapshotBuffer;
 struct User;
 
-class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
+template <class Stream>
+class WebSocketSession final : public ClientSession {
  public:
-  WebSocketSession(tcp::socket&& socket, ServerState& state);
-  ~WebSocketSession();
+  // `stream` is the connection the upgrade request came on (for TLS: already handshaken).
+  WebSocketSession(Stream&& stream, ServerState& state);
+  ~WebSocketSession() override;
 
   void run(beast::http::request<beast::http::string_body> req);
 
-  // Any thread: queue a control message (shared, so a broadcast encodes once).
-  void send_text(std::shared_ptr<const std::string> text);
-  // Any thread (the room's tick): the newest snapshot; takes over one reference of `buffer`.
-  void offer_snapshot(SnapshotBuffer* buffer);
-  // The room's strand: the join went through (welcome text) or was refused.
-  void joined(std::shared_ptr<Room> room, std::string welcome);
-  void refuse_join(protocol::Error error);
-  // Any thread: a server_shutdown error, then close 1001.
-  void shut_down();
+  void send_text(std::shared_ptr<const std::string> text) override;
+  void offer_snapshot(SnapshotBuffer* buffer) override;
+  void joined(std::shared_ptr<Room> room, std::string welcome) override;
+  void refuse_join(protocol::Error error) override;
+  void shut_down() override;
 
  private:
   using Clock = std::chrono::steady_clock;
+
+  // shared_from_this() as this type, for handlers bound to our own members.
+  std::shared_ptr<WebSocketSession> shared_this() { return std::static_pointer_cast<WebSocketSession>(shared_from_this()); }
 
   void on_accept(beast::error_code ec);
   void do_read();
@@ -64,7 +67,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void on_timer(beast::error_code ec);
   void finish();
 
-  beast::websocket::stream<beast::tcp_stream> ws_;
+  beast::websocket::stream<Stream> ws_;
   ServerState& state_;
   beast::flat_buffer read_buffer_;
   net::steady_timer timer_;
@@ -99,5 +102,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   bool counted_connection_ = false;
   std::optional<TokenClaims> claims_;   // with --auth-secret: what the hello's token granted
 };
+
+// Defined and instantiated in websocket_session.cpp.
+extern template class WebSocketSession<PlainStream>;
+extern template class WebSocketSession<TlsStream>;
 
 }  // namespace embody::server

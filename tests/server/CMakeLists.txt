@@ -1,6 +1,9 @@
+find_package(OpenSSL REQUIRED)
+
 add_library(embody_ws_test_client STATIC ws_test_client.cpp)
 target_include_directories(embody_ws_test_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(embody_ws_test_client PUBLIC Boost::headers Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(embody_ws_test_client PUBLIC Boost::headers Threads::Threads OpenSSL::SSL OpenSSL::Crypto
+  PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(server_tests server_test.cpp)
 target_link_libraries(server_tests PRIVATE embody_ws_test_client embody_common embody_protocol embody_test_support
@@ -37,3 +40,11 @@ target_link_libraries(fault_tests PRIVATE embody_ws_test_client embody_protocol 
   GTest::gtest_main nlohmann_json::nlohmann_json)
 add_dependencies(fault_tests embody-server)
 gtest_discover_tests(fault_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# TLS (issue 9): https, wss, plain clients on the TLS port, refused certificates; the certificate
+# is generated at test time.
+add_executable(tls_tests tls_test.cpp)
+target_link_libraries(tls_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto)
+add_dependencies(tls_tests embody-server)
+gtest_discover_tests(tls_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)

@@ -22,9 +22,20 @@ extern char** environ;
 
 namespace embody::test {
 
+// Thrown when the server exits before it listens (a refused configuration): its exit status and
+// everything it wrote.
+struct ServerExited : std::runtime_error {
+  ServerExited(int status, std::string log)
+      : std::runtime_error("embody-server exited at start (status " + std::to_string(status) + "); log: " + log),
+        status(status), log(std::move(log)) {}
+  int status;
+  std::string log;
+};
+
 class ServerProcess {
  public:
-  // `args` are extra flags (e.g. {"--tick-rate", "30"}). Waits until the server listens.
+  // `args` are extra flags (e.g. {"--tick-rate", "30"}). Waits until the server listens; throws
+  // ServerExited if it stops first.
   explicit ServerProcess(std::vector<std::string> args = {}) {
     static int counter = 0;
     dir_ = std::filesystem::temp_directory_path() /
@@ -55,7 +66,10 @@ class ServerProcess {
       int status;
       if (waitpid(pid_, &status, WNOHANG) == pid_) {
         pid_ = -1;
-        throw std::runtime_error("embody-server exited at start; log: " + log());
+        ServerExited exited(WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), log());
+        std::error_code ec;
+        std::filesystem::remove_all(dir_, ec);  // no destructor runs for a constructor that throws
+        throw exited;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }

@@ -28,6 +28,9 @@ struct HttpResult {
 };
 
 HttpResult http_get(uint16_t port, const std::string& target, const std::string& origin = "");
+// The same over TLS, trusting only the certificate in `ca_file` and checking that it names
+// localhost (as a browser would); throws when the handshake or the check fails.
+HttpResult https_get(uint16_t port, const std::string& target, const std::string& ca_file);
 
 class WsClient {
  public:
@@ -37,6 +40,9 @@ class WsClient {
   WsClient& operator=(WsClient&&) noexcept;
   // Connects to ws://127.0.0.1:port/ws; throws on failure.
   void connect(uint16_t port, const std::string& target = "/ws", const std::string& origin = "");
+  // Connects to wss://localhost:port/ws over 127.0.0.1, trusting only the certificate in
+  // `ca_file` and checking that it names localhost; throws on failure.
+  void connect_tls(uint16_t port, const std::string& ca_file, const std::string& target = "/ws");
   void send_text(const std::string& text);
   void send_binary(std::span<const uint8_t> bytes);
   // The next message within `timeout`, or nullopt (timeout or closed; see closed()).
