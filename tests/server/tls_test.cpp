@@ -206,6 +206,33 @@ TEST(TlsPlainTest, WithoutTlsFlagsTheServerSaysTlsOff) {
   EXPECT_NE(server.log().find("tls off"), std::string::npos) << server.log();
 }
 
+// Sets an environment variable for one scope (the server process inherits it), even when the
+// scope ends with an exception.
+struct ScopedEnv {
+  ScopedEnv(const char* name, const std::string& value) : name(name) { setenv(name, value.c_str(), 1); }
+  ~ScopedEnv() { unsetenv(name); }
+  const char* name;
+};
+
+TEST(TlsSettingsTest, CertificateAndKeyFromTheEnvironmentAndTheConfigFile) {
+  // Like every setting: EMBODY_TLS_CERT / EMBODY_TLS_KEY, and tls-cert / tls-key lines.
+  auto dir = fresh_dir("settings");
+  auto cert = make_test_certificate(dir);
+  {
+    std::ofstream(dir / "embody.conf") << "# TLS from the file\ntls-cert = " << cert.cert.string() << "\n";
+    ScopedEnv key("EMBODY_TLS_KEY", cert.key.string());
+    ServerProcess server({"--config", (dir / "embody.conf").string()});
+    EXPECT_EQ(https_get(server.port(), "/healthz", cert.cert.string()).status, 200);
+  }
+  {
+    ScopedEnv c("EMBODY_TLS_CERT", cert.cert.string());
+    ScopedEnv k("EMBODY_TLS_KEY", cert.key.string());
+    ServerProcess server;
+    EXPECT_EQ(https_get(server.port(), "/healthz", cert.cert.string()).status, 200);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 // A refused TLS setup: the server exits non-zero before it listens, naming the file at fault.
 struct Refusal {
   const char* what;
