@@ -353,19 +353,26 @@ void WebSocketSession<Stream>::send_text(std::shared_ptr<const std::string> text
   });
 }
 
+// A client that does not take what is written to it: counted, logged, and dropped without a
+// close frame (nothing more can be written to it, not even an error).
+template <class Stream>
+void WebSocketSession<Stream>::close_stalled(const std::string& why) {
+  state_.metrics.stalled_closed.fetch_add(1, std::memory_order_relaxed);
+  state_.metrics.count_error(std::string(protocol::wire_code(protocol_error::stalled)));
+  spdlog::info("closing user {}: {}", user_ ? user_->id : 0, why);
+  leave_room();
+  beast::error_code ignored;
+  beast::get_lowest_layer(ws_).socket().close(ignored);
+  finish();
+}
+
 template <class Stream>
 void WebSocketSession<Stream>::queue_text(std::shared_ptr<const std::string> text) {
   // Texts already posted when the session closed: dropped, and not counted as another stall.
   if (finished_ || (closing_ && !close_after_drain_)) return;
   if (text_queue_.size() >= kMaxQueuedTexts) {
     // A client that asks (pings) but never reads: its answers would pile up without bound.
-    state_.metrics.stalled_closed.fetch_add(1, std::memory_order_relaxed);
-    state_.metrics.count_error(std::string(protocol::wire_code(protocol_error::stalled)));
-    spdlog::info("closing user {}: {} control messages unread", user_ ? user_->id : 0, text_queue_.size());
-    leave_room();
-    beast::error_code ignored;
-    beast::get_lowest_layer(ws_).socket().close(ignored);
-    return finish();
+    return close_stalled(std::to_string(text_queue_.size()) + " control messages unread");
   }
   text_queue_.push_back(std::move(text));
   maybe_write();
@@ -462,13 +469,7 @@ void WebSocketSession<Stream>::on_timer(beast::error_code ec) {
   const auto stall = std::chrono::milliseconds(state_.config.limits.stall_timeout_ms);
   if (writing_ && now - write_started_ > stall) {
     // The client stopped reading: nothing more can be written to it, not even an error.
-    state_.metrics.stalled_closed.fetch_add(1, std::memory_order_relaxed);
-    state_.metrics.count_error(std::string(protocol::wire_code(protocol_error::stalled)));
-    spdlog::info("closing user {}: no write drained for {} ms", user_ ? user_->id : 0, stall.count());
-    leave_room();
-    beast::error_code ignored;
-    beast::get_lowest_layer(ws_).socket().close(ignored);
-    return finish();
+    return close_stalled("no write drained for " + std::to_string(stall.count()) + " ms");
   }
   if (now - last_heard_ > kIdleTimeout) {
     // Nothing at all (not even a pong) for the whole idle time: a half-open peer.

@@ -65,6 +65,7 @@ class WebSocketSession final : public ClientSession {
   void on_write(bool snapshot, beast::error_code ec, size_t bytes);
   void start_close(uint16_t code, std::string reason);
   void on_timer(beast::error_code ec);
+  void close_stalled(const std::string& why);
   void finish();
 
   beast::websocket::stream<Stream> ws_;
