@@ -7,6 +7,7 @@
 #include "redis_process.hpp"
 #include "server_process.hpp"
 #include "snapshot_frame.hpp"
+#include "test_messages.hpp"
 #include "ws_test_client.hpp"
 
 namespace embody::test {
@@ -14,10 +15,6 @@ namespace {
 
 using nlohmann::json;
 using namespace std::chrono_literals;
-
-std::string hello(const std::string& name, const std::string& room) {
-  return json{{"type", "hello"}, {"protocol", 1}, {"name", name}, {"room", room}, {"avatar", "embody_mixamo_t"}}.dump();
-}
 
 uint16_t port_of(const std::string& url) {
   // ws://127.0.0.1:PORT/ws

@@ -29,6 +29,7 @@
 #include "pose_frame.hpp"
 #include "server_process.hpp"
 #include "snapshot_frame.hpp"
+#include "test_messages.hpp"
 #include "ws_test_client.hpp"
 
 namespace embody::test {
@@ -38,26 +39,12 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-std::string hello(const std::string& name, const std::string& room) {
-  return json{{"type", "hello"}, {"protocol", 1}, {"name", name}, {"room", room}, {"avatar", "embody_mixamo_t"}}.dump();
-}
-
 uint32_t join(WsClient& c, uint16_t port, const std::string& name, const std::string& room) {
   c.connect(port);
   c.send_text(hello(name, room));
   auto w = c.read_type("welcome", 5s);
   if (!w) throw std::runtime_error("no welcome for " + name);
   return json::parse(*w)["id"];
-}
-
-protocol::PoseFrame standing_pose(uint16_t seq) {
-  protocol::PoseFrame p;
-  p.flags = protocol::pose_head_valid | protocol::pose_left_valid | protocol::pose_right_valid;
-  p.seq = seq;
-  p.head.position = {0.0f, 1.62f, 0.0f};
-  p.left.position = {-0.25f, 1.0f, -0.2f};
-  p.right.position = {0.25f, 1.0f, -0.2f};
-  return p;
 }
 
 // A value of /metrics (first sample of that name), or NaN.

@@ -15,6 +15,7 @@
 #include "server_process.hpp"
 #include "snapshot_frame.hpp"
 #include "test_certificate.hpp"
+#include "test_messages.hpp"
 #include "ws_test_client.hpp"
 
 namespace embody::test {
@@ -23,18 +24,8 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 
-std::string hello(const std::string& name, const std::string& room) {
-  return json{{"type", "hello"}, {"protocol", 1}, {"name", name}, {"room", room}, {"avatar", "embody_mixamo_t"}}.dump();
-}
-
 std::vector<uint8_t> pose_frame(uint16_t seq) {
-  protocol::PoseFrame p;
-  p.flags = protocol::pose_head_valid | protocol::pose_left_valid | protocol::pose_right_valid;
-  p.seq = seq;
-  p.head.position = {0.0f, 1.62f, 0.0f};
-  p.left.position = {-0.25f, 1.0f, -0.2f};
-  p.right.position = {0.25f, 1.0f, -0.2f};
-  auto bytes = protocol::encode_pose(p);
+  auto bytes = protocol::encode_pose(standing_pose(seq));
   return {bytes.begin(), bytes.end()};
 }
 

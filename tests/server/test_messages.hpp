@@ -1,0 +1,28 @@
+// Messages the server tests send: a hello for the default avatar and a standing pose (head at eye
+// height, hands in front), so that every test file speaks the same protocol v1 without its own copy.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "pose_frame.hpp"
+
+namespace embody::test {
+
+inline std::string hello(const std::string& name, const std::string& room) {
+  return nlohmann::json{{"type", "hello"}, {"protocol", 1}, {"name", name}, {"room", room}, {"avatar", "embody_mixamo_t"}}
+      .dump();
+}
+
+inline protocol::PoseFrame standing_pose(uint16_t seq) {
+  protocol::PoseFrame p;
+  p.flags = protocol::pose_head_valid | protocol::pose_left_valid | protocol::pose_right_valid;
+  p.seq = seq;
+  p.head.position = {0.0f, 1.62f, 0.0f};
+  p.left.position = {-0.25f, 1.0f, -0.2f};
+  p.right.position = {0.25f, 1.0f, -0.2f};
+  return p;
+}
+
+}  // namespace embody::test
