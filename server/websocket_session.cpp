@@ -368,8 +368,10 @@ void WebSocketSession<Stream>::close_stalled(const std::string& why) {
 
 template <class Stream>
 void WebSocketSession<Stream>::queue_text(std::shared_ptr<const std::string> text) {
-  // Texts already posted when the session closed: dropped, and not counted as another stall.
-  if (finished_ || (closing_ && !close_after_drain_)) return;
+  // Once a close is decided, nothing more goes out but the close frame: the fatal error or the
+  // redirect was queued just before, and a peer_left posted by a room during a shutdown must not
+  // slip in between it and the close. Dropped, and not counted as another stall.
+  if (finished_ || closing_) return;
   if (text_queue_.size() >= kMaxQueuedTexts) {
     // A client that asks (pings) but never reads: its answers would pile up without bound.
     return close_stalled(std::to_string(text_queue_.size()) + " control messages unread");

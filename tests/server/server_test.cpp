@@ -8,6 +8,7 @@
 #include "message_json.hpp"
 #include "pose_frame.hpp"
 #include "server_process.hpp"
+#include "shutdown_expectations.hpp"
 #include "snapshot_fk.hpp"
 #include "snapshot_frame.hpp"
 #include "ws_test_client.hpp"
@@ -333,18 +334,14 @@ TEST(ServerLimitsTest, TooManyRoomsAndConnections) {
 TEST(ServerShutdownTest, SigtermClosesEveryoneWith1001AndExitsZero) {
   ServerProcess server;
   std::vector<std::unique_ptr<WsClient>> clients;
-  for (int i = 0; i < 6; ++i) {
+  // Several users a room: each one's leaving is announced to the others while they are being
+  // closed, and no such peer_left may come between a client's server_shutdown error and its close.
+  for (int i = 0; i < 12; ++i) {
     clients.push_back(std::make_unique<WsClient>());
     join(*clients.back(), server.port(), "u" + std::to_string(i), i % 2 ? "odd" : "even");
   }
   std::thread killer([&] { EXPECT_EQ(server.terminate(), 0) << server.log(); });
-  for (auto& c : clients) {
-    auto e = c->read_type("error", 5s);
-    ASSERT_TRUE(e);
-    EXPECT_EQ(json::parse(*e)["code"], "server_shutdown");
-    EXPECT_FALSE(c->read(3s));
-    EXPECT_EQ(c->close_code(), 1001);
-  }
+  for (auto& c : clients) expect_shutdown_then_close_1001(*c);
   killer.join();
 }
 

@@ -13,6 +13,7 @@
 
 #include "pose_frame.hpp"
 #include "server_process.hpp"
+#include "shutdown_expectations.hpp"
 #include "snapshot_frame.hpp"
 #include "test_certificate.hpp"
 #include "test_messages.hpp"
@@ -172,20 +173,14 @@ TEST(TlsShutdownTest, SigtermClosesWssClientsWith1001AndExitsZero) {
   auto cert = make_test_certificate(dir);
   ServerProcess server({"--tls-cert", cert.cert.string(), "--tls-key", cert.key.string()});
   std::vector<std::unique_ptr<WsClient>> clients;
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < 6; ++i) {
     clients.push_back(std::make_unique<WsClient>());
     clients.back()->connect_tls(server.port(), cert.cert.string());
     clients.back()->send_text(hello("u" + std::to_string(i), "bye"));
     ASSERT_TRUE(clients.back()->read_type("welcome"));
   }
   std::thread killer([&] { EXPECT_EQ(server.terminate(), 0) << server.log(); });
-  for (auto& c : clients) {
-    auto e = c->read_type("error", 5s);
-    ASSERT_TRUE(e);
-    EXPECT_EQ(json::parse(*e)["code"], "server_shutdown");
-    EXPECT_FALSE(c->read(3s));
-    EXPECT_EQ(c->close_code(), 1001);
-  }
+  for (auto& c : clients) expect_shutdown_then_close_1001(*c);
   killer.join();
   std::filesystem::remove_all(dir);
 }
