@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets with clang (ASan + UBSan, the whole project instrumented for
 # coverage) in their own build folder, then runs each for SECONDS.
-#   tests/fuzz/run.sh SECONDS [gltf|bvh|http ...]
+#   tests/fuzz/run.sh SECONDS [gltf|bvh|http|protocol ...]
+# protocol: pose frames, snapshots, client and server control JSON (tests/protocol/protocol_fuzz.cpp),
+# seeded with the golden vectors.
 # Build folder: $EMBODY_FUZZ_BUILD, default <checkout>/build-fuzz. Per target it keeps
 #   fuzz/<t>/corpus/     inputs libFuzzer found (grows run after run; the seeds are read too)
 #   fuzz/<t>/crash-*     reproducers of any crash, leak, timeout (run: bin/<t>_fuzz FILE)
@@ -9,10 +11,10 @@
 # The corpus (EMBODY_CORPUS, else ../shared/corpus) feeds the seeds when present.
 # Exit status: 0 when no target found anything.
 set -euo pipefail
-seconds=${1:?usage: run.sh SECONDS [gltf|bvh|http ...]}
+seconds=${1:?usage: run.sh SECONDS [gltf|bvh|http|protocol ...]}
 shift
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(gltf bvh http)
+[ ${#targets[@]} -gt 0 ] || targets=(gltf bvh http protocol)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 build=${EMBODY_FUZZ_BUILD:-$src/build-fuzz}
 jobs=${EMBODY_FUZZ_JOBS:-2}
@@ -25,7 +27,12 @@ if [ ! -f "$build/build.ninja" ]; then
 fi
 names=()
 for t in "${targets[@]}"; do names+=("${t}_fuzz"); done
+for t in "${targets[@]}"; do [ "$t" != protocol ] || names+=(protocol_fuzz_smoke); done
 cmake --build "$build" --target "${names[@]}" -- -j"$jobs"
+for t in "${targets[@]}"; do
+  [ "$t" = protocol ] || continue
+  "$build/bin/protocol_fuzz_smoke" "$src/protocol/golden/vectors.json" --write-seeds "$build/tests/fuzz/seeds/protocol" >/dev/null
+done
 
 run_one() {
   local t=$1 dir=$build/fuzz/$1

@@ -1,7 +1,10 @@
 // Runs the fuzz target (protocol_fuzz.cpp) on deterministic mutations of the golden vectors, so
 // every build, not only a clang one, exercises the decoders on damaged input.
 //   protocol_fuzz_smoke VECTORS.json ITERATIONS
+//   protocol_fuzz_smoke VECTORS.json --write-seeds DIR   the golden vectors as one file each: the
+//                                                       seed corpus of the libFuzzer target
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
@@ -12,8 +15,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: protocol_fuzz_smoke VECTORS.json ITERATIONS\n");
+  if (argc != 3 && !(argc == 4 && std::string(argv[2]) == "--write-seeds")) {
+    std::fprintf(stderr, "usage: protocol_fuzz_smoke VECTORS.json ITERATIONS | --write-seeds DIR\n");
     return 2;
   }
   std::ifstream in(argv[1]);
@@ -31,6 +34,20 @@ int main(int argc, char** argv) {
       const std::string text = v["text"];
       seeds.emplace_back(text.begin(), text.end());
     }
+  if (argc == 4) {
+    const std::filesystem::path dir = argv[3];
+    std::filesystem::create_directories(dir);
+    for (size_t i = 0; i < seeds.size(); ++i) {
+      std::ofstream out(dir / ("golden-" + std::to_string(i)), std::ios::binary);
+      out.write(reinterpret_cast<const char*>(seeds[i].data()), std::streamsize(seeds[i].size()));
+      if (!out) {
+        std::fprintf(stderr, "cannot write %s\n", (dir / ("golden-" + std::to_string(i))).c_str());
+        return 1;
+      }
+    }
+    std::printf("%zu seeds written to %s\n", seeds.size(), dir.c_str());
+    return 0;
+  }
   const long iterations = std::stol(argv[2]);
   std::mt19937 rng(1234);
   auto pick = [&](size_t n) { return std::uniform_int_distribution<size_t>(0, n - 1)(rng); };
