@@ -7,6 +7,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
@@ -76,13 +79,30 @@ class ServerProcess {
     throw std::runtime_error("embody-server did not start listening; log: " + log());
   }
 
+  // Stops the server with SIGTERM, so that a sanitizer build's exit checks (LeakSanitizer) run as
+  // well, and fails the test on any sanitizer report in its log: a report from the server process
+  // would otherwise go unseen when the test itself passes.
   ~ServerProcess() {
-    if (pid_ > 0) {
+    if (pid_ > 0 && terminate(std::chrono::seconds(5)) == -1) {
       kill(pid_, SIGKILL);
       waitpid(pid_, nullptr, 0);
+      pid_ = -1;
     }
+    if (auto report = sanitizer_report(log()); !report.empty())
+      ADD_FAILURE() << "embody-server's sanitizer report:\n" << report;
     std::error_code ec;
     std::filesystem::remove_all(dir_, ec);
+  }
+
+  // The first sanitizer report in `log` (ASan, LSan, TSan, UBSan) and what follows it, or "".
+  static std::string sanitizer_report(const std::string& log) {
+    size_t at = std::string::npos;
+    for (const char* mark : {"ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "WARNING: ThreadSanitizer",
+                             "ThreadSanitizer: reported", "runtime error:"})
+      at = std::min(at, log.find(mark));
+    if (at == std::string::npos) return {};
+    const size_t from = log.rfind('\n', at);
+    return log.substr(from == std::string::npos ? 0 : from + 1, 6000);
   }
 
   uint16_t port() const { return port_; }
