@@ -123,11 +123,13 @@ int main(int argc, char** argv) {
     state.shutting_down = true;
     listener->stop();
     for (auto& s : state.sessions->all()) s->shut_down();
-    // Exit once every session has closed, or after two seconds whatever the stragglers do.
-    // (give_up and check live beside `grace`: the timer calls back after this handler returned.)
+    // Exit once every session has closed and every room has seen its users leave (and released
+    // its cluster lease), or after two seconds whatever the stragglers do. (give_up and check
+    // live beside `grace`: the timer calls back after this handler returned.)
     give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
     check = [&](beast::error_code) {
-      if (state.sessions->size() == 0 || std::chrono::steady_clock::now() > give_up) return ioc.stop();
+      const bool drained = state.sessions->size() == 0 && state.rooms->size() == 0;
+      if (drained || std::chrono::steady_clock::now() > give_up) return ioc.stop();
       grace.expires_after(std::chrono::milliseconds(20));
       grace.async_wait(check);
     };
@@ -138,6 +140,7 @@ int main(int argc, char** argv) {
   for (unsigned i = 1; i < state.config.threads; ++i) threads.emplace_back([&] { ioc.run(); });
   ioc.run();
   for (auto& t : threads) t.join();
+  state.rooms->drop_all_after_stop();  // a straggler's session and room hold each other
   if (state.cluster) state.cluster->stop();
   spdlog::info("stopped");
   return 0;

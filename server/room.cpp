@@ -166,6 +166,17 @@ bool RoomManager::hosts(const std::string& name) const {
   return rooms_.count(name) > 0;
 }
 
+void Room::drop_members_after_stop() {
+  user_ptrs_.clear();
+  members_.clear();
+}
+
+void RoomManager::drop_all_after_stop() {
+  std::lock_guard lock(mutex_);
+  for (auto& [name, room] : rooms_) room->drop_members_after_stop();
+  rooms_.clear();
+}
+
 size_t RoomManager::size() const {
   std::lock_guard lock(mutex_);
   return rooms_.size();

@@ -30,6 +30,9 @@ class Room : public std::enable_shared_from_this<Room> {
   void join(std::shared_ptr<ClientSession> session, std::shared_ptr<User> user);
   void leave(uint32_t user_id);
   void announce_avatar(uint32_t user_id, std::string avatar_id);
+  // After the io_context has stopped (no thread runs the strand): lets go of every member, so
+  // that a session and its room, which hold each other, are freed even when a leave never ran.
+  void drop_members_after_stop();
 
   // Claims taken under the RoomManager's mutex so that a room is never dropped while a join is
   // on its way to the strand.

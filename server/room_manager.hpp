@@ -25,6 +25,8 @@ class RoomManager {
   size_t size() const;
   // Whether this node already hosts the room (then no directory look-up is needed).
   bool hosts(const std::string& name) const;
+  // At exit, once the io_context has stopped: every room lets go of its members and is dropped.
+  void drop_all_after_stop();
 
  private:
   net::io_context& ioc_;

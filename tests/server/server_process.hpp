@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -94,7 +95,9 @@ class ServerProcess {
     std::filesystem::remove_all(dir_, ec);
   }
 
-  // The first sanitizer report in `log` (ASan, LSan, TSan, UBSan) and what follows it, or "".
+  // The sanitizer reports in `log` (ASan, LSan, TSan, UBSan), or "". Boost's and the standard
+  // library's frames make a report tens of KB long: kept are the report's own lines and the
+  // frames in the project's code, up to 80 lines.
   static std::string sanitizer_report(const std::string& log) {
     size_t at = std::string::npos;
     for (const char* mark : {"ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "WARNING: ThreadSanitizer",
@@ -102,7 +105,15 @@ class ServerProcess {
       at = std::min(at, log.find(mark));
     if (at == std::string::npos) return {};
     const size_t from = log.rfind('\n', at);
-    return log.substr(from == std::string::npos ? 0 : from + 1, 6000);
+    std::istringstream in(log.substr(from == std::string::npos ? 0 : from + 1));
+    std::string out, line;
+    for (int kept = 0; kept < 80 && std::getline(in, line);) {
+      const bool frame = line.find("    #") == 0;
+      if (frame && line.find("embody::") == std::string::npos) continue;
+      out += line.substr(0, 300) + "\n";
+      ++kept;
+    }
+    return out;
   }
 
   uint16_t port() const { return port_; }
