@@ -42,6 +42,8 @@ constexpr std::array kErrors{
               "creating the room would pass the server's room limit"},
     ErrorInfo{E::too_many_connections, "too_many_connections", true, cc::try_again_later,
               "the server has its maximum number of connections"},
+    ErrorInfo{E::rate_limited, "rate_limited", false, 0,
+              "control messages of one kind arrive faster than their rate limit; the excess is dropped"},
     ErrorInfo{E::frame_too_large, "frame_too_large", true, cc::too_big,
               "a WebSocket message is larger than the frame limit"},
     ErrorInfo{E::bad_frame_kind, "bad_frame_kind", true, cc::unsupported_data,
@@ -70,6 +72,8 @@ constexpr std::array kErrors{
               "the client did not drain its socket within the stall time"},
     ErrorInfo{E::server_shutdown, "server_shutdown", true, cc::going_away,
               "the server is shutting down"},
+    ErrorInfo{E::server_busy, "server_busy", true, cc::try_again_later,
+              "the server cannot take the request now (its room directory is overloaded); try again later"},
     ErrorInfo{E::internal, "internal", true, cc::internal_error, "a bug on the server side"},
 };
 

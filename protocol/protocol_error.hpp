@@ -35,6 +35,7 @@ enum class protocol_error : int {
   room_full,
   too_many_rooms,
   too_many_connections,
+  rate_limited,
   // 40-59: binary frames
   frame_too_large = 40,
   bad_frame_kind,
@@ -52,6 +53,7 @@ enum class protocol_error : int {
   // 80-: the server's side
   stalled = 80,
   server_shutdown,
+  server_busy,
   internal,
 };
 

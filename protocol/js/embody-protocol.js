@@ -48,6 +48,7 @@ export const ERRORS = Object.freeze({
   room_full: { fatal: false, close_code: 0 },
   too_many_rooms: { fatal: false, close_code: 0 },
   too_many_connections: { fatal: true, close_code: 1013 },
+  rate_limited: { fatal: false, close_code: 0 },
   frame_too_large: { fatal: true, close_code: 1009 },
   bad_frame_kind: { fatal: true, close_code: 1003 },
   bad_frame_size: { fatal: true, close_code: 1002 },
@@ -62,6 +63,7 @@ export const ERRORS = Object.freeze({
   origin_forbidden: { fatal: true, close_code: 4403 },
   stalled: { fatal: true, close_code: 4408 },
   server_shutdown: { fatal: true, close_code: 1001 },
+  server_busy: { fatal: true, close_code: 1013 },
   internal: { fatal: true, close_code: 1011 },
 });
 

@@ -1,7 +1,7 @@
 // Fuzz target: the HTTP request path of the server's port, as HttpSession runs it. Bytes go
 // through Beast's request parser with the server's limits (8 KiB of header, 16 KiB of body),
 // pipelined requests one after another as on a keep-alive connection; an upgrade to /ws goes to
-// the Origin check; anything else to embody::server::route_http against a ServerState holding
+// the Origin check; anything else to embody::server::route_http against an HttpSite over
 // the real assets folder (the web client, the three default avatars, /metrics, /healthz).
 //
 // Promises checked: route_http answers every request with exactly one response; a text response
@@ -18,11 +18,12 @@
 #include <string_view>
 #include <unistd.h>
 
-#include "avatar_registry.hpp"
+#include "app/avatar_registry.hpp"
+#include "app/config.hpp"
+#include "app/metrics.hpp"
 #include "fuzz_check.hpp"
-#include "http_routes.hpp"
-#include "origin_check.hpp"
-#include "server_state.hpp"
+#include "net/http_routes.hpp"
+#include "net/origin_check.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -33,20 +34,23 @@ namespace fs = std::filesystem;
 using namespace embody::server;
 
 struct Fixture {
-  ServerState state;
+  Metrics metrics;
+  AvatarRegistry avatars;
+  HttpSite site;
   std::vector<fs::path> roots;  // canonical; a served file must lie under one of them
 
   Fixture() {
     const fs::path assets = embody::test::source_dir() / "assets";
-    state.config.assets = assets.string();
-    state.web_root = assets / "web";
-    state.avatar_root = assets / "avatars";
-    state.project_root = fs::canonical(assets).parent_path();
-    state.avatars = AvatarRegistry::load(state.avatar_root, state.config.limits.max_avatar_bytes);
-    state.metrics.avatars = static_cast<int64_t>(state.avatars.avatars().size());
+    const fs::path avatar_root = assets / "avatars";
+    site.web_root = assets / "web";
+    site.project_root = fs::canonical(assets).parent_path();
+    avatars = AvatarRegistry::load(avatar_root, Limits{}.max_avatar_bytes);
+    metrics.avatars = static_cast<int64_t>(avatars.avatars().size());
+    site.avatars = &avatars;
+    site.metrics = &metrics;
     std::error_code ec;
-    for (const fs::path& p : {state.web_root, state.avatar_root, state.project_root / "node_modules",
-                              state.project_root / "protocol" / "js"}) {
+    for (const fs::path& p : {site.web_root, avatar_root, site.project_root / "node_modules",
+                              site.project_root / "protocol" / "js"}) {
       auto c = fs::canonical(p, ec);
       if (!ec) roots.push_back(c);
     }
@@ -95,7 +99,7 @@ void handle(const HttpRequest& req) {
       return;
     }
   }
-  Routed routed = route_http(req, fx.state);
+  Routed routed = route_http(req, fx.site);
   FUZZ_CHECK(routed.text.has_value() != routed.file.has_value());
   if (routed.text) {
     HttpResponse& res = *routed.text;

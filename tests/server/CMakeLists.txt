@@ -19,8 +19,18 @@ target_link_libraries(cluster_tests PRIVATE embody_ws_test_client embody_protoco
 add_dependencies(cluster_tests embody-server)
 gtest_discover_tests(cluster_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 
-add_executable(server_unit_tests jwt_test.cpp)
-target_link_libraries(server_unit_tests PRIVATE embody_server_core GTest::gtest_main)
+# The server's own parts without sockets: the session phase machine, input policing, token
+# buckets, LatestValue, the snapshot pool, config precedence, room lifecycle, tokens.
+add_executable(server_unit_tests
+  unit/jwt_test.cpp
+  unit/session_phase_test.cpp
+  unit/input_policy_test.cpp
+  unit/latest_value_test.cpp
+  unit/snapshot_pool_test.cpp
+  unit/config_test.cpp
+  unit/room_lifecycle_test.cpp
+)
+target_link_libraries(server_unit_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main)
 gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)
 
 add_executable(security_tests security_test.cpp)

@@ -6,8 +6,8 @@
 #include <memory>
 #include <vector>
 
-#include "avatar_registry.hpp"
-#include "room_snapshot.hpp"
+#include "app/avatar_registry.hpp"
+#include "rooms/room_snapshot.hpp"
 #include "test_paths.hpp"
 
 namespace {

@@ -4,7 +4,7 @@
 #include <ctime>
 #include <nlohmann/json.hpp>
 
-#include "jwt.hpp"
+#include "session/jwt.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 

@@ -1,0 +1,144 @@
+#include "app/avatar_registry.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "classifier.hpp"
+#include "gltf_loader.hpp"
+#include "ik_solver.hpp"
+
+namespace embody::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string make_id(const fs::path& file) {
+  std::string stem = (file.filename() == "scene.gltf" || file.filename() == "scene.glb")
+                         ? file.parent_path().filename().string()
+                         : file.stem().string();
+  std::string id;
+  for (char c : stem) {
+    unsigned char u = static_cast<unsigned char>(c);
+    if (std::isalnum(u)) id += static_cast<char>(std::tolower(u));
+    else if (c == '-' || c == '_') id += c;
+    else id += '_';
+  }
+  return id.empty() ? "avatar" : id;
+}
+
+std::vector<fs::path> avatar_files(const fs::path& dir) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const auto ext = e.path().extension();
+    if (e.is_regular_file() && (ext == ".glb" || ext == ".vrm" || ext == ".gltf")) out.push_back(e.path());
+    else if (e.is_directory())
+      for (const char* name : {"scene.gltf", "scene.glb"})
+        if (fs::is_regular_file(e.path() / name)) out.push_back(e.path() / name);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+nlohmann::json vec_json(const vec3& v) { return {v.x, v.y, v.z}; }
+
+// The files a model's URL may fetch beside it: the model file itself when it is served under
+// its folder, and a .gltf's external buffers and images (relative URIs, as the file writes them).
+std::vector<std::string> referenced_files(const fs::path& file, bool served_by_name) {
+  std::vector<std::string> files;
+  if (served_by_name) files.push_back(file.filename().string());
+  if (file.extension() != ".gltf") return files;
+  std::ifstream in(file);
+  auto doc = nlohmann::json::parse(in, nullptr, false);
+  if (!doc.is_object()) return files;
+  for (const char* list : {"buffers", "images"}) {
+    auto it = doc.find(list);
+    if (it == doc.end() || !it->is_array()) continue;
+    for (const auto& item : *it) {
+      if (!item.is_object() || !item.contains("uri") || !item["uri"].is_string()) continue;
+      const std::string uri = item["uri"];
+      if (uri.rfind("data:", 0) != 0 && uri.find("://") == std::string::npos) files.push_back(uri);
+    }
+  }
+  return files;
+}
+
+}  // namespace
+
+AvatarRegistry AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
+  AvatarRegistry reg;
+  nlohmann::json meta = nlohmann::json::object();
+  if (std::ifstream in(dir / "avatars.json"); in) {
+    meta = nlohmann::json::parse(in, nullptr, false);
+    if (!meta.is_object()) {
+      reg.refused_.push_back({dir / "avatars.json", "not a JSON object; metadata ignored"});
+      meta = nlohmann::json::object();
+    }
+  }
+  LoadOptions options;
+  options.max_bytes = max_bytes;
+  for (const auto& file : avatar_files(dir)) {
+    auto avatar = std::make_unique<Avatar>();
+    avatar->file = file;
+    avatar->id = make_id(file);
+    try {
+      avatar->skeleton = load_skeleton(file.string(), options);
+    } catch (const AvatarLoadError& e) {
+      reg.refused_.push_back({file, e.what()});
+      continue;
+    }
+    avatar->humanoid = classify(avatar->skeleton, Strategy::full);
+    if (!avatar->humanoid.humanoid) {
+      reg.refused_.push_back({file, "not a humanoid: " + avatar->humanoid.reason});
+      continue;
+    }
+    while (reg.by_id_.count(avatar->id)) avatar->id += "_";
+    const bool in_folder = file.filename() == "scene.gltf" || file.filename() == "scene.glb";
+    const bool served_by_name = in_folder || file.extension() == ".gltf";
+    avatar->url = "/avatars/" + avatar->id + (served_by_name ? "/" + file.filename().string() : "");
+    avatar->files = referenced_files(file, served_by_name);
+    avatar->name = avatar->id;
+    avatar->license = "see the avatar's source";
+    if (auto m = meta.find(avatar->id); m != meta.end() && m->is_object()) {
+      avatar->name = m->value("name", avatar->name);
+      avatar->license = m->value("license", avatar->license);
+    }
+    avatar->bone_count = avatar->humanoid.body_slots().size();
+    avatar->rig = std::make_shared<IkRig>(avatar->skeleton, avatar->humanoid);
+    reg.by_id_[avatar->id] = avatar.get();
+    reg.avatars_.push_back(std::move(avatar));
+  }
+  std::sort(reg.avatars_.begin(), reg.avatars_.end(), [](const auto& a, const auto& b) { return a->id < b->id; });
+  nlohmann::json catalog = nlohmann::json::array();
+  for (const auto& a : reg.avatars_) {
+    nlohmann::json bones = nlohmann::json::object();
+    for (size_t i = 0; i < kSlotCount; ++i) {
+      int n = a->humanoid.nodes[i];
+      if (n >= 0) bones[std::string(slot_name(slot_at(i)))] = {{"name", a->skeleton.nodes[n].name}, {"node", n}};
+    }
+    catalog.push_back({{"id", a->id},
+                       {"name", a->name},
+                       {"url", a->url},
+                       {"license", a->license},
+                       {"bones", bones},
+                       {"bone_order", [&] {
+                          nlohmann::json order = nlohmann::json::array();
+                          for (Slot s : a->humanoid.body_slots()) order.push_back(std::string(slot_name(s)));
+                          return order;
+                        }()},
+                       {"forward", vec_json(a->humanoid.forward)},
+                       {"up", vec_json(a->humanoid.up)},
+                       {"height", a->skeleton.height}});
+  }
+  reg.catalog_json_ = catalog.dump();
+  return reg;
+}
+
+const Avatar* AvatarRegistry::find(const std::string& id) const {
+  auto it = by_id_.find(id);
+  return it == by_id_.end() ? nullptr : it->second;
+}
+
+}  // namespace embody::server

@@ -1,0 +1,205 @@
+// embody-server: HTTP + WebSocket on one port; rooms, tick loop, broadcast.
+//
+// Wiring, and which thread owns what: the io_context's threads run every strand (one per
+// connection, which its session shares; one per room); the cluster directory has its own thread
+// (blocking Redis calls); this file builds the parts, hands each only what it needs, and on
+// SIGTERM closes every session, waits for the rooms to empty, and stops.
+#include <boost/asio/signal_set.hpp>
+#include <cstdio>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+#include <thread>
+#include <vector>
+
+#include <unistd.h>
+
+#include "app/avatar_registry.hpp"
+#include "app/config.hpp"
+#include "app/logging.hpp"
+#include "app/metrics.hpp"
+#include "cluster/cluster_directory.hpp"
+#include "net/connection_limiter.hpp"
+#include "net/http_routes.hpp"
+#include "net/listener.hpp"
+#include "net/tls_context.hpp"
+#include "rooms/room_manager.hpp"
+#include "session/client_session.hpp"
+#include "session/session_registry.hpp"
+
+extern char** environ;
+
+using namespace embody::server;
+
+namespace {
+
+// Loads and classifies every avatar once; logs what was refused.
+AvatarRegistry load_avatars(const std::filesystem::path& dir, const Config& config, Metrics& metrics) {
+  AvatarRegistry avatars = AvatarRegistry::load(dir, config.limits.max_avatar_bytes);
+  for (const auto& r : avatars.refused()) spdlog::warn("avatar refused: {}", r.reason);
+  for (const auto& a : avatars.avatars())
+    spdlog::info("avatar '{}': {} joints, {} body slots, height {:.2f}", a->id, a->skeleton.joint_count(), a->bone_count,
+                 a->skeleton.height);
+  metrics.avatars = static_cast<int64_t>(avatars.avatars().size());
+  metrics.avatars_refused = static_cast<int64_t>(avatars.refused().size());
+  if (avatars.avatars().empty()) spdlog::warn("no avatars under {}: clients cannot join", dir.string());
+  return avatars;
+}
+
+// The cluster directory for --redis, or null (a single node). Exits on a malformed address.
+std::unique_ptr<ClusterDirectory> make_cluster(const Config& config, uint16_t port, bool tls, Metrics& metrics) {
+  if (config.redis.empty()) return nullptr;
+  ClusterConfig cc;
+  if (!parse_host_port(config.redis, cc.redis_host, cc.redis_port)) {
+    spdlog::error("--redis '{}' is not HOST:PORT", config.redis);
+    std::exit(2);
+  }
+  const std::string host = config.host == "0.0.0.0" || config.host == "::" ? "127.0.0.1" : config.host;
+  cc.public_url = config.public_url.empty() ? (tls ? "wss://" : "ws://") + host + ":" + std::to_string(port) + "/ws"
+                                            : config.public_url;
+  char hostname[256] = "node";
+  gethostname(hostname, sizeof hostname - 1);
+  cc.node_id = config.node_id.empty() ? std::string(hostname) + "-" + std::to_string(port) : config.node_id;
+  cc.lease_ms = config.lease_ms;
+  metrics.redis_up = 0;
+  spdlog::info("cluster: node '{}' at {}, directory redis {}", cc.node_id, cc.public_url, config.redis);
+  return std::make_unique<ClusterDirectory>(cc, metrics);
+}
+
+// Written whole under a temporary name, then renamed: a reader never sees half a number.
+void write_port_file(const std::string& path, uint16_t port) {
+  if (path.empty()) return;
+  const std::string tmp = path + ".tmp";
+  if (FILE* f = std::fopen(tmp.c_str(), "w")) {
+    std::fprintf(f, "%u\n", port);
+    std::fclose(f);
+    std::rename(tmp.c_str(), path.c_str());
+  }
+}
+
+HttpSite::Health health(const std::atomic<bool>& stopping, const ClusterDirectory* cluster, const AvatarRegistry& avatars,
+                        const Metrics& metrics) {
+  // Degraded, not dead: without Redis a node still serves the rooms it has.
+  const bool degraded = cluster && !cluster->redis_up();
+  nlohmann::json j = {{"status", stopping ? "stopping" : degraded ? "degraded" : "ok"},
+                      {"avatars", avatars.avatars().size()},
+                      {"rooms", metrics.rooms.load()},
+                      {"users", metrics.users.load()},
+                      {"connections", metrics.connections.load()}};
+  if (cluster) j["redis"] = cluster->redis_up() ? "up" : "down";
+  return {!stopping, j.dump()};
+}
+
+void log_start(const Config& config, uint16_t port, bool tls) {
+  spdlog::info("embody-server listening on {}://{}:{} ({} threads, {} Hz, tls {})", tls ? "https" : "http", config.host,
+               port, config.threads, config.tick_rate, tls ? "on" : "off");
+  if (tls) spdlog::info("tls on: certificate {}; https and wss only (TLS 1.2+)", config.tls_cert);
+  if (config.auth_secret.empty()) spdlog::warn("no --auth-secret: anyone may join any room");
+  else spdlog::info("tokens required: hello must carry an HS256 JWT");
+  if (config.allowed_origins.empty()) spdlog::info("no --allowed-origins: pages from any origin may connect");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto parsed = parse_config(std::vector<std::string>(argv + 1, argv + argc), environ);
+  if (!parsed.config) {
+    std::fputs(parsed.message.c_str(), parsed.exit_code ? stderr : stdout);
+    if (parsed.exit_code) std::fputs("\n", stderr);
+    return parsed.exit_code;
+  }
+  const Config config = *parsed.config;
+  setup_logging(config.log_format, config.log_level);
+  Metrics metrics;
+
+  // TLS first: a bad certificate stops the start (before seconds of avatar loading), and it never
+  // falls back to plain http.
+  TlsSetup tls;
+  if (!config.tls_cert.empty()) {
+    tls = make_tls_context(config.tls_cert, config.tls_key);
+    if (!tls.context) {
+      spdlog::error("{}", tls.error);
+      return 2;
+    }
+    metrics.tls = 1;
+  }
+  const std::filesystem::path assets = config.assets;
+  std::error_code ec;
+  HttpSite site;
+  site.web_root = assets / "web";
+  site.project_root = std::filesystem::canonical(assets, ec).parent_path();
+  if (ec) {
+    spdlog::error("assets folder '{}' not found", assets.string());
+    return 2;
+  }
+  const AvatarRegistry avatars = load_avatars(assets / "avatars", config, metrics);
+
+  net::io_context ioc(static_cast<int>(config.threads));
+  std::atomic<bool> shutting_down{false};
+  std::atomic<uint32_t> next_user_id{1};
+  std::unique_ptr<ClusterDirectory> cluster;
+  RoomManager rooms(ioc, metrics, RoomSettings{config.tick_rate, config.limits.max_users_per_room}, config.limits.max_rooms,
+                    [&cluster](const std::string& room) {
+                      if (cluster) cluster->release(room);
+                    });
+  SessionRegistry sessions;
+  ConnectionLimiter limiter(config.limits.max_http_connections, config.limits.max_handshakes_per_ip, &metrics.http_connections);
+  site.avatars = &avatars;
+  site.metrics = &metrics;
+  site.health = [&] { return health(shutting_down, cluster.get(), avatars, metrics); };
+  ConnectionContext ctx{config.limits, config.allowed_origins, metrics, site, limiter,
+                        SessionContext{config.limits, config.auth_secret, avatars, rooms, nullptr, metrics, sessions,
+                                       next_user_id, shutting_down}};
+
+  std::shared_ptr<Listener> listener;
+  try {
+    listener = std::make_shared<Listener>(ioc, tcp::endpoint(net::ip::make_address(config.host), config.port), ctx,
+                                          tls.context.get());
+  } catch (const std::exception& e) {
+    spdlog::error("cannot listen on {}:{}: {}", config.host, config.port, e.what());
+    return 1;
+  }
+  cluster = make_cluster(config, listener->port(), tls.context != nullptr, metrics);
+  if (cluster) {
+    cluster->set_local_rooms([&rooms](const std::string& room) { return rooms.hosts(room); },
+                             [&rooms](const std::string& room, const std::string& url) { rooms.fence(room, url); });
+    cluster->start();
+    ctx.session.cluster = cluster.get();  // before the first accept: every session copies ctx
+  }
+  listener->run();
+  write_port_file(config.port_file, listener->port());
+  log_start(config, listener->port(), tls.context != nullptr);
+
+  // SIGTERM / SIGINT: stop accepting, close every session with 1001, give them a moment to go, exit 0.
+  net::signal_set signals(ioc, SIGINT, SIGTERM);
+  net::steady_timer grace(ioc);
+  std::chrono::steady_clock::time_point give_up;
+  std::function<void(beast::error_code)> check;
+  signals.async_wait([&](beast::error_code ec, int sig) {
+    if (ec) return;
+    spdlog::info("signal {}: closing {} sessions", sig, sessions.size());
+    shutting_down = true;
+    listener->stop();
+    for (auto& s : sessions.all()) s->shut_down();
+    // Exit once every session has closed and every room has seen its users leave (and released
+    // its cluster lease), or after two seconds whatever the stragglers do. (give_up and check
+    // live beside `grace`: the timer calls back after this handler returned.)
+    give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    check = [&](beast::error_code) {
+      const bool drained = sessions.size() == 0 && rooms.size() == 0;
+      if (drained || std::chrono::steady_clock::now() > give_up) return ioc.stop();
+      grace.expires_after(std::chrono::milliseconds(20));
+      grace.async_wait(check);
+    };
+    check({});
+  });
+
+  std::vector<std::thread> threads;
+  for (unsigned i = 1; i < config.threads; ++i) threads.emplace_back([&] { ioc.run(); });
+  ioc.run();
+  for (auto& t : threads) t.join();
+  rooms.drop_all_after_stop();  // a straggler's session and room hold each other
+  if (cluster) cluster->stop();
+  spdlog::info("stopped");
+  return 0;
+}

@@ -1,0 +1,72 @@
+// Process-wide counters, exported as Prometheus text on /metrics. Counters are relaxed atomics so
+// the tick path can bump them without a lock; only the error-code table takes a mutex (errors are
+// not on the tick path).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "process_stats.hpp"
+
+namespace embody::server {
+
+class Histogram {
+ public:
+  // Upper bounds in seconds, ascending; +Inf is implied.
+  static constexpr std::array<double, 12> kBounds = {0.00005, 0.0001, 0.00025, 0.0005, 0.001, 0.002,
+                                                     0.004,   0.008,  0.014,   0.025,  0.05,  0.1};
+  void observe(double seconds);
+  std::string render(const std::string& name, const std::string& help) const;
+
+ private:
+  std::array<std::atomic<uint64_t>, kBounds.size() + 1> buckets_{};
+  std::atomic<uint64_t> count_{0};
+  std::atomic<uint64_t> sum_ns_{0};
+};
+
+struct Metrics {
+  std::atomic<int64_t> connections{0};
+  std::atomic<int64_t> rooms{0};
+  std::atomic<int64_t> users{0};
+  std::atomic<uint64_t> connections_total{0};
+  std::atomic<uint64_t> ticks{0};
+  std::atomic<uint64_t> tick_overruns{0};
+  std::atomic<uint64_t> ik_solves{0};
+  std::atomic<uint64_t> ik_ns{0};
+  std::atomic<uint64_t> bytes_in{0};
+  std::atomic<uint64_t> bytes_out{0};
+  std::atomic<uint64_t> frames_in{0};
+  std::atomic<uint64_t> frames_out{0};
+  std::atomic<uint64_t> snapshots_sent{0};
+  std::atomic<uint64_t> snapshots_replaced{0};
+  std::atomic<uint64_t> stalled_closed{0};
+  std::atomic<uint64_t> http_requests{0};
+  std::atomic<int64_t> avatars{0};
+  std::atomic<int64_t> avatars_refused{0};
+  std::atomic<int64_t> redis_up{-1};              // -1: no cluster configured
+  std::atomic<uint64_t> redirects{0};
+  std::atomic<int64_t> tls{0};                    // 1: https and wss (--tls-cert)
+  std::atomic<uint64_t> tls_handshakes_failed{0}; // plain http on the TLS port, bad clients, timeouts
+  std::atomic<int64_t> http_connections{0};       // connections that are not WebSockets
+  std::atomic<uint64_t> refused_http_cap{0};      // closed at accept: max-http-connections reached
+  std::atomic<uint64_t> refused_per_ip{0};        // closed at accept: max-handshakes-per-ip reached
+  std::atomic<uint64_t> accept_errors{0};         // accept() failures (EMFILE, ...): each one backs off
+  Histogram tick_seconds;
+
+  void count_error(const std::string& code);
+  uint64_t errors(const std::string& code) const;
+  std::string render() const;
+
+ private:
+  mutable std::mutex errors_mutex_;
+  std::map<std::string, uint64_t> errors_;
+};
+
+using embody::process_cpu_seconds;
+using embody::process_resident_bytes;
+
+}  // namespace embody::server

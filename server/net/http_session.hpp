@@ -1,0 +1,43 @@
+// One connection speaking HTTP/1.1: serves routes, or upgrades /ws to a WebSocketSession on the
+// same stream (the WebSocket side then no longer counts against max-http-connections). A template on the byte stream (PlainStream for http, TlsStream for https, whose
+// handshake the listener has already done), instantiated for both in http_session.cpp.
+#pragma once
+
+#include <boost/beast/http.hpp>
+#include <memory>
+#include <optional>
+
+#include "net/connection_context.hpp"
+#include "net/connection_limiter.hpp"
+#include "net/net.hpp"
+#include "net/streams.hpp"
+
+namespace embody::server {
+
+template <class Stream>
+class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
+ public:
+  // `slot`: this connection's place under max-http-connections, given back when it ends or
+  // becomes a WebSocket.
+  HttpSession(Stream&& stream, ConnectionContext ctx, ConnectionSlot slot);
+  void run();
+
+ private:
+  void do_read();
+  void on_read(beast::error_code ec, size_t bytes);
+  void on_write(bool keep_alive, beast::error_code ec, size_t bytes);
+  void do_close();
+
+  Stream stream_;
+  beast::flat_buffer buffer_;
+  ConnectionContext ctx_;
+  ConnectionSlot slot_;
+  std::optional<beast::http::request_parser<beast::http::string_body>> parser_;
+  std::shared_ptr<void> response_;  // keeps the response alive while it is written
+};
+
+// Defined and instantiated in http_session.cpp.
+extern template class HttpSession<PlainStream>;
+extern template class HttpSession<TlsStream>;
+
+}  // namespace embody::server

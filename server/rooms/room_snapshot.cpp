@@ -1,0 +1,66 @@
+#include "rooms/room_snapshot.hpp"
+
+#include <chrono>
+
+namespace embody::server {
+
+namespace {
+
+protocol::Vec3 to_wire(const vec3& v) { return {v.x, v.y, v.z}; }
+protocol::Quat to_wire(const quat& q) { return {q.x, q.y, q.z, q.w}; }
+
+// Brings the user's room-strand state up to date with what its session published.
+void take_input(User& u) {
+  if (u.pose.take(u.last_input)) u.has_input = true;
+  const Avatar* avatar = u.avatar.load(std::memory_order_acquire);
+  if (avatar != u.solved_avatar) {
+    u.ik.reset();
+    u.solved_avatar = avatar;
+  }
+  if (float h = u.requested_height.exchange(0.0f, std::memory_order_acq_rel); h > 0.0f) {
+    u.calibration.height = h;
+    float span = u.requested_arm_span.exchange(0.0f, std::memory_order_acq_rel);
+    u.calibration.arm_span = span > 0.0f ? span : 0.0f;
+    u.ik.reset();
+  }
+}
+
+void fill_entry(const User& u, protocol::SnapshotEntry& e) {
+  const Avatar& avatar = *u.solved_avatar;
+  e.id = u.id;
+  e.ack_seq = u.last_input.seq;
+  e.flags = u.has_input ? u.last_input.tracked_flags : 0;
+  e.root_position = to_wire(u.output.root_position);
+  e.root_rotation = to_wire(u.output.root_rotation);
+  e.scale = u.output.scale;
+  e.hips_translation = to_wire(u.output.hips_translation);
+  // The avatar's present body slots, in canonical order (the catalog's bone_order).
+  uint8_t n = 0;
+  for (size_t i = 0; i < kBodySlotCount; ++i)
+    if (avatar.humanoid.nodes[i] >= 0) e.bones[n++] = to_wire(u.output.local_rotation[i]);
+  e.bone_count = n;
+  const auto& f = u.last_input.frame;
+  e.buttons = {f.left_grip, f.left_trigger, f.right_grip, f.right_trigger};
+}
+
+}  // namespace
+
+std::span<const uint8_t> build_room_snapshot(std::span<User* const> users, uint32_t tick, float dt,
+                                             protocol::SnapshotWriter& writer, protocol::SnapshotEntry& entry,
+                                             TickTotals& totals) {
+  using Clock = std::chrono::steady_clock;
+  (void)writer.begin(tick, users.size());
+  const auto started = Clock::now();
+  for (User* u : users) {
+    take_input(*u);
+    solve(*u->solved_avatar->rig, Solver::full, u->calibration, u->last_input.frame, u->ik, dt, u->output);
+    fill_entry(*u, entry);
+    (void)writer.add(entry);
+  }
+  totals.ik_ns += static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - started).count());
+  totals.solved += users.size();
+  auto bytes = writer.finish();
+  return bytes ? *bytes : std::span<const uint8_t>();
+}
+
+}  // namespace embody::server

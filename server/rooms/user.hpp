@@ -1,0 +1,45 @@
+// A user in a room: what its session writes (latest pose, avatar choice, calibration requests)
+// and what the room's tick keeps (IK state, last solved seq). Cross-thread fields are atomics or a
+// LatestValue; the rest belongs to the room's strand.
+//
+// One User per room visit: a session makes a fresh one for every join, so a user is in at most
+// one room's tick at a time (the room being left may still tick its old record for a moment).
+// Exactly one session writes it and exactly one room reads it.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+#include "app/avatar_registry.hpp"
+#include "ik_solver.hpp"
+#include "rooms/latest_value.hpp"
+
+namespace embody::server {
+
+struct PoseInput {
+  TrackingFrame frame;
+  uint16_t seq = 0;
+  uint8_t tracked_flags = 0;  // snapshot entry flags: which poses were valid
+};
+
+struct User {
+  uint32_t id = 0;
+  std::string name;                          // fixed after hello
+
+  // Written by the session, read by the tick.
+  LatestValue<PoseInput> pose;
+  std::atomic<const Avatar*> avatar{nullptr};
+  std::atomic<float> requested_height{0.0f}; // > 0: recalibrate to this height on the next tick
+  std::atomic<float> requested_arm_span{0.0f};
+
+  // The room strand's own.
+  PoseInput last_input;
+  bool has_input = false;
+  const Avatar* solved_avatar = nullptr;
+  Calibration calibration;
+  IkState ik;
+  IkOutput output;
+};
+
+}  // namespace embody::server

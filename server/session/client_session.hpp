@@ -1,0 +1,122 @@
+// One client's protocol session (protocol/PROTOCOL.md section 2): hello, rooms, avatar, poses,
+// errors and the close, on top of whatever transport carries its messages (net/WsConnection).
+//
+// Ownership rules:
+// - Everything here runs on one strand, the connection's, except the RoomMember calls and
+//   shut_down, which only post to it (offer_snapshot swaps a lock-free slot and posts a wake-up).
+// - The phase (session_phase.hpp) decides every transition; a message the phase does not accept
+//   is refused there, and input the policy (input_policy.hpp) does not admit is dropped there.
+// - The session reaches a room only by posting (Room::request_join, leave, announce_avatar). For
+//   every request_join it posts exactly one leave to the same room, later, when it moves on or
+//   closes (whatever the room answered), so a room never keeps a member whose session is gone.
+// - It holds its transport weakly: a session that outlives its connection (a room's post in
+//   flight) sends nothing more.
+// - One User record per room visit (rooms/user.hpp): a join makes a fresh one.
+#pragma once
+
+#include <boost/asio/any_io_executor.hpp>
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "ik_solver.hpp"
+#include "messages.hpp"
+#include "rooms/room_member.hpp"
+#include "rooms/snapshot_pool.hpp"
+#include "session/input_policy.hpp"
+#include "session/jwt.hpp"
+#include "session/session_context.hpp"
+#include "session/session_phase.hpp"
+#include "session/session_transport.hpp"
+
+namespace embody::server {
+
+struct Avatar;
+struct Claim;
+struct User;
+
+class ClientSession final : public RoomMember, public std::enable_shared_from_this<ClientSession> {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  ClientSession(boost::asio::any_io_executor strand, SessionContext context);
+  ~ClientSession() override;
+
+  // --- From the transport, on the strand.
+  void attach(std::weak_ptr<SessionTransport> transport);
+  void on_open();
+  void on_text(std::string_view text);
+  void on_binary(std::span<const uint8_t> frame);
+  void on_oversized(size_t bytes);
+  // Every 250 ms: the hello deadline and the token's expiry.
+  void on_timer(Clock::time_point now);
+  void on_transport_closed();
+  // The newest snapshot to write, if one is waiting (the transport's write path); none from a
+  // room the session is no longer in.
+  SnapshotRef take_snapshot();
+  Phase phase() const { return phase_.phase(); }
+  uint32_t user_id() const { return user_id_; }
+
+  // --- Any thread.
+  // A server_shutdown error, then close 1001.
+  void shut_down();
+
+  // --- RoomMember (any thread; each only posts to the strand).
+  bool alive() const override { return alive_.load(std::memory_order_acquire); }
+  void post_text(const Room* from, std::shared_ptr<const std::string> text) override;
+  void offer_snapshot(SnapshotRef snapshot) override;
+  void post_joined(std::shared_ptr<Room> room, uint64_t ticket, std::string welcome) override;
+  void post_join_refused(uint64_t ticket, protocol::Error error) override;
+  void post_redirect(const Room* from, std::string url) override;
+
+ private:
+  void handle_hello(const protocol::Hello& hello);
+  void handle_join(const std::string& room);
+  void handle_set_avatar(const std::string& avatar_id);
+  void handle_calibrate(double height, std::optional<double> arm_span);
+  void handle_pose(std::span<const uint8_t> frame);
+  bool admit(InputKind kind);
+
+  void resolve_room(const std::string& room_name);
+  void on_claim(const std::string& room_name, uint64_t generation, const Claim& claim);
+  void join_local(const std::string& room_name);
+  void refuse_resolution(const protocol::Error& error, const std::string& room_name);
+  void leave_room();
+  void redirect(const std::string& url);
+
+  void send(std::shared_ptr<const std::string> text);
+  void refuse(const protocol::Error& error);
+  void close_with(uint16_t code, std::string reason);
+  double now_seconds() const;
+
+  boost::asio::any_io_executor strand_;
+  SessionContext ctx_;
+  std::weak_ptr<SessionTransport> transport_;
+  SessionPhase phase_;
+  InputPolicy policy_;
+  std::atomic<bool> alive_{true};
+  Clock::time_point opened_at_;
+
+  // Identity (from hello) and what the client asked for since; copied into each room visit.
+  uint32_t user_id_ = 0;
+  std::string name_;
+  const Avatar* avatar_ = nullptr;
+  Calibration calibration_;
+  std::optional<TokenClaims> claims_;     // with --auth-secret: what the hello's token granted
+
+  // The room visit: the room asked (and, once in_room, joined), and this visit's user record.
+  std::shared_ptr<Room> room_;
+  std::shared_ptr<User> user_;
+  uint64_t join_ticket_ = 0;             // the request_join whose answer is awaited
+  uint64_t lookup_generation_ = 0;       // the cluster look-up whose answer is awaited
+
+  // Snapshot hand-off from the room's tick (any thread) to the transport (this strand).
+  SnapshotSlot snapshot_;
+  std::atomic<bool> wake_posted_{false};
+};
+
+}  // namespace embody::server

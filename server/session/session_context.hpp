@@ -1,0 +1,31 @@
+// What a client session needs from the rest of the server, and nothing more: limits, the avatar
+// catalog, the rooms, the cluster directory (null on a single node), metrics, the registry that
+// shutdown closes sessions through, and the process-wide id counter and shutdown flag.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+namespace embody::server {
+
+struct Limits;
+struct Metrics;
+class AvatarRegistry;
+class RoomManager;
+class ClusterDirectory;
+class SessionRegistry;
+
+struct SessionContext {
+  const Limits& limits;
+  const std::string& auth_secret;            // empty: no tokens
+  const AvatarRegistry& avatars;
+  RoomManager& rooms;
+  ClusterDirectory* cluster;                 // null without --redis
+  Metrics& metrics;
+  SessionRegistry& sessions;
+  std::atomic<uint32_t>& next_user_id;
+  const std::atomic<bool>& shutting_down;
+};
+
+}  // namespace embody::server
