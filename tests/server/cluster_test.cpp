@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cluster_helpers.hpp"
 #include "redis_process.hpp"
 #include "server_process.hpp"
 #include "snapshot_frame.hpp"
@@ -15,41 +16,6 @@ namespace {
 
 using nlohmann::json;
 using namespace std::chrono_literals;
-
-uint16_t port_of(const std::string& url) {
-  // ws://127.0.0.1:PORT/ws
-  auto colon = url.rfind(':');
-  return static_cast<uint16_t>(std::stoi(url.substr(colon + 1)));
-}
-
-// Says hello at `port` and follows redirects as the web client and the simulator do. Returns the
-// welcome and sets `landed` to the port of the node that took the user; nullopt when no node took it.
-std::optional<json> join_following(WsClient& c, uint16_t port, const std::string& name, const std::string& room,
-                                   uint16_t& landed) {
-  for (int hop = 0; hop < 3; ++hop) {
-    c = WsClient();
-    try {
-      c.connect(port);
-    } catch (const std::exception&) {
-      return std::nullopt;
-    }
-    c.send_text(hello(name, room));
-    auto m = c.read_until([](const WsMessage& m) {
-      if (m.binary) return false;
-      auto t = json::parse(m.data, nullptr, false).value("type", "");
-      return t == "welcome" || t == "redirect" || t == "error";
-    });
-    if (!m) return std::nullopt;
-    auto j = json::parse(m->data);
-    if (j["type"] == "welcome") {
-      landed = port;
-      return j;
-    }
-    if (j["type"] != "redirect") return std::nullopt;
-    port = port_of(j["url"]);
-  }
-  return std::nullopt;
-}
 
 // Joins through `entry`, retrying until some live node takes the user or `within` passes.
 std::optional<json> join_retrying(WsClient& c, uint16_t entry, const std::string& name, const std::string& room,
@@ -75,18 +41,6 @@ bool sees(WsClient& c, uint32_t other, std::chrono::milliseconds within = 2s) {
           },
           within)
       .has_value();
-}
-
-std::string redis_get(uint16_t port, const std::string& key) {
-  redisContext* ctx = redisConnect("127.0.0.1", port);
-  std::string out;
-  if (ctx && !ctx->err) {
-    auto* r = static_cast<redisReply*>(redisCommand(ctx, "GET %s", key.c_str()));
-    if (r && r->type == REDIS_REPLY_STRING) out.assign(r->str, r->len);
-    if (r) freeReplyObject(r);
-  }
-  if (ctx) redisFree(ctx);
-  return out;
 }
 
 class ClusterTest : public ::testing::Test {
