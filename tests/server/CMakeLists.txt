@@ -48,3 +48,20 @@ target_link_libraries(tls_tests PRIVATE embody_ws_test_client embody_protocol em
   GTest::gtest_main nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto)
 add_dependencies(tls_tests embody-server)
 gtest_discover_tests(tls_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
+
+# Reliability regressions (issue 13): one test per trigger, asserting the redesign's behaviour
+# (a slow member during broadcasts, a join with held snapshots, ghost members, idle TCP and EMFILE,
+# the smaller ones). Serial: they open hundreds of sockets and measure the server's CPU time.
+add_executable(reliability_tests reliability_test.cpp)
+target_link_libraries(reliability_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+  embody_server_core GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(reliability_tests embody-server)
+gtest_discover_tests(reliability_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# The cluster triggers of issue 13 against a real redis-server: ghosts with --redis, claims of
+# rooms never created, a split brain that must heal.
+add_executable(cluster_reliability_tests cluster_reliability_test.cpp)
+target_link_libraries(cluster_reliability_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
+add_dependencies(cluster_reliability_tests embody-server)
+gtest_discover_tests(cluster_reliability_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
