@@ -1,5 +1,6 @@
 // Helpers the fault and reliability tests share: a join that waits for the welcome, a /metrics
-// reader, and a raw WebSocket client that never reads (a slow consumer the server cannot drain).
+// reader, polling for a condition or a gauge, the next message of some types, and a raw
+// WebSocket client that never reads (a slow consumer the server cannot drain).
 #pragma once
 
 #include <arpa/inet.h>
@@ -11,10 +12,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"
@@ -38,6 +42,48 @@ inline double metric(uint16_t port, const std::string& name) {
   while (std::getline(in, line))
     if (line.rfind(name + " ", 0) == 0 || line.rfind(name + "{", 0) == 0) return std::stod(line.substr(line.rfind(' ') + 1));
   return std::nan("");
+}
+
+// Polls `done` every 50 ms until it holds or `within` passes; returns its last value.
+inline bool eventually(const std::function<bool()>& done, std::chrono::milliseconds within) {
+  const auto deadline = std::chrono::steady_clock::now() + within;
+  while (true) {
+    if (done()) return true;
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+// The /metrics gauge `name` once it equals `want` (polled for `within`), or its last value (NaN
+// while the server does not answer).
+inline double gauge_settles(uint16_t port, const std::string& name, double want, std::chrono::milliseconds within) {
+  double v = std::nan("");
+  eventually(
+      [&] {
+        try {
+          v = metric(port, name);
+        } catch (const std::exception&) {
+          v = std::nan("");
+          return false;
+        }
+        return v == want;
+      },
+      within);
+  return v;
+}
+
+// The next text message of `c` whose type is one of `types` (snapshots and others skipped), as
+// JSON; null when none comes within `within` or the connection closes first.
+inline nlohmann::json next_of(WsClient& c, const std::set<std::string>& types,
+                              std::chrono::milliseconds within = std::chrono::seconds(5)) {
+  auto m = c.read_until(
+      [&](const WsMessage& m) {
+        if (m.binary) return false;
+        auto j = nlohmann::json::parse(m.data, nullptr, false);
+        return j.is_object() && types.count(j.value("type", ""));
+      },
+      within);
+  return m ? nlohmann::json::parse(m->data) : nlohmann::json();
 }
 
 // A WebSocket client on a raw socket with a tiny receive buffer: it does the handshake, says

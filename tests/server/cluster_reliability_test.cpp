@@ -31,38 +31,6 @@ using Clock = std::chrono::steady_clock;
 
 constexpr unsigned kLeaseMs = 900;
 
-bool eventually(const std::function<bool()>& done, std::chrono::milliseconds within) {
-  const auto deadline = Clock::now() + within;
-  while (true) {
-    if (done()) return true;
-    if (Clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(50ms);
-  }
-}
-
-double gauge_settles(uint16_t port, const std::string& name, double want, std::chrono::milliseconds within) {
-  double v = std::nan("");
-  eventually(
-      [&] {
-        v = metric(port, name);
-        return v == want;
-      },
-      within);
-  return v;
-}
-
-// The next text message of `c` whose type is one of `types`, as JSON; null if none within `within`.
-json next_of(WsClient& c, std::set<std::string> types, std::chrono::milliseconds within = 5s) {
-  auto m = c.read_until(
-      [&](const WsMessage& m) {
-        if (m.binary) return false;
-        auto j = json::parse(m.data, nullptr, false);
-        return j.is_object() && types.count(j.value("type", ""));
-      },
-      within);
-  return m ? json::parse(m->data) : json();
-}
-
 std::string keys_text(const std::vector<std::string>& keys) {
   std::string s;
   for (size_t i = 0; i < keys.size() && i < 10; ++i) s += keys[i] + " ";
@@ -77,7 +45,8 @@ class ClusterReliabilityTest : public ::testing::Test {
   }
   // A node on the test's Redis, named `id`, with a 900 ms lease and `extra` flags.
   std::unique_ptr<ServerProcess> node(const std::string& id, std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"--redis", redis_->address(), "--node-id", id, "--lease-ms", std::to_string(kLeaseMs)};
+    std::vector<std::string> args = {"--redis", redis_->address(), "--node-id", id,
+                                     "--lease-ms", std::to_string(kLeaseMs)};
     args.insert(args.end(), extra.begin(), extra.end());
     return std::make_unique<ServerProcess>(args);
   }

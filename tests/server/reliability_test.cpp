@@ -45,16 +45,6 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-// Polls `done` every 50 ms until it holds or `within` passes; returns its last value.
-bool eventually(const std::function<bool()>& done, std::chrono::milliseconds within) {
-  const auto deadline = Clock::now() + within;
-  while (true) {
-    if (done()) return true;
-    if (Clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(50ms);
-  }
-}
-
 // Whether /healthz answers 200 within `within` (a connection refused or timed out is retried).
 bool healthz_ok(uint16_t port, std::chrono::milliseconds within) {
   return eventually(
@@ -68,22 +58,6 @@ bool healthz_ok(uint16_t port, std::chrono::milliseconds within) {
       within);
 }
 
-// The gauge `name` once it equals `want` (polled for `within`), or its last value.
-double gauge_settles(uint16_t port, const std::string& name, double want, std::chrono::milliseconds within) {
-  double v = std::nan("");
-  eventually(
-      [&] {
-        try {
-          v = metric(port, name);
-        } catch (const std::exception&) {
-          return false;
-        }
-        return v == want;
-      },
-      within);
-  return v;
-}
-
 std::vector<std::string> catalog_ids(uint16_t port) {
   std::vector<std::string> ids;
   for (const auto& a : json::parse(http_get(port, "/api/avatars").body)) ids.push_back(a["id"]);
@@ -92,19 +66,6 @@ std::vector<std::string> catalog_ids(uint16_t port) {
 
 std::string set_avatar(const std::string& id) { return json{{"type", "set_avatar"}, {"avatar", id}}.dump(); }
 std::string join_msg(const std::string& room) { return json{{"type", "join"}, {"room", room}}.dump(); }
-
-// The next text message of `c` whose type is one of `types` (snapshots and others skipped), as
-// JSON; null when none comes within `within` or the connection closes first.
-json next_of(WsClient& c, std::set<std::string> types, std::chrono::milliseconds within = 5s) {
-  auto m = c.read_until(
-      [&](const WsMessage& m) {
-        if (m.binary) return false;
-        auto j = json::parse(m.data, nullptr, false);
-        return j.is_object() && types.count(j.value("type", ""));
-      },
-      within);
-  return m ? json::parse(m->data) : json();
-}
 
 // Reads `c` until the server closes it or `within` passes; whether it closed.
 bool closed_within(WsClient& c, std::chrono::milliseconds within) {
@@ -151,9 +112,8 @@ int idle_tcp_connection(uint16_t port) {
 size_t open_fds(pid_t pid) {
   std::error_code ec;
   size_t n = 0;
-  for (auto it = fs::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec); !ec && it != fs::directory_iterator();
-       it.increment(ec))
-    ++n;
+  const fs::path dir = "/proc/" + std::to_string(pid) + "/fd";
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) ++n;
   return n;
 }
 
@@ -251,9 +211,9 @@ TEST(ReliabilityTest, SlowMemberDuringBroadcastsDoesNotCrash) {
 // Trigger 2. A session holds snapshot buffers of its room's pool while its writes are stalled
 // (one in flight, one pending); a join replaces the session's only reference to the old room,
 // whose pool dies with it once its last member has left; the session later releases (and writes)
-// freed buffers. A release build shows nothing; under EMBODY_SERVER_WRAPPER=valgrind (or in an
-// ASan build) ServerProcess fails the test on the report. After the redesign a snapshot buffer
-// keeps its pool alive.
+// freed buffers. A release build mostly shows nothing (here 1 run in 10 aborted when the writes
+// failed); under EMBODY_SERVER_WRAPPER=valgrind (or in an ASan build) ServerProcess fails the test
+// on the report, every run. After the redesign a snapshot buffer keeps its pool alive.
 // Six stalled members, so that the room's snapshots (six entries) fill each one's socket within
 // a fraction of a second and every one has a snapshot write in flight when it joins away: the
 // in-flight buffer is released only when the write fails (at the end), long after the room died,
@@ -265,7 +225,8 @@ TEST(ReliabilityTest, JoinAfterUnreadPingsDoesNotUseFreedSnapshots) {
   const uint16_t port = server.port();
   constexpr int kStalled = 6;
   std::vector<std::unique_ptr<RawStalledClient>> stalled;
-  for (int i = 0; i < kStalled; ++i) stalled.push_back(std::make_unique<RawStalledClient>(port, "uaf"));  // hello, never reads
+  for (int i = 0; i < kStalled; ++i)
+    stalled.push_back(std::make_unique<RawStalledClient>(port, "uaf"));  // hello, then never reads
   ASSERT_EQ(gauge_settles(port, "embody_users", kStalled, 10s), kStalled);
   const std::string ping = R"({"type":"ping","t":1})";
   for (int i = 0; i < kStalled; ++i) {
@@ -613,8 +574,9 @@ TEST(ReliabilityTest, ErrorsDoNotEchoClientText) {
 // one room's tick at a time, so at the end the last room lists exactly it and its watcher, and
 // every room it left is gone. (Before, the same User was handed to the next room while the last
 // one might still tick it; this was not seen to fail before the redesign.) Twelve rooms, not
-// twenty: the redesign's join bucket (1/s, burst 3) paces the hops; a rate_limited join is sent
-// again a second later.
+// twenty: the redesign's join bucket (1/s, burst 3) paces the hops. The first three go as fast
+// as their welcomes come, the rest a little over a second apart (within the bucket); should a
+// join still be refused as rate_limited, it is sent again a second later.
 TEST(ReliabilityTest, JoinHoppingLeavesOnlyTheLastRoom) {
   ServerProcess server;
   const uint16_t port = server.port();
@@ -626,6 +588,8 @@ TEST(ReliabilityTest, JoinHoppingLeavesOnlyTheLastRoom) {
   uint16_t seq = 0;
   auto pose = [&] { hopper.send_binary(protocol::encode_pose(standing_pose(++seq))); };
   for (int r = 2; r <= kRooms; ++r) {
+    if (r > 4)
+      for (auto until = Clock::now() + 1050ms; Clock::now() < until; std::this_thread::sleep_for(25ms)) pose();
     pose();
     hopper.send_text(join_msg("hop" + std::to_string(r)));
     json w;
