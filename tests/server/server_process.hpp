@@ -77,8 +77,9 @@ class ServerProcess {
     cargv.push_back(nullptr);
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);
-    // Both appending: stdout (spdlog) and stderr (a sanitizer's or valgrind's report) write at
-    // the end of the one file, never over each other.
+    // Both appending: stderr (the server's log, a sanitizer's or valgrind's report) and stdout
+    // write at the end of the one file; with stderr at its own offset, whatever went to stdout
+    // would be written over.
     posix_spawn_file_actions_addopen(&actions, 2, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND, 0644);
     posix_spawn_file_actions_addopen(&actions, 1, log_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     // posix_spawnp: a wrapper is found on PATH; the server's own path is absolute.
