@@ -13,6 +13,7 @@
 #include <iostream>
 #include <thread>
 
+#include "chaos_run.hpp"
 #include "metrics_scrape.hpp"
 #include "report.hpp"
 #include "user_session.hpp"
@@ -55,7 +56,9 @@ void progress(SimShared& sh, double t, const char* phase, uint64_t& last_snapsho
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto parsed = parse_options(std::vector<std::string>(argv + 1, argv + argc));
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  if (chaos::wants_chaos(args)) return chaos::chaos_main(args);  // issue 13's chaos mode
+  auto parsed = parse_options(args);
   if (!parsed.options) {
     std::fputs(parsed.message.c_str(), parsed.exit_code ? stderr : stdout);
     return parsed.exit_code;

@@ -1,0 +1,107 @@
+// chaos_smoke (ctest): a real embody-server on an ephemeral port (with a real redis-server as its
+// cluster directory when one is installed) and embody-sim --chaos for 20 s with a fixed seed. The
+// run must end by itself, make its checks, and find nothing. Also: the same tool with only
+// well-behaved users must find nothing on any server (the tool's own false-positive check).
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <fstream>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "redis_process.hpp"
+#include "server_process.hpp"
+#include "test_paths.hpp"
+
+extern char** environ;
+
+namespace embody::test {
+namespace {
+
+int run(std::vector<std::string> argv, const std::filesystem::path& log) {
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid;
+  const int rc = posix_spawn(&pid, cargv[0], &actions, nullptr, cargv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return -1;
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// Runs the chaos mode against a fresh server; returns its report (and exit code in `rc`).
+nlohmann::json run_chaos(std::vector<std::string> extra, int& rc, std::string& context) {
+  std::unique_ptr<RedisProcess> redis;
+  std::vector<std::string> server_args = {"--log-level", "info"};
+  if (redis_available()) {
+    redis = std::make_unique<RedisProcess>();
+    server_args.insert(server_args.end(), {"--redis", redis->address(), "--node-id", "chaos-a", "--lease-ms", "1000"});
+  }
+  ServerProcess server(server_args);
+  const auto dir = std::filesystem::temp_directory_path() / ("embody_chaos_smoke_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const auto json = dir / "report.json";
+  const auto log = dir / "chaos.log";
+  std::vector<std::string> argv = {(binary_dir() / "bin" / "embody-sim").string(), "--chaos", "20",
+                                   "--url", "ws://127.0.0.1:" + std::to_string(server.port()) + "/ws",
+                                   "--seed", "13", "--server-pid", std::to_string(server.pid()),
+                                   "--json", json.string()};
+  if (redis) argv.insert(argv.end(), {"--redis", redis->address(), "--lease-ms", "1000"});
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  rc = run(argv, log);
+  context = "embody-sim exited " + std::to_string(rc) + "; its log:\n" + slurp(log);
+  nlohmann::json r;
+  if (std::filesystem::exists(json)) r = nlohmann::json::parse(slurp(json), nullptr, false);
+  const std::string server_log = server.log();
+  context += "\nserver log (last 4 KB):\n" + server_log.substr(server_log.size() > 4096 ? server_log.size() - 4096 : 0);
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+  return r;
+}
+
+void expect_clean(const nlohmann::json& r, int rc, const std::string& context) {
+  ASSERT_TRUE(r.is_object()) << context;
+  EXPECT_EQ(rc, 0) << context;
+  EXPECT_EQ(r["findings_count"], 0) << context;
+  EXPECT_GE(r["checkpoints"].get<int>(), 2) << context;  // one mid-run, one at the end
+  EXPECT_GT(r["checks"]["metrics"].get<int>(), 0) << context;
+  EXPECT_GT(r["checks"]["members"].get<int>(), 0) << context;
+  EXPECT_GT(r["checks"]["healthz"].get<int>(), 10) << context;
+  EXPECT_GT(r["checks"]["memory"].get<int>(), 0) << context;
+  EXPECT_GT(r["operations"]["welcome"].get<int>(), 0) << context;
+  EXPECT_GT(r["operations"]["snapshot_decoded"].get<int>(), 0) << context;
+}
+
+TEST(ChaosSmoke, TwentySecondsOfEveryKindFindNothing) {
+  int rc = 0;
+  std::string context;
+  const auto r = run_chaos({}, rc, context);
+  expect_clean(r, rc, context);
+  if (r.is_object()) {
+    EXPECT_GT(r["operations"]["set_avatar"].get<int>(), 0) << context;
+    EXPECT_GT(r["operations"]["stall"].get<int>(), 0) << context;
+    EXPECT_GT(r["operations"]["half_frame"].get<int>() + r["operations"]["half_upgrade"].get<int>(), 0) << context;
+  }
+}
+
+TEST(ChaosSmoke, OnlyWellBehavedUsersFindNothing) {
+  int rc = 0;
+  std::string context;
+  const auto r = run_chaos({"--chaos-only", "well_behaved,room_changer", "--chaos-users", "8"}, rc, context);
+  expect_clean(r, rc, context);
+}
+
+}  // namespace
+}  // namespace embody::test
