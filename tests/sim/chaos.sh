@@ -13,9 +13,12 @@ seconds=${1:?usage: chaos.sh SECONDS [--tsan|--asan] [chaos options ...]}
 shift
 src=$(cd "$(dirname "$0")/../.." && pwd)
 build=$src/build
+slow=()
 case "${1:-}" in
-  --tsan) build=$src/build-tsan; shift ;;
-  --asan) build=$src/build-asan; shift ;;
+  # A sanitized server answers slower: give the checkpoints longer to agree (options after this
+  # one still override it).
+  --tsan) build=$src/build-tsan; slow=(--settle-timeout 15); shift ;;
+  --asan) build=$src/build-asan; slow=(--settle-timeout 10); shift ;;
 esac
 out=${EMBODY_CHAOS_OUT:-$build/chaos}
 mkdir -p "$out"
@@ -51,7 +54,7 @@ port=$(cat "$out/port")
 
 set +e
 "$build/bin/embody-sim" --chaos "$seconds" --url "ws://127.0.0.1:$port/ws" --server-pid "$server" \
-  "${redis_args[@]}" --json "$out/report.json" "$@" >"$out/chaos.log" 2>&1
+  "${redis_args[@]}" "${slow[@]}" --json "$out/report.json" "$@" >"$out/chaos.log" 2>&1
 rc=$?
 set -e
 # SIGTERM: a sanitizer build's exit checks (LeakSanitizer) run and land in the log.

@@ -125,13 +125,15 @@ std::string chaos_usage() {
 ParsedChaos parse_chaos_options(const std::vector<std::string>& args) {
   ChaosOptions o;
   bool have_url = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
+  for (const auto& a : args) {
+    if (a == "--help" || a == "-h") {  // anywhere, even where a value was due (--chaos --help)
       ParsedChaos p;
       p.message = chaos_usage();
       return p;
     }
+  }
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
     if (a == "--quiet") {
       o.quiet = true;
       continue;

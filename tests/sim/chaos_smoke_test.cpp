@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 
 #include <fstream>
+#include <iostream>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -71,17 +72,19 @@ nlohmann::json run_chaos(std::vector<std::string> extra, int& rc, std::string& c
   return r;
 }
 
+// The expectations of a clean run; the simulator's and the server's logs are printed once when
+// any of them fails.
 void expect_clean(const nlohmann::json& r, int rc, const std::string& context) {
   ASSERT_TRUE(r.is_object()) << context;
-  EXPECT_EQ(rc, 0) << context;
-  EXPECT_EQ(r["findings_count"], 0) << context;
-  EXPECT_GE(r["checkpoints"].get<int>(), 2) << context;  // one mid-run, one at the end
-  EXPECT_GT(r["checks"]["metrics"].get<int>(), 0) << context;
-  EXPECT_GT(r["checks"]["members"].get<int>(), 0) << context;
-  EXPECT_GT(r["checks"]["healthz"].get<int>(), 10) << context;
-  EXPECT_GT(r["checks"]["memory"].get<int>(), 0) << context;
-  EXPECT_GT(r["operations"]["welcome"].get<int>(), 0) << context;
-  EXPECT_GT(r["operations"]["snapshot_decoded"].get<int>(), 0) << context;
+  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(r["findings_count"], 0);
+  EXPECT_GE(r["checkpoints"].get<int>(), 2);  // one mid-run, one at the end
+  EXPECT_GT(r["checks"].value("metrics", 0), 0);
+  EXPECT_GT(r["checks"].value("members", 0), 0);
+  EXPECT_GT(r["checks"].value("healthz", 0), 10);
+  EXPECT_GT(r["checks"].value("memory", 0), 0);
+  EXPECT_GT(r["operations"]["welcome"].get<int>(), 0);
+  EXPECT_GT(r["operations"]["snapshot_decoded"].get<int>(), 0);
 }
 
 TEST(ChaosSmoke, TwentySecondsOfEveryKindFindNothing) {
@@ -90,10 +93,11 @@ TEST(ChaosSmoke, TwentySecondsOfEveryKindFindNothing) {
   const auto r = run_chaos({}, rc, context);
   expect_clean(r, rc, context);
   if (r.is_object()) {
-    EXPECT_GT(r["operations"]["set_avatar"].get<int>(), 0) << context;
-    EXPECT_GT(r["operations"]["stall"].get<int>(), 0) << context;
-    EXPECT_GT(r["operations"]["half_frame"].get<int>() + r["operations"]["half_upgrade"].get<int>(), 0) << context;
+    EXPECT_GT(r["operations"]["set_avatar"].get<int>(), 0);
+    EXPECT_GT(r["operations"]["stall"].get<int>(), 0);
+    EXPECT_GT(r["operations"]["half_frame"].get<int>() + r["operations"]["half_upgrade"].get<int>(), 0);
   }
+  if (HasFailure()) std::cerr << context << "\n";
 }
 
 TEST(ChaosSmoke, OnlyWellBehavedUsersFindNothing) {
@@ -101,6 +105,7 @@ TEST(ChaosSmoke, OnlyWellBehavedUsersFindNothing) {
   std::string context;
   const auto r = run_chaos({"--chaos-only", "well_behaved,room_changer", "--chaos-users", "8"}, rc, context);
   expect_clean(r, rc, context);
+  if (HasFailure()) std::cerr << context << "\n";
 }
 
 }  // namespace

@@ -103,6 +103,10 @@ TEST(ChaosOptions, ParsesAndRefuses) {
   EXPECT_FALSE(parse_chaos_options({"--chaos", "20", "--url", "ws://127.0.0.1:9/ws", "--chaos-only", "ghost"}).options);
   EXPECT_FALSE(parse_chaos_options({"--chaos", "0", "--url", "ws://127.0.0.1:9/ws"}).options);
   EXPECT_EQ(parse_chaos_options({"--chaos", "20", "--url", "ws://127.0.0.1:9/ws", "--frobnicate", "1"}).exit_code, 2);
+  const auto help = parse_chaos_options({"--chaos", "--help"});
+  EXPECT_FALSE(help.options);
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.message.find("usage: embody-sim --chaos"), std::string::npos);
 }
 
 Truth two_rooms() {

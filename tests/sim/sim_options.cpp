@@ -60,7 +60,8 @@ std::string usage() {
          "pose frames at --rate and reads every snapshot. --motion takes one or more sources that\n"
          "the users cycle through (each user at its own offset in the clip). --echo drives the\n"
          "load floor (tests/load/echo_floor): no hello, every binary reply counts as a snapshot.\n"
-         "Limits: at most 10000 users, 240 Hz, 3600 s; loopback URLs only.\n";
+         "Limits: at most 10000 users, 240 Hz, 3600 s; loopback URLs only.\n"
+         "Chaos mode (issue 13): embody-sim --chaos SECONDS --url ... (embody-sim --chaos --help).\n";
 }
 
 namespace {
