@@ -34,6 +34,17 @@ std::optional<std::string> base64url_decode(std::string_view in) {
   return out;
 }
 
+
+std::string hmac_sha256(std::string_view key, std::string_view data) {
+  unsigned char mac[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  HMAC(EVP_sha256(), key.data(), static_cast<int>(key.size()), reinterpret_cast<const unsigned char*>(data.data()),
+       data.size(), mac, &len);
+  return std::string(reinterpret_cast<char*>(mac), len);
+}
+
+}  // namespace
+
 std::string base64url_encode(std::string_view in) {
   std::string out;
   uint32_t acc = 0;
@@ -49,16 +60,6 @@ std::string base64url_encode(std::string_view in) {
   if (bits > 0) out.push_back(kAlphabet[(acc << (6 - bits)) & 0x3f]);
   return out;
 }
-
-std::string hmac_sha256(std::string_view key, std::string_view data) {
-  unsigned char mac[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  HMAC(EVP_sha256(), key.data(), static_cast<int>(key.size()), reinterpret_cast<const unsigned char*>(data.data()),
-       data.size(), mac, &len);
-  return std::string(reinterpret_cast<char*>(mac), len);
-}
-
-}  // namespace
 
 bool TokenClaims::allows(std::string_view room) const {
   for (const auto& r : rooms)

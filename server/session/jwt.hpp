@@ -25,6 +25,9 @@ struct TokenClaims {
 // `exp`/`nbf` against `now` (token_expired), the claims' types (token_malformed).
 protocol::Result<TokenClaims> verify_token(std::string_view token, std::string_view secret, int64_t now);
 
+// RFC 4648 base64url without padding, as JWT parts are written.
+std::string base64url_encode(std::string_view in);
+
 // HS256-signs `payload_json` (for tests and for operators minting tokens).
 std::string sign_token(std::string_view payload_json, std::string_view secret);
 

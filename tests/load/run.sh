@@ -96,8 +96,12 @@ for n in $USERS; do
             --threads "$SIM_THREADS" --quiet)
 
   log "$n users in $rooms rooms: embody-server"
+  # Every simulated user comes from 127.0.0.1: the per-address handshake cap (a defence against
+  # one attacker's many sockets) must not count them as one (servers before it lack the flag).
+  per_ip=()
+  "$SERVER" --help | grep -q max-handshakes-per-ip && per_ip=(--max-handshakes-per-ip $((n + 100)))
   start_target "server-$n" "$SERVER" --assets "$ROOT/assets" --host 127.0.0.1 --threads "$SERVER_THREADS" \
-    --tick-rate "$RATE" --max-connections $((n + 100)) --max-users-per-room "$ROOM_SIZE" --log-level warn
+    --tick-rate "$RATE" --max-connections $((n + 100)) --max-users-per-room "$ROOM_SIZE" --log-level warn "${per_ip[@]}"
   nice -n "$NICE" "$SIM" --url "ws://127.0.0.1:$PORT/ws" "${sim_args[@]}" --motion $MOTION --json "$OUT/sim-$n.json" \
     >/dev/null 2>"$OUT/sim-$n.log" || log "embody-sim exited $? at $n users (see $OUT/sim-$n.json)"
   stop_target

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -19,6 +20,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"
@@ -52,6 +54,28 @@ inline bool eventually(const std::function<bool()>& done, std::chrono::milliseco
     if (std::chrono::steady_clock::now() >= deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+}
+
+// `threads` x `tries` clients, each connecting, saying hello for `room` and closing its socket at
+// once without a close frame (the race of issue 13's ghost members). Returns how many connected.
+inline int hello_then_drop(uint16_t port, const std::string& room, int threads, int tries) {
+  std::atomic<int> done{0};
+  std::vector<std::thread> workers;
+  for (int t = 0; t < threads; ++t)
+    workers.emplace_back([&] {
+      for (int i = 0; i < tries; ++i) {
+        try {
+          WsClient c;
+          c.connect(port);
+          c.send_text(hello("ghost", room));
+          c.drop_without_close();
+          ++done;
+        } catch (const std::exception&) {
+        }
+      }
+    });
+  for (auto& w : workers) w.join();
+  return done.load();
 }
 
 // The /metrics gauge `name` once it equals `want` (polled for `within`), or its last value (NaN

@@ -64,22 +64,7 @@ TEST_F(ClusterReliabilityTest, HelloThenImmediateCloseLeavesNoGhost) {
   // widens the window (on the old server here: 6 of 100 stayed with one thread, 5 to 63 of 400
   // with four; the issue saw 97 of 100).
   constexpr int kThreads = 4, kTries = 100;
-  std::atomic<int> done{0};
-  std::vector<std::thread> threads;
-  for (int t = 0; t < kThreads; ++t)
-    threads.emplace_back([&] {
-      for (int i = 0; i < kTries; ++i) {
-        try {
-          WsClient c;
-          c.connect(port);
-          c.send_text(hello("ghost", "ghost"));
-          c.drop_without_close();
-          ++done;
-        } catch (const std::exception&) {
-        }
-      }
-    });
-  for (auto& t : threads) t.join();
+  const std::atomic<int> done{hello_then_drop(port, "ghost", kThreads, kTries)};
   EXPECT_GE(done.load(), kThreads * kTries * 9 / 10);
   EXPECT_EQ(gauge_settles(port, "embody_connections", 0, 10s), 0);
   const double users = gauge_settles(port, "embody_users", 0, 3s);

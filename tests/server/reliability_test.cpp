@@ -29,7 +29,7 @@
 #include <thread>
 
 #include "client_helpers.hpp"
-#include "jwt.hpp"
+#include "session/jwt.hpp"
 #include "pose_frame.hpp"
 #include "server_process.hpp"
 #include "snapshot_frame.hpp"
@@ -131,19 +131,6 @@ double cpu_seconds(pid_t pid) {
   return double(utime + stime) / double(sysconf(_SC_CLK_TCK));
 }
 
-std::string base64url(std::string_view in) {
-  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
-  std::string out;
-  uint32_t acc = 0;
-  int bits = 0;
-  for (unsigned char c : in) {
-    acc = (acc << 8) | c;
-    bits += 8;
-    while (bits >= 6) out.push_back(kAlphabet[(acc >> (bits -= 6)) & 0x3f]);
-  }
-  if (bits > 0) out.push_back(kAlphabet[(acc << (6 - bits)) & 0x3f]);
-  return out;
-}
 
 std::string token_for(const std::string& rooms_json, int64_t exp_offset_s, const std::string& secret = "s3cret") {
   return server::sign_token(R"({"sub":"ada","rooms":)" + rooms_json + R"(,"exp":)" +
@@ -266,22 +253,7 @@ TEST(ReliabilityTest, HelloThenImmediateCloseLeavesNoGhost) {
   ServerProcess server;
   const uint16_t port = server.port();
   constexpr int kThreads = 4, kTries = 100;
-  std::atomic<int> done{0};
-  std::vector<std::thread> threads;
-  for (int t = 0; t < kThreads; ++t)
-    threads.emplace_back([&] {
-      for (int i = 0; i < kTries; ++i) {
-        try {
-          WsClient c;
-          c.connect(port);
-          c.send_text(hello("ghost", "ghost"));
-          c.drop_without_close();
-          ++done;
-        } catch (const std::exception&) {
-        }
-      }
-    });
-  for (auto& t : threads) t.join();
+  const std::atomic<int> done{hello_then_drop(port, "ghost", kThreads, kTries)};
   EXPECT_GE(done.load(), kThreads * kTries * 9 / 10) << "most tries should connect";
   EXPECT_EQ(gauge_settles(port, "embody_connections", 0, 10s), 0);
   // Sessions are gone: nobody may be left in a room (the spec allows ~1 s to settle).
@@ -550,8 +522,8 @@ TEST(ReliabilityTest, ErrorsDoNotEchoClientText) {
     c.send_text(hello_text);
     return next_of(c, {"welcome", "error"});
   };
-  const std::string bad_alg = base64url(R"({"alg":"ZZALGZZ","typ":"JWT"})") + "." +
-                              base64url(R"({"sub":"ada","rooms":["*"],"exp":9999999999})") + "." + base64url("sig");
+  const std::string bad_alg = server::base64url_encode(R"({"alg":"ZZALGZZ","typ":"JWT"})") + "." +
+                              server::base64url_encode(R"({"sub":"ada","rooms":["*"],"exp":9999999999})") + "." + server::base64url_encode("sig");
   auto e3 = reply(hello_with_token(bad_alg, "a"));
   EXPECT_EQ(e3.value("type", ""), "error") << e3.dump();
   EXPECT_EQ(e3.dump().find("ZZALGZZ"), std::string::npos) << e3.dump();

@@ -62,7 +62,8 @@ kill -TERM "$server" 2>/dev/null || true
 for _ in $(seq 100); do kill -0 "$server" 2>/dev/null || break; sleep 0.1; done
 grep '^\[chaos\]' "$out/chaos.log" | tail -40 || true
 if grep -qE 'ERROR: (Address|Leak)Sanitizer|WARNING: ThreadSanitizer|runtime error:' "$out/server.log"; then
-  echo "chaos.sh: sanitizer report in $out/server.log" >&2
+  echo "chaos.sh: sanitizer report in $out/server.log:" >&2
+  grep -m1 -A40 -E 'ERROR: (Address|Leak)Sanitizer|WARNING: ThreadSanitizer|runtime error:' "$out/server.log" >&2 || true
   rc=1
 fi
 echo "chaos.sh: exit $rc; report $out/report.json"

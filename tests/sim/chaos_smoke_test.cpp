@@ -13,6 +13,7 @@
 
 #include "redis_process.hpp"
 #include "server_process.hpp"
+#include "run_program.hpp"
 #include "test_paths.hpp"
 
 extern char** environ;
@@ -20,27 +21,6 @@ extern char** environ;
 namespace embody::test {
 namespace {
 
-int run(std::vector<std::string> argv, const std::filesystem::path& log) {
-  std::vector<char*> cargv;
-  for (auto& a : argv) cargv.push_back(a.data());
-  cargv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid;
-  const int rc = posix_spawn(&pid, cargv[0], &actions, nullptr, cargv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 // Runs the chaos mode against a fresh server; returns its report (and exit code in `rc`).
 nlohmann::json run_chaos(std::vector<std::string> extra, int& rc, std::string& context) {
@@ -61,7 +41,7 @@ nlohmann::json run_chaos(std::vector<std::string> extra, int& rc, std::string& c
                                    "--json", json.string()};
   if (redis) argv.insert(argv.end(), {"--redis", redis->address(), "--lease-ms", "1000"});
   argv.insert(argv.end(), extra.begin(), extra.end());
-  rc = run(argv, log);
+  rc = run_program(argv, log);
   context = "embody-sim exited " + std::to_string(rc) + "; its log:\n" + slurp(log);
   nlohmann::json r;
   if (std::filesystem::exists(json)) r = nlohmann::json::parse(slurp(json), nullptr, false);

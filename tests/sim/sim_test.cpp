@@ -13,6 +13,7 @@
 #include "report.hpp"
 #include "server_process.hpp"
 #include "sim_options.hpp"
+#include "run_program.hpp"
 #include "test_paths.hpp"
 
 extern char** environ;
@@ -95,28 +96,6 @@ TEST(LatencyHistogram, Percentiles) {
   EXPECT_NEAR(h.max_ms(), 5000.0, 1e-9);
 }
 
-// Runs a program to completion; returns its exit status (-1 if it could not start).
-int run(std::vector<std::string> argv, const std::filesystem::path& log) {
-  std::vector<char*> cargv;
-  for (auto& a : argv) cargv.push_back(a.data());
-  cargv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid;
-  const int rc = posix_spawn(&pid, cargv[0], &actions, nullptr, cargv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 TEST(SimSmoke, FiftyUsersInTwoRoomsForFiveSeconds) {
   test::ServerProcess server({"--log-level", "info"});
@@ -124,12 +103,12 @@ TEST(SimSmoke, FiftyUsersInTwoRoomsForFiveSeconds) {
   std::filesystem::create_directories(dir);
   const auto json = dir / "report.json";
   const auto log = dir / "sim.log";
-  const int rc = run({(test::binary_dir() / "bin" / "embody-sim").string(), "--url",
+  const int rc = test::run_program({(test::binary_dir() / "bin" / "embody-sim").string(), "--url",
                       "ws://127.0.0.1:" + std::to_string(server.port()) + "/ws", "--users", "50", "--rooms", "2",
                       "--rate", "72", "--duration", "5", "--ramp", "1", "--settle", "0.5", "--json", json.string()},
                      log);
-  ASSERT_TRUE(std::filesystem::exists(json)) << "embody-sim exited " << rc << ":\n" << slurp(log);
-  const auto r = nlohmann::json::parse(slurp(json));
+  ASSERT_TRUE(std::filesystem::exists(json)) << "embody-sim exited " << rc << ":\n" << test::slurp(log);
+  const auto r = nlohmann::json::parse(test::slurp(json));
   const std::string context = "report:\n" + r.dump(2) + "\nserver log:\n" + server.log();
   EXPECT_EQ(rc, 0) << context;
   EXPECT_EQ(r["users"], 50) << context;

@@ -11,20 +11,6 @@ using protocol::protocol_error;
 
 constexpr int64_t kNow = 1'800'000'000;
 
-std::string base64url(std::string_view in) {
-  // Only for hand-made headers in these tests; sign_token covers the real encoder.
-  static constexpr std::string_view a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
-  std::string out;
-  uint32_t acc = 0;
-  int bits = 0;
-  for (unsigned char c : in) {
-    acc = (acc << 8) | c;
-    bits += 8;
-    while (bits >= 6) out.push_back(a[(acc >> (bits -= 6)) & 0x3f]);
-  }
-  if (bits) out.push_back(a[(acc << (6 - bits)) & 0x3f]);
-  return out;
-}
 
 TEST(JwtTest, ValidTokenGivesItsClaims) {
   auto token = sign_token(R"({"sub":"ada","rooms":["lab","lobby"],"exp":1800000100})", "s3cret");
@@ -47,16 +33,16 @@ TEST(JwtTest, EachFailureHasItsOwnCode) {
   EXPECT_EQ(code(verify_token("not-a-token", "s3cret", kNow)), protocol_error::token_malformed);
   EXPECT_EQ(code(verify_token("a.b", "s3cret", kNow)), protocol_error::token_malformed);
   EXPECT_EQ(code(verify_token("@@@.@@@.@@@", "s3cret", kNow)), protocol_error::token_malformed);
-  const std::string none = base64url(R"({"alg":"none","typ":"JWT"})") + "." + base64url(payload) + ".";
+  const std::string none = base64url_encode(R"({"alg":"none","typ":"JWT"})") + "." + base64url_encode(payload) + ".";
   EXPECT_EQ(code(verify_token(none, "s3cret", kNow)), protocol_error::token_alg_none);
-  const std::string rs = base64url(R"({"alg":"RS256"})") + "." + base64url(payload) + ".c2ln";
+  const std::string rs = base64url_encode(R"({"alg":"RS256"})") + "." + base64url_encode(payload) + ".c2ln";
   EXPECT_EQ(code(verify_token(rs, "s3cret", kNow)), protocol_error::token_alg_none);
   EXPECT_EQ(code(verify_token(sign_token(R"({"rooms":["*"],"exp":1800000100})", "s3cret"), "s3cret", kNow)),
             protocol_error::token_malformed);
   // A signature that is right for another payload does not carry over.
   auto good = sign_token(payload, "s3cret");
-  auto forged = base64url(R"({"alg":"HS256","typ":"JWT"})") + "." +
-                base64url(R"({"sub":"root","rooms":["*"],"exp":1900000000})") + good.substr(good.rfind('.'));
+  auto forged = base64url_encode(R"({"alg":"HS256","typ":"JWT"})") + "." +
+                base64url_encode(R"({"sub":"root","rooms":["*"],"exp":1900000000})") + good.substr(good.rfind('.'));
   EXPECT_EQ(code(verify_token(forged, "s3cret", kNow)), protocol_error::token_bad_signature);
 }
 
