@@ -39,7 +39,11 @@ net::awaitable<void> leave(ActorEnv& env, const SessionPtr& s, CloseStyle style)
   if (!s->room.empty()) env.book.touch_room(s->room);
   if (s->ended) co_return;
   s->we_close = true;
-  start_reader(env, s);  // a staller's reader too: it sees the end
+  // A reader sees the end. Not for a close handshake on a link nobody reads (a staller's): Beast's
+  // close reads the backlog itself, and a second read started beside it could pick up a frame
+  // in the middle (seen as a 'text' message holding a snapshot's bytes); the reader starts after.
+  const bool read_after_close = style == CloseStyle::close_frame && !s->reader_running;
+  if (!read_after_close) start_reader(env, s);
   switch (style) {
     case CloseStyle::bye: {
       env.book.count(Op::bye);
@@ -54,6 +58,7 @@ net::awaitable<void> leave(ActorEnv& env, const SessionPtr& s, CloseStyle style)
     case CloseStyle::close_frame:
       env.book.count(Op::close_frame);
       co_await s->link.close_handshake(1000);
+      if (read_after_close) start_reader(env, s);
       break;
     case CloseStyle::fin:
       env.book.count(Op::fin);
