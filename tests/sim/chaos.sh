@@ -17,8 +17,9 @@ slow=()
 case "${1:-}" in
   # A sanitized server answers slower: give the checkpoints longer to agree (options after this
   # one still override it).
-  --tsan) build=$src/build-tsan; slow=(--settle-timeout 15); shift ;;
-  --asan) build=$src/build-asan; slow=(--settle-timeout 10); shift ;;
+  # Their servers keep freed memory in quarantine: leaks are LeakSanitizer's to find at exit.
+  --tsan) build=$src/build-tsan; slow=(--settle-timeout 15 --memory-slack-mb 320); shift ;;
+  --asan) build=$src/build-asan; slow=(--settle-timeout 10 --memory-slack-mb 320); shift ;;
 esac
 out=${EMBODY_CHAOS_OUT:-$build/chaos}
 mkdir -p "$out"

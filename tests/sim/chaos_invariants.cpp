@@ -75,13 +75,13 @@ std::vector<Mismatch> compare_members(const Truth& truth, double max_age_s) {
   return out;
 }
 
-double memory_allowance(double start_bytes) { return start_bytes * 1.25 + 16.0 * 1024 * 1024; }
+double memory_allowance(double start_bytes, double slack_mb) { return start_bytes * 1.25 + slack_mb * 1024 * 1024; }
 
-std::optional<Mismatch> compare_memory(double start_bytes, double now_bytes) {
-  if (now_bytes <= memory_allowance(start_bytes)) return std::nullopt;
+std::optional<Mismatch> compare_memory(double start_bytes, double now_bytes, double slack_mb) {
+  if (now_bytes <= memory_allowance(start_bytes, slack_mb)) return std::nullopt;
   return Mismatch{"memory", "resident memory " + number(std::round(now_bytes / 1048576.0)) + " MB after everyone left, " +
                                 "start " + number(std::round(start_bytes / 1048576.0)) + " MB (allowed " +
-                                number(std::round(memory_allowance(start_bytes) / 1048576.0)) + " MB)"};
+                                number(std::round(memory_allowance(start_bytes, slack_mb) / 1048576.0)) + " MB)"};
 }
 
 std::vector<Mismatch> stale_claims(const std::vector<std::string>& keys, const Truth& truth,

@@ -46,9 +46,9 @@ std::vector<Mismatch> compare_gauges(const Truth& truth, const MetricValues& met
 // than `max_age_s` is itself a mismatch (the room stopped sending).
 std::vector<Mismatch> compare_members(const Truth& truth, double max_age_s);
 
-// Memory after everyone left: at most start * 1.25 + 16 MB.
-std::optional<Mismatch> compare_memory(double start_bytes, double now_bytes);
-double memory_allowance(double start_bytes);
+// Memory after everyone left: at most start * 1.25 + slack (16 MB unless a sanitizer build says).
+std::optional<Mismatch> compare_memory(double start_bytes, double now_bytes, double slack_mb = 16.0);
+double memory_allowance(double start_bytes, double slack_mb = 16.0);
 
 // Claims (embody:room:<name> keys) for rooms that have no users although nobody touched them for
 // 3 x the lease. `last_touched` holds seconds since the run's start per room; rooms not in it

@@ -67,6 +67,9 @@ bool parse_one(const std::string& a, const std::string& v, ChaosOptions& o, std:
   } else if (a == "--settle-timeout") {
     if (!to_double(v, o.settle_timeout) || o.settle_timeout < 0.5 || o.settle_timeout > 120)
       return bad("seconds in [0.5, 120]");
+  } else if (a == "--memory-slack-mb") {
+    if (!to_double(v, o.memory_slack_mb) || o.memory_slack_mb < 0 || o.memory_slack_mb > 4096)
+      return bad("megabytes in [0, 4096]");
   } else if (a == "--server-pid") {
     long pid = 0;
     if (!to_int(v, pid) || pid <= 1) return bad("a process id");
@@ -112,6 +115,7 @@ std::optional<RedisAddress> parse_redis_address(const std::string& text, std::st
 std::string chaos_usage() {
   return "usage: embody-sim --chaos SECONDS --url ws://127.0.0.1:PORT/ws [--chaos-users N] [--chaos-rooms R]\n"
          "                  [--chaos-only KIND,...] [--seed S] [--checkpoint-every S] [--settle-timeout S]\n"
+         "                  [--memory-slack-mb MB]\n"
          "                  [--server-pid PID] [--redis HOST:PORT] [--lease-ms MS] [--json FILE] [--quiet]\n"
          "\n"
          "Chaos mode: N actors (default 24) of eight kinds (well_behaved, room_changer, avatar_flooder,\n"
@@ -119,7 +123,7 @@ std::string chaos_usage() {
          "SECONDS, pausing every --checkpoint-every seconds (default 10) to compare the server's\n"
          "/metrics gauges, the rooms' snapshots and (with --redis) its claims with what the actors\n"
          "know; /healthz and --server-pid are watched the whole time. At the end everyone leaves and\n"
-         "memory must come back near its start. Exit 0: no finding; 1: findings; 2: usage.\n";
+         "memory must come back near its start (start + 25% + --memory-slack-mb, default 16). Exit 0: no finding; 1: findings; 2: usage.\n";
 }
 
 ParsedChaos parse_chaos_options(const std::vector<std::string>& args) {

@@ -28,6 +28,10 @@ struct ChaosOptions {
   double checkpoint_every = 10;     // seconds between quiescent checkpoints
   double settle = 1.0;              // after the actors pause: let their closes land
   double settle_timeout = 5.0;      // then poll this long for the server to agree
+  // Memory after everyone left may exceed the start by 25% plus this. A sanitizer build's server
+  // keeps freed memory in quarantine (ASan: 256 MB): its runs pass more, and leave leaks to
+  // LeakSanitizer at the server's exit.
+  double memory_slack_mb = 16.0;
   pid_t server_pid = 0;             // 0: not checked
   std::optional<RedisAddress> redis;
   uint32_t lease_ms = 3000;         // the server's --lease-ms (claims are checked after 3x it)

@@ -152,7 +152,7 @@ void Controller::check_memory() {
   std::optional<Mismatch> m;
   do {
     checks_.memory_end = resident_bytes();
-    m = compare_memory(checks_.memory_start, checks_.memory_end);
+    m = compare_memory(checks_.memory_start, checks_.memory_end, o_.memory_slack_mb);
     if (m) sleep_s(0.25);
   } while (m && Clock::now() < deadline);
   checks_.add("memory");

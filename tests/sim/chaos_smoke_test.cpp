@@ -40,6 +40,11 @@ nlohmann::json run_chaos(std::vector<std::string> extra, int& rc, std::string& c
                                    "--seed", "13", "--server-pid", std::to_string(server.pid()),
                                    "--json", json.string()};
   if (redis) argv.insert(argv.end(), {"--redis", redis->address(), "--lease-ms", "1000"});
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // A sanitizer build's server holds freed memory in quarantine: leaks are LeakSanitizer's to
+  // find at its exit (ServerProcess fails the test on its report), not the resident size's.
+  argv.insert(argv.end(), {"--memory-slack-mb", "320"});
+#endif
   argv.insert(argv.end(), extra.begin(), extra.end());
   rc = run_program(argv, log);
   context = "embody-sim exited " + std::to_string(rc) + "; its log:\n" + slurp(log);

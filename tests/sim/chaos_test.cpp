@@ -158,6 +158,9 @@ TEST(ChaosInvariants, MemoryAllowsAQuarterAndSixteenMegabytes) {
   EXPECT_FALSE(compare_memory(100 * mb, 141 * mb));
   EXPECT_TRUE(compare_memory(100 * mb, 142 * mb));
   EXPECT_DOUBLE_EQ(memory_allowance(0), 16 * mb);
+  // A sanitizer build's slack (its quarantine) is passed in, and still bounds it.
+  EXPECT_FALSE(compare_memory(140 * mb, 240 * mb, 320));
+  EXPECT_TRUE(compare_memory(140 * mb, 520 * mb, 320));
 }
 
 TEST(ChaosInvariants, StaleClaimsOnlyForEmptyRoomsLeftAloneLongEnough) {
