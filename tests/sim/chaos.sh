@@ -17,9 +17,11 @@ slow=()
 case "${1:-}" in
   # A sanitized server answers slower: give the checkpoints longer to agree (options after this
   # one still override it).
-  # Their servers keep freed memory in quarantine: leaks are LeakSanitizer's to find at exit.
+  # Their servers keep freed memory in quarantine and do not give their high-water mark back
+  # (ASan: 140 -> 550 MB over 5 minutes with no leak; the release server 9.4 -> 11.0 MB over 10):
+  # leaks are LeakSanitizer's to find at exit, the resident-size check is the release run's.
   --tsan) build=$src/build-tsan; slow=(--settle-timeout 15 --memory-slack-mb 320); shift ;;
-  --asan) build=$src/build-asan; slow=(--settle-timeout 10 --memory-slack-mb 320); shift ;;
+  --asan) build=$src/build-asan; slow=(--settle-timeout 10 --memory-slack-mb 1024); shift ;;
 esac
 out=${EMBODY_CHAOS_OUT:-$build/chaos}
 mkdir -p "$out"
