@@ -219,7 +219,6 @@ bool ClusterDirectory::renew_rooms(std::chrono::steady_clock::time_point deadlin
       // our users and later joins go there.
       spdlog::warn("room '{}' is now owned by node '{}': sending its users there", rooms[i], owner);
       owned_.erase(rooms[i]);
-      owned_count_.store(owned_.size(), std::memory_order_relaxed);
       lost_rooms_.emplace_back(rooms[i], owner);
     }
   }
@@ -244,7 +243,6 @@ Claim ClusterDirectory::do_claim(const std::string& room, bool retried) {
   const auto now = std::chrono::steady_clock::now();
   if (!ensure_connected()) {
     owned_.insert_or_assign(room, now);
-    owned_count_.store(owned_.size(), std::memory_order_relaxed);
     return {ClaimOutcome::degraded, ""};
   }
   Reply r(redisCommand(ctx_, "EVAL %s 1 %s %s %u %s", kClaimScript, (kRoomPrefix + room).c_str(), config_.node_id.c_str(),
@@ -252,13 +250,11 @@ Claim ClusterDirectory::do_claim(const std::string& room, bool retried) {
   if (!r.ok()) {
     disconnect();
     owned_.insert_or_assign(room, now);
-    owned_count_.store(owned_.size(), std::memory_order_relaxed);
     return {ClaimOutcome::degraded, ""};
   }
   const std::string owner = r.str();
   if (owner == config_.node_id) {
     owned_.insert_or_assign(room, now);
-    owned_count_.store(owned_.size(), std::memory_order_relaxed);
     return {ClaimOutcome::owned, ""};
   }
   const std::string url = node_url(owner);
@@ -266,13 +262,11 @@ Claim ClusterDirectory::do_claim(const std::string& room, bool retried) {
   if (ctx_ && !retried) return do_claim(room, true);  // the owner's lease ran out between the calls: claim again
   // Redis went away: served here for now; the renewal claims it for real, or fences it.
   owned_.insert_or_assign(room, now);
-  owned_count_.store(owned_.size(), std::memory_order_relaxed);
   return {ClaimOutcome::degraded, ""};
 }
 
 void ClusterDirectory::do_release(const std::string& room) {
   owned_.erase(room);
-  owned_count_.store(owned_.size(), std::memory_order_relaxed);
   if (!ensure_connected()) return;
   Reply r(redisCommand(ctx_, "EVAL %s 1 %s %s", kReleaseScript, (kRoomPrefix + room).c_str(), config_.node_id.c_str()));
   if (!r.ok()) disconnect();

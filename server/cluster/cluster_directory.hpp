@@ -83,7 +83,6 @@ class ClusterDirectory {
   void release(const std::string& room);
   // Gives up a claim unless a local room uses it (a claim whose session has gone).
   void release_if_unhosted(const std::string& room);
-  size_t owned_count() const { return owned_count_.load(std::memory_order_relaxed); }
 
   bool redis_up() const { return up_.load(std::memory_order_relaxed); }
   const ClusterConfig& config() const { return config_; }
@@ -104,7 +103,6 @@ class ClusterDirectory {
   Metrics& metrics_;
   redisContext* ctx_ = nullptr;               // directory thread only
   std::map<std::string, std::chrono::steady_clock::time_point> owned_;  // room -> claimed at; directory thread only
-  std::atomic<size_t> owned_count_{0};
   std::function<bool(const std::string&)> hosted_;
   std::function<void(const std::string&, const std::string&)> lost_;
   std::vector<std::pair<std::string, std::string>> lost_rooms_;  // room, new owner: renew_rooms' scratch

@@ -58,7 +58,6 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   // The newest snapshot to write, if one is waiting (the transport's write path); none from a
   // room the session is no longer in.
   SnapshotRef take_snapshot();
-  Phase phase() const { return phase_.phase(); }
   uint32_t user_id() const { return user_id_; }
 
   // --- Any thread.

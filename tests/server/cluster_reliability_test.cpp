@@ -64,12 +64,12 @@ TEST_F(ClusterReliabilityTest, HelloThenImmediateCloseLeavesNoGhost) {
   // widens the window (on the old server here: 6 of 100 stayed with one thread, 5 to 63 of 400
   // with four; the issue saw 97 of 100).
   constexpr int kThreads = 4, kTries = 100;
-  const std::atomic<int> done{hello_then_drop(port, "ghost", kThreads, kTries)};
-  EXPECT_GE(done.load(), kThreads * kTries * 9 / 10);
+  const int done = hello_then_drop(port, "ghost", kThreads, kTries);
+  EXPECT_GE(done, kThreads * kTries * 9 / 10);
   EXPECT_EQ(gauge_settles(port, "embody_connections", 0, 10s), 0);
   const double users = gauge_settles(port, "embody_users", 0, 3s);
   const double rooms = gauge_settles(port, "embody_rooms", 0, 3s);
-  std::printf("[ ghost, redis ] %d hello+close; then users %.0f, rooms %.0f\n", done.load(), users, rooms);
+  std::printf("[ ghost, redis ] %d hello+close; then users %.0f, rooms %.0f\n", done, users, rooms);
   EXPECT_EQ(users, 0) << "ghost members stayed";
   EXPECT_EQ(rooms, 0);
   WsClient fresh;

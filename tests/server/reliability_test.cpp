@@ -253,13 +253,13 @@ TEST(ReliabilityTest, HelloThenImmediateCloseLeavesNoGhost) {
   ServerProcess server;
   const uint16_t port = server.port();
   constexpr int kThreads = 4, kTries = 100;
-  const std::atomic<int> done{hello_then_drop(port, "ghost", kThreads, kTries)};
-  EXPECT_GE(done.load(), kThreads * kTries * 9 / 10) << "most tries should connect";
+  const int done = hello_then_drop(port, "ghost", kThreads, kTries);
+  EXPECT_GE(done, kThreads * kTries * 9 / 10) << "most tries should connect";
   EXPECT_EQ(gauge_settles(port, "embody_connections", 0, 10s), 0);
   // Sessions are gone: nobody may be left in a room (the spec allows ~1 s to settle).
   const double users = gauge_settles(port, "embody_users", 0, 3s);
   const double rooms = gauge_settles(port, "embody_rooms", 0, 3s);
-  std::printf("[ ghost ] %d hello+close; then users %.0f, rooms %.0f\n", done.load(), users, rooms);
+  std::printf("[ ghost ] %d hello+close; then users %.0f, rooms %.0f\n", done, users, rooms);
   EXPECT_EQ(users, 0) << "ghost members stayed";
   EXPECT_EQ(rooms, 0);
   WsClient fresh;
