@@ -33,6 +33,17 @@ using namespace embody::server;
 
 namespace {
 
+// The server's io_context with execution_context::shutdown() callable. At exit it destroys the
+// handlers still queued, and with them the connections and sessions they keep alive, while what
+// those point at (the connection limiter, the site, rooms, metrics: main's locals) still exists.
+// Left to ~io_context, that ran after those locals were gone: an HTTP connection still open at
+// SIGTERM gave its slot back to a destroyed ConnectionLimiter (heap-use-after-free, ASan in CI).
+class ServerIoContext : public net::io_context {
+ public:
+  using net::io_context::io_context;
+  using net::execution_context::shutdown;
+};
+
 // Loads and classifies every avatar once; logs what was refused.
 AvatarRegistry load_avatars(const std::filesystem::path& dir, const Config& config, Metrics& metrics) {
   AvatarRegistry avatars = AvatarRegistry::load(dir, config.limits.max_avatar_bytes);
@@ -134,7 +145,7 @@ int main(int argc, char** argv) {
   }
   const AvatarRegistry avatars = load_avatars(assets / "avatars", config, metrics);
 
-  net::io_context ioc(static_cast<int>(config.threads));
+  ServerIoContext ioc(static_cast<int>(config.threads));
   std::atomic<bool> shutting_down{false};
   std::atomic<uint32_t> next_user_id{1};
   std::unique_ptr<ClusterDirectory> cluster;
@@ -200,6 +211,7 @@ int main(int argc, char** argv) {
   for (auto& t : threads) t.join();
   rooms.drop_all_after_stop();  // a straggler's session and room hold each other
   if (cluster) cluster->stop();
+  ioc.shutdown();  // before main's locals go: see ServerIoContext
   spdlog::info("stopped");
   return 0;
 }

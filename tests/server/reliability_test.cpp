@@ -322,6 +322,34 @@ TEST(ReliabilityTest, AcceptBacksOffAtEmfile) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Found by CI (ASan): connections that are not WebSockets yet outlived the server's parts at
+// exit. At SIGTERM, 8 idle TCP connections and one with 64 pipelined avatar downloads that nobody
+// reads (the server is blocked in its write): the server exits 0 with no sanitizer report (the
+// ServerProcess destructor checks its log). Before: ~io_context destroyed those connections
+// after main's ConnectionLimiter, and each gave its slot back to freed memory
+// (heap-use-after-free; seen by an ASan build, or by valgrind on a release build).
+TEST(ReliabilityTest, SigtermWithHttpConnectionsOpenExitsCleanly) {
+  ServerProcess server;
+  const uint16_t port = server.port();
+  const pid_t pid = server.pid();
+  ASSERT_TRUE(healthz_ok(port, 5s));
+  const size_t base = open_fds(pid);
+  std::vector<int> fds;
+  for (int i = 0; i < 8; ++i)
+    if (int fd = idle_tcp_connection(port); fd >= 0) fds.push_back(fd);
+  const int downloader = idle_tcp_connection(port);
+  ASSERT_GE(downloader, 0);
+  fds.push_back(downloader);
+  std::string requests;
+  for (int i = 0; i < 64; ++i) requests += "GET /avatars/embody_mixamo_t HTTP/1.1\r\nHost: localhost\r\n\r\n";
+  ASSERT_EQ(send(downloader, requests.data(), requests.size(), MSG_NOSIGNAL), ssize_t(requests.size()));
+  ASSERT_TRUE(eventually([&] { return open_fds(pid) >= base + fds.size(); }, 10s)) << "not all accepted";
+  std::this_thread::sleep_for(300ms);  // the downloads fill the socket buffers
+  EXPECT_EQ(server.terminate(30s), 0) << server.log();
+  for (int fd : fds) close(fd);
+}
+
+// ---------------------------------------------------------------------------------------------
 // Trigger 7a. /avatars/<id>/<file> serves only files the avatar's model references. Before: any
 // file under the avatars folder (the generator script, the catalog's metadata, whatever lies
 // beside a .gltf).
