@@ -30,7 +30,7 @@ endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 find_package(Threads REQUIRED)
-find_package(Boost 1.81 REQUIRED CONFIG COMPONENTS json)
+find_package(Boost 1.81 REQUIRED CONFIG)
 find_package(TinyGLTF REQUIRED CONFIG)
 find_package(glm REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)

@@ -25,6 +25,8 @@ enum class Slot : uint8_t {
 
 inline constexpr size_t kBodySlotCount = 21;
 inline constexpr size_t kSlotCount = 31;
+static_assert(static_cast<size_t>(Slot::rightToes) + 1 == kBodySlotCount, "the body slots come first");
+static_assert(static_cast<size_t>(Slot::rightLittle) + 1 == kSlotCount, "every slot is counted");
 
 std::string_view slot_name(Slot s);
 std::optional<Slot> slot_from_name(std::string_view name);

@@ -11,7 +11,7 @@ ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q \
  && apt-get install -y -q --no-install-recommends \
       build-essential cmake ninja-build pkg-config ca-certificates \
-      libboost1.81-dev libboost-json1.81-dev libtinygltf-dev libglm-dev nlohmann-json3-dev \
+      libboost1.81-dev libtinygltf-dev libglm-dev nlohmann-json3-dev \
       libspdlog-dev libfmt-dev libssl-dev libhiredis-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src

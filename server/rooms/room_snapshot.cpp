@@ -25,6 +25,10 @@ void take_input(User& u) {
   }
 }
 
+// An entry carries at most one rotation per body slot: the wire limit is the slot table's size.
+static_assert(protocol::kMaxSnapshotBones == kBodySlotCount,
+              "protocol/snapshot_frame.hpp's kMaxSnapshotBones must equal common's body slot count");
+
 void fill_entry(const User& u, protocol::SnapshotEntry& e) {
   const Avatar& avatar = *u.solved_avatar;
   e.id = u.id;
