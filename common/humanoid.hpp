@@ -31,10 +31,24 @@ std::optional<Slot> slot_from_name(std::string_view name);
 inline constexpr size_t index(Slot s) { return static_cast<size_t>(s); }
 inline constexpr Slot slot_at(size_t i) { return static_cast<Slot>(i); }
 
-// Required for a humanoid (DESIGN.md): hips, spine, head, both arms and hands, both legs and feet.
+// Required for a humanoid (a map without one is refused; the IK needs them all): hips, spine,
+// head, both arms and hands, both legs and feet.
 bool is_required(Slot s);
 // The same slot on the other side (leftHand <-> rightHand); the slot itself for centre slots.
 Slot mirror(Slot s);
+
+// The slot on `side` (0 left, 1 right) for a left-side slot: leftUpperArm, 1 -> rightUpperArm.
+// In the canonical order each right body chain follows its left one four slots on (shoulder,
+// upper arm, forearm, hand; thigh, shin, foot, toes), the right fingers five on.
+inline constexpr Slot side_slot(Slot left, int side) {
+  if (side == 0) return left;
+  return slot_at(index(left) + (index(left) >= index(Slot::leftThumb) ? 5 : 4));
+}
+// index(side_slot(left, side)): where the per-slot arrays keep that side's slot.
+inline constexpr size_t side_index(Slot left, int side) { return index(side_slot(left, side)); }
+static_assert(side_slot(Slot::leftShoulder, 1) == Slot::rightShoulder && side_slot(Slot::leftHand, 1) == Slot::rightHand);
+static_assert(side_slot(Slot::leftUpperLeg, 1) == Slot::rightUpperLeg && side_slot(Slot::leftToes, 1) == Slot::rightToes);
+static_assert(side_slot(Slot::leftThumb, 1) == Slot::rightThumb && side_slot(Slot::leftLittle, 1) == Slot::rightLittle);
 
 // What the classifier found, once per avatar file.
 struct HumanoidMap {
@@ -46,7 +60,7 @@ struct HumanoidMap {
   vec3 up{0, 1, 0};                          // hips -> head in world space
   bool names_mirrored = false;               // names say "left" on the anatomical right
   std::string pose;                          // "T", "A" or "other" (rest-pose arms and legs)
-  size_t size_bytes = 0;                     // the file's size (the paper's other selection criterion)
+  size_t size_bytes = 0;                     // the file's size (over 10 MB warns: add_file_warnings, classifier.cpp)
   std::vector<std::string> warnings;
 
   HumanoidMap() { nodes.fill(-1); }

@@ -7,7 +7,7 @@ void apply_ik_output(const Skeleton& skeleton, const IkRig& rig, const IkOutput&
   world.assign(n, mat4(1.0f));
   std::vector<int> slot_of(n, -1);
   for (size_t s = 0; s < kBodySlotCount; ++s)
-    if (rig.node_[s] >= 0 && static_cast<size_t>(rig.node_[s]) < n) slot_of[rig.node_[s]] = static_cast<int>(s);
+    if (rig.slots.node[s] >= 0 && static_cast<size_t>(rig.slots.node[s]) < n) slot_of[rig.slots.node[s]] = static_cast<int>(s);
   Transform place;
   place.translation = out.root_position;
   place.rotation = out.root_rotation;

@@ -28,8 +28,8 @@ void equal_two_bone(const IkRig& rig, WorkPose& w, size_t upper, size_t lower, f
   vec3 hand = root + dir * d;
   vec3 ua = glm::normalize(elbow - root), fa = hand - elbow;
   fa = glm::length(fa) > 1e-7f ? glm::normalize(fa) : ua;
-  w.d[upper] = rotation_between(w.yaw * glm::normalize(rig.bone_[upper]), ua);
-  w.d[lower] = rotation_between(w.yaw * glm::normalize(rig.bone_[lower]), fa);
+  w.d[upper] = rotation_between(w.yaw * glm::normalize(rig.slots.bone[upper]), ua);
+  w.d[lower] = rotation_between(w.yaw * glm::normalize(rig.slots.bone[lower]), fa);
   w.p[lower] = root + ua * a;
 }
 
@@ -46,35 +46,34 @@ void solve_baseline(const IkRig& rig, const TrackingFrame& tf, IkState& st, floa
   // Head: look-at (swing only), the head joint under the headset.
   const vec3 look = st.head.rotation * vec3(0, 0, -1);
   w.d[head] = rotation_between(w.yaw * vec3(0, 0, -1), look);
-  const vec3 head_t = st.head.position - w.d[head] * (w.yaw * (rig.eye_offset_ * s));
+  const vec3 head_t = st.head.position - w.d[head] * (w.yaw * (rig.body.eye_offset * s));
   // Torso: rigid and upright under the head.
-  w.p[hips] = head_t - w.yaw * ((rig.rest_pos_[head] - rig.rest_pos_[hips]) * s);
+  w.p[hips] = head_t - w.yaw * ((rig.slots.rest_pos[head] - rig.slots.rest_pos[hips]) * s);
   for (size_t sl = 1; sl < kBodySlotCount; ++sl) {
-    if (rig.node_[sl] < 0) continue;
+    if (rig.slots.node[sl] < 0) continue;
     if (sl != head) inherit(rig, w, sl);
     place(rig, w, sl);
   }
   // Arms.
   for (int side = 0; side < 2; ++side) {
-    const int o = side == 0 ? 0 : 4;
-    const size_t ua = index(Slot::leftUpperArm) + o, la = index(Slot::leftLowerArm) + o, ha = index(Slot::leftHand) + o;
+    const size_t ua = side_index(Slot::leftUpperArm, side), la = side_index(Slot::leftLowerArm, side),
+                 ha = side_index(Slot::leftHand, side);
     const TrackedPose& tp = side == 0 ? tf.left : tf.right;
     if (!tp.valid) continue;  // the arm stays in its rest pose
-    equal_two_bone(rig, w, ua, la, rig.arm_a_[side] * s, rig.arm_b_[side] * s, tp.position, vec3(0, -1, 0));
+    equal_two_bone(rig, w, ua, la, rig.sides[side].upper_arm * s, rig.sides[side].forearm * s, tp.position, vec3(0, -1, 0));
     w.d[ha] = w.d[la];
     place(rig, w, ha);
   }
   // Legs: feet on the floor under the hips; knees bend forward when the head drops.
   for (int side = 0; side < 2; ++side) {
-    const int o = side == 0 ? 0 : 4;
-    const size_t ul = index(Slot::leftUpperLeg) + o, ll = index(Slot::leftLowerLeg) + o, ft = index(Slot::leftFoot) + o,
-                 to = index(Slot::leftToes) + o;
-    vec3 foot = w.p[hips] + w.yaw * (rig.stance_[side] * s);
-    foot.y = rig.ankle_height_[side] * s;
-    equal_two_bone(rig, w, ul, ll, rig.leg_a_[side] * s, rig.leg_b_[side] * s, foot, w.yaw * vec3(0, 0, -1));
+    const size_t ul = side_index(Slot::leftUpperLeg, side), ll = side_index(Slot::leftLowerLeg, side),
+                 ft = side_index(Slot::leftFoot, side), to = side_index(Slot::leftToes, side);
+    vec3 foot = w.p[hips] + w.yaw * (rig.sides[side].stance * s);
+    foot.y = rig.sides[side].ankle_height * s;
+    equal_two_bone(rig, w, ul, ll, rig.sides[side].thigh * s, rig.sides[side].shin * s, foot, w.yaw * vec3(0, 0, -1));
     w.d[ft] = quat(1, 0, 0, 0);
     place(rig, w, ft);
-    if (rig.node_[to] >= 0) {
+    if (rig.slots.node[to] >= 0) {
       w.d[to] = quat(1, 0, 0, 0);
       place(rig, w, to);
     }

@@ -101,19 +101,19 @@ inline float smootherstep01(float t) {
 
 // Rest vector from a slot's parent slot to it, room space at the pose's yaw and scale.
 inline vec3 rest_offset(const IkRig& rig, const WorkPose& w, size_t s) {
-  int ps = rig.parent_slot_[s];
-  vec3 v = ps >= 0 ? rig.rest_pos_[s] - rig.rest_pos_[ps] : vec3(0.0f);
+  int ps = rig.slots.parent[s];
+  vec3 v = ps >= 0 ? rig.slots.rest_pos[s] - rig.slots.rest_pos[ps] : vec3(0.0f);
   return w.yaw * (v * w.scale);
 }
 // Forward kinematics of one slot from its parent slot's position and delta.
 inline void place(const IkRig& rig, WorkPose& w, size_t s) {
-  int ps = rig.parent_slot_[s];
+  int ps = rig.slots.parent[s];
   if (ps < 0) return;
   w.p[s] = w.p[ps] + w.d[ps] * rest_offset(rig, w, s);
 }
 // Delta inherited from the parent slot (a slot that is not posed moves rigidly with its parent).
 inline void inherit(const IkRig& rig, WorkPose& w, size_t s) {
-  int ps = rig.parent_slot_[s];
+  int ps = rig.slots.parent[s];
   w.d[s] = ps >= 0 ? w.d[ps] : quat(1, 0, 0, 0);
 }
 

@@ -1,5 +1,10 @@
 // Per-avatar IK precomputation: everything the solver needs that depends only on the rig's rest
-// pose. Built once per avatar file (it allocates), then shared read-only by every user of it.
+// pose, as plain data. build_ik_rig() measures it once per avatar file (it allocates), in small
+// steps (ik_rig.cpp: take the slots' nodes, align the body frame, measure the rest pose, link the
+// chains, find the floor and the eyes, derive the hand frames, hinges and stance); the result is
+// shared read-only by every user of that avatar. The solver files (ik_solver.cpp, ik_baseline.cpp,
+// ik_output.cpp, ik_pose.hpp) read the fields directly; other code reads them through the
+// accessors at the end.
 #pragma once
 
 #include <array>
@@ -13,69 +18,97 @@
 namespace embody {
 
 // The body frame ("canonical" space) used throughout the solver: +Y up, -Z forward (the way an
-// unrotated WebXR viewer looks), +X the avatar's right. Rest positions below are in that frame,
-// in the model's own units (every wrapper node's scale applied), relative to the model origin.
-class IkRig {
- public:
-  // Never throws; a map that is not a humanoid (or lacks a required slot) gives valid() == false.
+// unrotated WebXR viewer looks), +X the avatar's right. Rest positions and rotations below are in
+// that frame, in the model's own units (every wrapper node's scale applied), relative to the
+// model origin.
+
+namespace detail {
+template <class T>
+std::array<T, kBodySlotCount> per_body_slot(const T& value) {
+  std::array<T, kBodySlotCount> a;
+  a.fill(value);
+  return a;
+}
+}  // namespace detail
+
+// What the rig knows per body slot, indexed by index(Slot) (arrays side by side: the solver walks
+// one field over every slot).
+struct RigSlots {
+  std::array<int, kBodySlotCount> node = detail::per_body_slot(-1);    // glTF node, -1 when absent
+  // Nearest ancestor that is a present body slot, -1 for the top one (normally hips).
+  std::array<int, kBodySlotCount> parent = detail::per_body_slot(-1);
+  std::array<vec3, kBodySlotCount> rest_pos{};                 // rest world position of the joint
+  std::array<quat, kBodySlotCount> rest_rot = detail::per_body_slot(quat(1, 0, 0, 0));    // rest world rotation (proper part)
+  std::array<quat, kBodySlotCount> rest_local_rot = detail::per_body_slot(quat(1, 0, 0, 0));  // the node's own rest rotation
+  std::array<quat, kBodySlotCount> parent_rot = detail::per_body_slot(quat(1, 0, 0, 0));  // rest world rotation of the glTF parent
+  std::array<uint8_t, kBodySlotCount> parent_reflect{};        // the glTF parent's world flips X
+  std::array<uint8_t, kBodySlotCount> parent_is_slot{};        // the glTF parent is the parent slot's node
+  // Rest vector from the slot to the next present slot down its chain, 0 at chain ends; the
+  // head's runs to the eyes (RigBody::eye_offset).
+  std::array<vec3, kBodySlotCount> bone{};
+  std::array<vec3, kBodySlotCount> bone_dir{};                 // `bone` normalised, 0 where it is 0
+};
+
+// What the rig knows per side of the body: sides[0] is the left, sides[1] the right.
+struct RigSide {
+  float upper_arm = 0.0f, forearm = 0.0f;     // bone lengths, shoulder joint -> elbow -> wrist
+  float thigh = 0.0f, shin = 0.0f;            // hip joint -> knee -> ankle
+  // Controller frame of the rest hand: -Z along the fingers, +Y toward the thumb, +X = Y x Z. A
+  // controller reporting this rotation holds the hand as in the rest pose.
+  quat hand_frame{1, 0, 0, 0};
+  vec3 elbow_hinge{0.0f};                     // rest elbow bend axis
+  vec3 knee_hinge{0.0f};                      // rest knee bend axis
+  // The limb's rest bones lie in its hinge's plane: the lower bone then follows the upper by a
+  // turn about the hinge.
+  bool arm_planar = false, leg_planar = false;
+  float ankle_height = 0.0f;                  // rest foot joint above the floor
+  vec3 stance{0.0f};                          // standing foot joint relative to the hips (xz)
+};
+
+// Whole-body measures.
+struct RigBody {
+  quat align{1, 0, 0, 0};                     // model -> body frame (rotation only)
+  mat4 hips_parent_inverse{1.0f};             // inverse rest world of the hips' glTF parent
+  float floor_y = 0.0f;                       // body-frame y of the model's floor
+  float eye_height = 1.6f;                    // eyes above the floor
+  vec3 eye_offset{0.0f};                      // eyes relative to the head joint (rest pose)
+  float torso_length = 0.5f;                  // hips -> neck base (or head) at rest
+  float hips_stand = 1.0f;                    // standing hips height above the floor
+};
+
+struct IkRig {
+  RigSlots slots;
+  std::array<RigSide, 2> sides{};
+  RigBody body;
+  bool usable = false;                        // every step succeeded: the solver may use the rig
+  std::string failure;                        // why not, when it is not usable
+
+  IkRig() = default;
+  // build_ik_rig(skeleton, map).
   IkRig(const Skeleton& skeleton, const HumanoidMap& map);
 
-  bool valid() const { return valid_; }
-  const std::string& error() const { return error_; }
-
-  bool has(Slot s) const { return node_[index(s)] >= 0; }
-  int node(Slot s) const { return node_[index(s)]; }
-  // Nearest ancestor that is a present body slot, -1 for the top one (normally hips).
-  int parent_slot(Slot s) const { return parent_slot_[index(s)]; }
-
+  // ---- accessors for code outside the solver ----
+  bool valid() const { return usable; }
+  const std::string& error() const { return failure; }
+  bool has(Slot s) const { return slots.node[index(s)] >= 0; }
+  int node(Slot s) const { return slots.node[index(s)]; }
+  int parent_slot(Slot s) const { return slots.parent[index(s)]; }
   // Model -> body frame (rotation only): root_rotation = yaw * align().
-  const quat& align() const { return align_; }
-  // Rest world position of a slot's joint in the body frame (model units).
-  const vec3& rest_position(Slot s) const { return rest_pos_[index(s)]; }
-  // Rest world rotation of a slot's node in the body frame (its proper-rotation part).
-  const quat& rest_rotation(Slot s) const { return rest_rot_[index(s)]; }
-  float floor_height() const { return floor_y_; }     // body-frame y of the model's floor
-  float eye_height() const { return eye_height_; }    // eyes above the floor, model units
-  // Eyes relative to the head joint, body frame, model units (rest pose).
-  const vec3& eye_offset() const { return eye_offset_; }
-  float upper_arm_length(int side) const { return arm_a_[side]; }   // side 0 left, 1 right
-  float forearm_length(int side) const { return arm_b_[side]; }
-  float thigh_length(int side) const { return leg_a_[side]; }
-  float shin_length(int side) const { return leg_b_[side]; }
-  // Controller frame of the rest hand in the body frame: -Z along the fingers, +Y toward the
-  // thumb, +X = Y x Z. A controller reporting this rotation holds the hand as in the rest pose.
-  const quat& hand_frame(int side) const { return hand_frame_[side]; }
-
-  // ---- internals the solver reads (public for the solver files; not a stable API) ----
-  std::array<int, kBodySlotCount> node_{};
-  std::array<int, kBodySlotCount> parent_slot_{};
-  std::array<vec3, kBodySlotCount> rest_pos_{};        // body frame
-  std::array<quat, kBodySlotCount> rest_rot_{};        // body frame, proper rotation part
-  std::array<quat, kBodySlotCount> parent_rot_{};      // rest world rotation of the glTF parent
-  std::array<uint8_t, kBodySlotCount> parent_reflect_{};  // the glTF parent's world flips X
-  std::array<uint8_t, kBodySlotCount> parent_is_slot_{};  // the glTF parent is the parent slot's node
-  std::array<quat, kBodySlotCount> rest_local_rot_{};  // the node's own rest rotation
-  // Rest vector from the slot to the next slot down its chain (body frame), 0 for ends.
-  std::array<vec3, kBodySlotCount> bone_{};
-  mat4 hips_parent_inverse_{1.0f};                     // inverse rest world of the hips' parent
-  quat align_{1, 0, 0, 0};
-  float floor_y_ = 0.0f;
-  float eye_height_ = 1.6f;
-  vec3 eye_offset_{0.0f};
-  float torso_length_ = 0.5f;                          // hips -> neck base (or head) at rest
-  std::array<float, 2> arm_a_{}, arm_b_{}, leg_a_{}, leg_b_{};
-  std::array<quat, 2> hand_frame_{};
-  std::array<vec3, 2> elbow_hinge_{};                  // rest elbow bend axis, body frame
-  std::array<vec3, 2> knee_hinge_{};
-  // Unit rest bone directions, and whether each limb's rest bones lie in its hinge's plane (the
-  // lower bone then follows the upper by a turn about the hinge).
-  std::array<vec3, kBodySlotCount> bone_dir_{};
-  std::array<uint8_t, 2> arm_planar_{}, leg_planar_{};
-  std::array<float, 2> ankle_height_{};                // rest foot joint above the floor
-  std::array<vec3, 2> stance_{};                       // standing foot joint relative to hips (xz)
-  float hips_stand_ = 1.0f;                            // standing hips height above the floor
-  bool valid_ = false;
-  std::string error_;
+  const quat& align() const { return body.align; }
+  const vec3& rest_position(Slot s) const { return slots.rest_pos[index(s)]; }
+  const quat& rest_rotation(Slot s) const { return slots.rest_rot[index(s)]; }
+  float floor_height() const { return body.floor_y; }
+  float eye_height() const { return body.eye_height; }
+  const vec3& eye_offset() const { return body.eye_offset; }
+  float upper_arm_length(int side) const { return sides[side].upper_arm; }   // side 0 left, 1 right
+  float forearm_length(int side) const { return sides[side].forearm; }
+  float thigh_length(int side) const { return sides[side].thigh; }
+  float shin_length(int side) const { return sides[side].shin; }
+  const quat& hand_frame(int side) const { return sides[side].hand_frame; }
 };
+
+// Never throws; a map that is not a humanoid (or lacks a required slot, or whose rest pose is
+// degenerate) gives usable == false and says why in `failure`.
+IkRig build_ik_rig(const Skeleton& skeleton, const HumanoidMap& map);
 
 }  // namespace embody

@@ -66,25 +66,22 @@ struct Tuning {
 };
 constexpr Tuning kT{};
 
-size_t side_slot(Slot left, int side) { return index(left) + (side == 0 ? 0 : 4); }
-size_t leg_slot(Slot left, int side) { return index(left) + (side == 0 ? 0 : 4); }
-
 vec3 horizontal(vec3 v) {
   v.y = 0.0f;
   return v;
 }
 
 void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target, IkState::Hand& hs, float dt) {
-  const size_t sh = side_slot(Slot::leftShoulder, side), ua = side_slot(Slot::leftUpperArm, side),
-               la = side_slot(Slot::leftLowerArm, side), ha = side_slot(Slot::leftHand, side);
-  const float a = rig.arm_a_[side] * w.scale, b = rig.arm_b_[side] * w.scale;
-  const quat d_hand = glm::normalize(target.rotation * conj(w.yaw * rig.hand_frame_[side]));
-  const int chest = rig.parent_slot_[rig.node_[sh] >= 0 ? sh : ua];
+  const size_t sh = side_index(Slot::leftShoulder, side), ua = side_index(Slot::leftUpperArm, side),
+               la = side_index(Slot::leftLowerArm, side), ha = side_index(Slot::leftHand, side);
+  const float a = rig.sides[side].upper_arm * w.scale, b = rig.sides[side].forearm * w.scale;
+  const quat d_hand = glm::normalize(target.rotation * conj(w.yaw * rig.sides[side].hand_frame));
+  const int chest = rig.slots.parent[rig.slots.node[sh] >= 0 ? sh : ua];
   const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
   const vec3 out_side = w.yaw * vec3(side == 0 ? -1.0f : 1.0f, 0, 0);
 
   // 1. Clavicle: raised / pulled toward far targets.
-  if (rig.node_[sh] >= 0) {
+  if (rig.slots.node[sh] >= 0) {
     inherit(rig, w, sh);
     place(rig, w, sh);
     vec3 u0 = w.p[sh] + w.d[sh] * rest_offset(rig, w, ua);
@@ -110,7 +107,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
   // 2. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
   //    space; smoothed over time.
-  const vec3 f0 = rig.bone_dir_[la];
+  const vec3 f0 = rig.slots.bone_dir[la];
   const vec3 elbow_from_hand = target.position - d_hand * (w.yaw * f0) * b;
   vec3 chest_pole = d_chest * (w.yaw * glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f)));
   vec3 hand_pole = elbow_from_hand - u;
@@ -133,10 +130,10 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
   // 3. Two bones with the real lengths.
   TwoBoneResult r = solve_two_bone(u, target.position, a, b, hs.pole, out_side, kT.arm_soft);
-  const vec3 hinge0 = w.yaw * rig.elbow_hinge_[side];
+  const vec3 hinge0 = w.yaw * rig.sides[side].elbow_hinge;
   const vec3 upper_dir = (r.mid - u) / a, lower_dir = (r.end - r.mid) / b;
-  w.d[ua] = align_frames(w.yaw * rig.bone_dir_[ua], hinge0, upper_dir, r.hinge);
-  quat d_lower = rig.arm_planar_[side] ? turn_about_hinge(w.d[ua], w.yaw * f0, lower_dir, r.hinge)
+  w.d[ua] = align_frames(w.yaw * rig.slots.bone_dir[ua], hinge0, upper_dir, r.hinge);
+  quat d_lower = rig.sides[side].arm_planar ? turn_about_hinge(w.d[ua], w.yaw * f0, lower_dir, r.hinge)
                                        : align_frames(w.yaw * f0, hinge0, lower_dir, r.hinge);
   // Forearm takes part of the hand's twist about the forearm axis.
   quat rel = conj(d_lower) * d_hand;
@@ -151,7 +148,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float body_yaw, IkState& st, float dt) {
   const size_t hips = index(Slot::hips);
   // Average leg length (hip joint to ankle), metres.
-  const float leg = 0.5f * (rig.leg_a_[0] + rig.leg_b_[0] + rig.leg_a_[1] + rig.leg_b_[1]) * w.scale;
+  const float leg = 0.5f * (rig.sides[0].thigh + rig.sides[0].shin + rig.sides[1].thigh + rig.sides[1].shin) * w.scale;
   const vec3 vel = horizontal(st.body_velocity);
   const float speed = glm::length(vel);
   // Gait narrows the base of support: feet under the hip joints standing, near the midline walking.
@@ -159,10 +156,10 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
   vec3 support = horizontal(w.p[hips]) + kT.support_head_share * horizontal(head - w.p[hips]);
   std::array<vec3, 2> desired;
   for (int s = 0; s < 2; ++s) {
-    vec3 stance = rig.stance_[s] * w.scale;
+    vec3 stance = rig.sides[s].stance * w.scale;
     stance.x *= width;
     desired[s] = support + w.yaw * stance;
-    desired[s].y = rig.ankle_height_[s] * w.scale;
+    desired[s].y = rig.sides[s].ankle_height * w.scale;
   }
   if (!st.initialised) {
     for (int s = 0; s < 2; ++s) {
@@ -267,8 +264,8 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
     const float off = glm::length(horizontal(f.planted - desired[s])) / threshold;
     float e = off_balance ? std::max(off, 1.0f) * (0.5f + off) : off;
     e = std::max(e, std::abs(wrap_angle(f.planted_yaw - body_yaw)) / kT.step_turn);
-    const float reach = (rig.leg_a_[s] + rig.leg_b_[s]) * w.scale;
-    if (glm::length(f.planted - w.p[leg_slot(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);
+    const float reach = (rig.sides[s].thigh + rig.sides[s].shin) * w.scale;
+    if (glm::length(f.planted - w.p[side_index(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);
     if (s != st.last_step) e *= 1.15f;  // alternate feet when both want to go
     // Walking, the head sways toward the foot that bears the weight: that foot stays down.
     if (speed > kT.sway_min_speed) {
@@ -292,23 +289,23 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
 }
 
 void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foot) {
-  const size_t ul = leg_slot(Slot::leftUpperLeg, side), ll = leg_slot(Slot::leftLowerLeg, side),
-               ft = leg_slot(Slot::leftFoot, side), to = leg_slot(Slot::leftToes, side);
-  const float a = rig.leg_a_[side] * w.scale, b = rig.leg_b_[side] * w.scale;
+  const size_t ul = side_index(Slot::leftUpperLeg, side), ll = side_index(Slot::leftLowerLeg, side),
+               ft = side_index(Slot::leftFoot, side), to = side_index(Slot::leftToes, side);
+  const float a = rig.sides[side].thigh * w.scale, b = rig.sides[side].shin * w.scale;
   inherit(rig, w, ul);
   place(rig, w, ul);
   const quat d_foot = glm::normalize(yaw_quat(foot.planted_yaw) * conj(w.yaw));
   vec3 knee_pole = d_foot * (w.yaw * vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f));
   TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, w.yaw * vec3(0, 0, -1), kT.leg_soft);
   // The knee's hinge: the bend axis of the solved plane (the shin bends backward).
-  const vec3 hinge0 = w.yaw * rig.knee_hinge_[side];
-  w.d[ul] = align_frames(w.yaw * rig.bone_dir_[ul], hinge0, (r.mid - w.p[ul]) / a, r.hinge);
-  w.d[ll] = rig.leg_planar_[side] ? turn_about_hinge(w.d[ul], w.yaw * rig.bone_dir_[ll], (r.end - r.mid) / b, r.hinge)
-                                  : align_frames(w.yaw * rig.bone_dir_[ll], hinge0, (r.end - r.mid) / b, r.hinge);
+  const vec3 hinge0 = w.yaw * rig.sides[side].knee_hinge;
+  w.d[ul] = align_frames(w.yaw * rig.slots.bone_dir[ul], hinge0, (r.mid - w.p[ul]) / a, r.hinge);
+  w.d[ll] = rig.sides[side].leg_planar ? turn_about_hinge(w.d[ul], w.yaw * rig.slots.bone_dir[ll], (r.end - r.mid) / b, r.hinge)
+                                  : align_frames(w.yaw * rig.slots.bone_dir[ll], hinge0, (r.end - r.mid) / b, r.hinge);
   w.p[ll] = r.mid;
   w.p[ft] = r.end;
   w.d[ft] = d_foot;
-  if (rig.node_[to] >= 0) {
+  if (rig.slots.node[to] >= 0) {
     w.d[to] = d_foot;
     place(rig, w, to);
   }
@@ -324,7 +321,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   const quat hmd_q = st.head.rotation;
 
   // 1. Head joint from the headset (the eyes sit at a fixed offset in the head).
-  const vec3 head_t = hmd_p - hmd_q * (rig.eye_offset_ * s);
+  const vec3 head_t = hmd_p - hmd_q * (rig.body.eye_offset * s);
   const float head_yaw = view_yaw(hmd_q);
 
   // 2. Body heading: the head's, biased toward the hands, with a dead zone, clamped to the head.
@@ -334,7 +331,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
     for (const TrackedPose* h : {&tf.left, &tf.right}) {
       if (!h->valid) continue;
       vec3 d = horizontal(h->position - head_t);
-      if (glm::length(d) > 0.1f * s * rig.torso_length_) acc += glm::normalize(d);
+      if (glm::length(d) > 0.1f * s * rig.body.torso_length) acc += glm::normalize(d);
     }
     if (glm::length(acc) > 0.2f) {
       float off = wrap_angle(std::atan2(-acc.x, -acc.z) - head_yaw);
@@ -357,23 +354,23 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   //    leaning forward); looking down favours the stoop. The hips' height follows from the share,
   //    the lean from the spine's geometry (a few Newton steps on its vertical extent).
   const size_t hips = index(Slot::hips), head = index(Slot::head);
-  const int top = rig.node_[index(Slot::neck)] >= 0 ? static_cast<int>(index(Slot::neck)) : static_cast<int>(head);
-  const float hips_stand = rig.hips_stand_ * s;
-  const float head_stand = hips_stand + (rig.rest_pos_[head].y - rig.rest_pos_[hips].y) * s;
-  const float top_y = head_t.y - (rig.rest_pos_[head].y - rig.rest_pos_[top].y) * s;
+  const int top = rig.slots.node[index(Slot::neck)] >= 0 ? static_cast<int>(index(Slot::neck)) : static_cast<int>(head);
+  const float hips_stand = rig.body.hips_stand * s;
+  const float head_stand = hips_stand + (rig.slots.rest_pos[head].y - rig.slots.rest_pos[hips].y) * s;
+  const float top_y = head_t.y - (rig.slots.rest_pos[head].y - rig.slots.rest_pos[top].y) * s;
   const float pitch = std::asin(std::clamp(-(hmd_q * vec3(0, 0, -1)).y, -1.0f, 1.0f));
   const float stoop = smoothstep01((pitch - kT.stoop_pitch_start) / (kT.stoop_pitch_full - kT.stoop_pitch_start));
   const float crouch_share = kT.crouch_share_level + (kT.crouch_share_looking_down - kT.crouch_share_level) * stoop;
   // Small drops (posture, soft knees) are the knees' alone: leaning only pays off further down.
   const float drop = std::max(0.0f, head_stand - head_t.y);
-  const float stoop_drop = (1.0f - crouch_share) * std::max(0.0f, drop - kT.stoop_min_drop * rig.torso_length_ * s);
+  const float stoop_drop = (1.0f - crouch_share) * std::max(0.0f, drop - kT.stoop_min_drop * rig.body.torso_length * s);
   const float hips_y = hips_stand - (drop - stoop_drop);
   float lean = 0.0f;
   {
     const size_t segs[3] = {hips, index(Slot::spine), index(Slot::chest)};
     float len[3] = {0, 0, 0};
     for (int k = 0; k < 3; ++k)
-      if (rig.node_[segs[k]] >= 0) len[k] = rig.bone_[segs[k]].y * s;
+      if (rig.slots.node[segs[k]] >= 0) len[k] = rig.slots.bone[segs[k]].y * s;
     const float want = top_y - hips_y;
     float total = len[0] + len[1] + len[2];
     if (want < total) {
@@ -405,12 +402,12 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   const size_t chain[4] = {hips, index(Slot::spine), index(Slot::chest), index(Slot::neck)};
   for (int k = 0; k < 4; ++k) {
     size_t sl = chain[k];
-    if (rig.node_[sl] < 0) continue;
+    if (rig.slots.node[sl] < 0) continue;
     w.d[sl] = torso_delta(k);
   }
-  if (rig.node_[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
-  quat d_upper = rig.node_[index(Slot::chest)] >= 0 ? w.d[index(Slot::chest)] : w.d[index(Slot::spine)];
-  if (rig.node_[index(Slot::neck)] >= 0) {
+  if (rig.slots.node[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
+  quat d_upper = rig.slots.node[index(Slot::chest)] >= 0 ? w.d[index(Slot::chest)] : w.d[index(Slot::spine)];
+  if (rig.slots.node[index(Slot::neck)] >= 0) {
     // The neck is neutral when the eyes look a little down (the normal line of sight, 10-15
     // degrees below the horizon): it bends by its share of the head's turn away from that.
     const quat pitch_up(std::cos(0.5f * kT.neutral_gaze_pitch), std::sin(0.5f * kT.neutral_gaze_pitch), 0.0f, 0.0f);
@@ -420,10 +417,10 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   w.d[head] = d_head;
   w.p[hips] = vec3(0.0f);
   for (size_t sl : {index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
-    if (rig.node_[sl] >= 0) place(rig, w, sl);
+    if (rig.slots.node[sl] >= 0) place(rig, w, sl);
   const vec3 shift = head_t - w.p[head];
   for (size_t sl : {hips, index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
-    if (rig.node_[sl] >= 0) w.p[sl] += shift;
+    if (rig.slots.node[sl] >= 0) w.p[sl] += shift;
   w.p[head] = head_t;
 
   // 5. Arms.
