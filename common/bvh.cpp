@@ -109,6 +109,237 @@ quat axis_rotation(int axis, float degrees) {
   return quat(c, 0, 0, s);
 }
 
+// "Frame\tTime:  0.0083" -> "Frame Time: 0.0083": runs of blanks count as one space ("Frame\tTime:"
+// is seen in the wild), none at the ends.
+std::string collapse_blanks(std::string_view line) {
+  std::string collapsed;
+  for (char ch : line) {
+    bool blank = ch == ' ' || ch == '\t' || ch == '\r';
+    if (blank) {
+      if (!collapsed.empty() && collapsed.back() != ' ') collapsed.push_back(' ');
+    } else {
+      collapsed.push_back(ch);
+    }
+  }
+  while (!collapsed.empty() && collapsed.back() == ' ') collapsed.pop_back();
+  return collapsed;
+}
+
+// Whether `s` starts with `key`; `v` is then the rest, leading blanks dropped.
+bool value_after(std::string_view s, std::string_view key, std::string_view& v) {
+  if (s.substr(0, key.size()) != key) return false;
+  v = s.substr(key.size());
+  while (!v.empty() && (v.front() == ' ' || v.front() == '\t')) v.remove_prefix(1);
+  return true;
+}
+
+// One pass over the text: the HIERARCHY (joints, offsets, channels), the MOTION header, the
+// frames. Every step returns false after fail() has named the line and what is wrong there.
+class BvhParser {
+ public:
+  BvhParser(std::string_view text, float units) : lex_(text) { clip_.units = units; }
+
+  bool parse() {
+    if (!read_hierarchy() || !read_motion_header() || !read_frames()) return false;
+    positions_to_metres();
+    return true;
+  }
+  const std::string& error() const { return error_; }
+  BvhClip take_clip() { return std::move(clip_); }
+
+ private:
+  bool fail(int line, const std::string& what) {
+    error_ = at(line, what);
+    return false;
+  }
+  const std::string& open_name() const { return clip_.joints[stack_.back()].name; }
+  const std::string& pending_name() const { return clip_.joints[pending_].name; }
+
+  // 1. HIERARCHY: a stack of open joints, each token handled by the step it starts.
+  bool read_hierarchy() {
+    Token t;
+    if (!lex_.next(t)) return fail(1, "empty file (expected HIERARCHY)");
+    if (t.text != "HIERARCHY") return fail(t.line, "expected HIERARCHY, found '" + std::string(t.text) + "'");
+    while (true) {
+      if (!lex_.next(t)) return fail(lex_.line(), "file ends inside HIERARCHY (missing MOTION)");
+      if (t.text == "MOTION") return end_hierarchy(t);
+      if (!hierarchy_token(t)) return false;
+    }
+  }
+
+  bool hierarchy_token(const Token& t) {
+    if (t.text == "ROOT" || t.text == "JOINT" || t.text == "End") return declare_joint(t);
+    if (t.text == "{") {
+      if (pending_ < 0) return fail(t.line, "unexpected '{'");
+      stack_.push_back(pending_);
+      pending_ = -1;
+      return true;
+    }
+    if (t.text == "}") {
+      if (stack_.empty()) return fail(t.line, "unexpected '}'");
+      stack_.pop_back();
+      return true;
+    }
+    if (t.text != "OFFSET" && t.text != "CHANNELS") return fail(t.line, "unexpected '" + std::string(t.text) + "' in HIERARCHY");
+    if (pending_ >= 0) return fail(t.line, "expected '{' after joint '" + pending_name() + "'");
+    if (stack_.empty()) return fail(t.line, std::string(t.text) + " outside a joint");
+    return t.text == "OFFSET" ? read_offset(t) : read_channels(t);
+  }
+
+  // ROOT name, JOINT name or End Site: a new joint under the open one, its '{' still to come.
+  bool declare_joint(const Token& t) {
+    if (pending_ >= 0) return fail(t.line, "expected '{' after joint '" + pending_name() + "'");
+    const bool end = t.text == "End";
+    if (t.text == "ROOT") {
+      if (seen_root_) return fail(t.line, "a second ROOT (only one skeleton per file is read)");
+      if (!stack_.empty()) return fail(t.line, "ROOT inside another joint");
+      seen_root_ = true;
+    } else if (stack_.empty()) {
+      return fail(t.line, std::string(t.text) + " outside ROOT");
+    }
+    if (!stack_.empty() && clip_.joints[stack_.back()].end_site) return fail(t.line, "End Site cannot have children");
+    Token name;
+    if (!lex_.next(name) || name.text == "{" || name.text == "}")
+      return fail(t.line, end ? "expected 'Site' after End" : "joint without a name");
+    if (end && name.text != "Site") return fail(name.line, "expected 'Site' after End");
+    if (clip_.joints.size() >= kMaxJoints) return fail(t.line, "more than 4096 joints");
+    BvhJoint j;
+    j.parent = stack_.empty() ? -1 : stack_.back();
+    j.end_site = end;
+    j.line = t.line;
+    j.name = end ? clip_.joints[j.parent].name + "_End" : std::string(name.text);
+    clip_.joints.push_back(std::move(j));
+    pending_ = static_cast<int>(clip_.joints.size()) - 1;
+    return true;
+  }
+
+  bool read_offset(const Token& t) {
+    vec3 o;
+    for (int k = 0; k < 3; ++k) {
+      Token v;
+      if (!lex_.next(v) || !parse_float(v.text, o[k])) return fail(t.line, "OFFSET of '" + open_name() + "' needs three numbers");
+    }
+    clip_.joints[stack_.back()].offset = o * clip_.units;
+    return true;
+  }
+
+  // CHANNELS n name...: the open joint's values within a frame, in the order listed.
+  bool read_channels(const Token& t) {
+    BvhJoint& j = clip_.joints[stack_.back()];
+    if (j.end_site) return fail(t.line, "End Site cannot have CHANNELS");
+    if (!j.channels.empty()) return fail(t.line, "second CHANNELS for '" + j.name + "'");
+    Token n;
+    long count = 0;
+    if (!lex_.next(n) || !parse_count(n.text, count) || count > 6) return fail(t.line, "CHANNELS needs a count from 0 to 6");
+    for (long k = 0; k < count; ++k) {
+      Token c;
+      BvhChannel ch;
+      if (!lex_.next(c) || !channel_from(c.text, ch))
+        return fail(c.line ? c.line : t.line, "unknown channel '" + std::string(c.text) + "' for '" + j.name + "'");
+      for (BvhChannel prev : j.channels)
+        if (prev == ch) return fail(c.line, "channel '" + std::string(c.text) + "' twice for '" + j.name + "'");
+      j.channels.push_back(ch);
+    }
+    j.first_channel = clip_.channel_count;
+    clip_.channel_count += j.channels.size();
+    return true;
+  }
+
+  bool end_hierarchy(const Token& t) {
+    if (!seen_root_) return fail(t.line, "MOTION before any ROOT");
+    if (pending_ >= 0 || !stack_.empty())
+      return fail(t.line, "MOTION inside joint '" + (stack_.empty() ? pending_name() : open_name()) + "' (missing '}')");
+    if (clip_.joints.empty()) return fail(t.line, "no joints");
+    return true;
+  }
+
+  // 2. MOTION header: "Frames: N" and "Frame Time: s" (either order, blank lines between).
+  bool read_motion_header() {
+    lex_.skip_rest_of_line();
+    float frame_time = 0.0f;
+    std::string_view line;
+    while (frames_ < 0 || frame_time <= 0.0f) {
+      if (!lex_.next_line(line, line_no_)) return fail(lex_.line(), "file ends before 'Frames:' and 'Frame Time:'");
+      const std::string s = collapse_blanks(line);
+      if (s.empty()) continue;
+      std::string_view v;
+      if (value_after(s, "Frames:", v)) {
+        if (!parse_count(v, frames_)) return fail(line_no_, "'Frames:' needs a whole number");
+      } else if (value_after(s, "Frame Time:", v)) {
+        if (!parse_float(v, frame_time) || frame_time <= 0.0f || frame_time > 10.0f)
+          return fail(line_no_, "'Frame Time:' needs a positive number of seconds");
+      } else {
+        return fail(line_no_, "expected 'Frames:' and 'Frame Time:' after MOTION");
+      }
+    }
+    if (clip_.channel_count > 0 && static_cast<size_t>(frames_) > kMaxValues / clip_.channel_count)
+      return fail(line_no_, "too many frames");
+    clip_.frame_time = frame_time;
+    return true;
+  }
+
+  // 3. Frames: one line each, channel_count numbers; blank lines between them are skipped (when
+  //    there are channels to read).
+  bool read_frames() {
+    const size_t frames = static_cast<size_t>(frames_);
+    clip_.values.reserve(frames * clip_.channel_count);
+    size_t done = 0;
+    std::string_view line;
+    while (done < frames) {
+      if (!lex_.next_line(line, line_no_))
+        return fail(line_no_ + 1, "file ends after " + std::to_string(done) + " of " + std::to_string(frames_) + " frames");
+      size_t n = 0;
+      if (!read_frame_values(line, done, n)) return false;
+      if (n == 0 && clip_.channel_count > 0) continue;
+      if (n != clip_.channel_count)
+        return fail(line_no_, "frame " + std::to_string(done) + " has " + std::to_string(n) + " values, expected " +
+                                  std::to_string(clip_.channel_count));
+      ++done;
+    }
+    clip_.frame_count = done;
+    return true;
+  }
+
+  // The numbers on one frame line, appended to the values; `n` is how many (0: a blank line).
+  bool read_frame_values(std::string_view line, size_t frame, size_t& n) {
+    auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r'; };
+    size_t p = 0;
+    while (p < line.size()) {
+      while (p < line.size() && blank(line[p])) ++p;
+      if (p >= line.size()) break;
+      size_t q = p;
+      while (q < line.size() && !blank(line[q])) ++q;
+      float v;
+      if (!parse_float(line.substr(p, q - p), v))
+        return fail(line_no_, "frame " + std::to_string(frame) + ": '" + std::string(line.substr(p, std::min<size_t>(q - p, 32))) +
+                                  "' is not a finite number");
+      if (n >= clip_.channel_count)
+        return fail(line_no_, "frame " + std::to_string(frame) + " has more than " + std::to_string(clip_.channel_count) + " values");
+      clip_.values.push_back(v);
+      ++n;
+      p = q;
+    }
+    return true;
+  }
+
+  // 4. Position channels to metres, once (rotations are degrees and stay so).
+  void positions_to_metres() {
+    for (const auto& j : clip_.joints)
+      for (size_t k = 0; k < j.channels.size(); ++k)
+        if (static_cast<int>(j.channels[k]) < 3)
+          for (size_t f = 0; f < clip_.frame_count; ++f) clip_.values[f * clip_.channel_count + j.first_channel + k] *= clip_.units;
+  }
+
+  Lexer lex_;
+  BvhClip clip_;
+  std::string error_;
+  std::vector<int> stack_;   // open joints, innermost last
+  bool seen_root_ = false;
+  int pending_ = -1;         // joint declared, its '{' not yet read
+  long frames_ = -1;         // as the header says
+  int line_no_ = 0;          // the last line read whole (MOTION header and frames)
+};
+
 }  // namespace
 
 BvhResult parse_bvh(std::string_view text, float units) {
@@ -117,172 +348,9 @@ BvhResult parse_bvh(std::string_view text, float units) {
     result.error = "units must be a positive number of metres per file unit";
     return result;
   }
-  BvhClip clip;
-  clip.units = units;
-  Lexer lex(text);
-  Token t;
-  auto fail = [&](int line, const std::string& what) {
-    result.error = at(line, what);
-    return result;
-  };
-  if (!lex.next(t)) return fail(1, "empty file (expected HIERARCHY)");
-  if (t.text != "HIERARCHY") return fail(t.line, "expected HIERARCHY, found '" + std::string(t.text) + "'");
-
-  // 1. HIERARCHY: a stack of open joints.
-  std::vector<int> stack;
-  bool seen_root = false;
-  int pending = -1;  // joint declared, its '{' not yet read
-  while (true) {
-    if (!lex.next(t)) return fail(lex.line(), "file ends inside HIERARCHY (missing MOTION)");
-    if (t.text == "ROOT" || t.text == "JOINT" || t.text == "End") {
-      if (pending >= 0) return fail(t.line, "expected '{' after joint '" + clip.joints[pending].name + "'");
-      const bool end = t.text == "End";
-      if (t.text == "ROOT") {
-        if (seen_root) return fail(t.line, "a second ROOT (only one skeleton per file is read)");
-        if (!stack.empty()) return fail(t.line, "ROOT inside another joint");
-        seen_root = true;
-      } else if (stack.empty()) {
-        return fail(t.line, std::string(t.text) + " outside ROOT");
-      }
-      if (!stack.empty() && clip.joints[stack.back()].end_site)
-        return fail(t.line, "End Site cannot have children");
-      Token name;
-      if (!lex.next(name) || name.text == "{" || name.text == "}")
-        return fail(t.line, end ? "expected 'Site' after End" : "joint without a name");
-      if (end && name.text != "Site") return fail(name.line, "expected 'Site' after End");
-      if (clip.joints.size() >= kMaxJoints) return fail(t.line, "more than 4096 joints");
-      BvhJoint j;
-      j.parent = stack.empty() ? -1 : stack.back();
-      j.end_site = end;
-      j.line = t.line;
-      j.name = end ? clip.joints[j.parent].name + "_End" : std::string(name.text);
-      clip.joints.push_back(std::move(j));
-      pending = static_cast<int>(clip.joints.size()) - 1;
-    } else if (t.text == "{") {
-      if (pending < 0) return fail(t.line, "unexpected '{'");
-      stack.push_back(pending);
-      pending = -1;
-    } else if (t.text == "}") {
-      if (stack.empty()) return fail(t.line, "unexpected '}'");
-      stack.pop_back();
-    } else if ((t.text == "OFFSET" || t.text == "CHANNELS") && pending >= 0) {
-      return fail(t.line, "expected '{' after joint '" + clip.joints[pending].name + "'");
-    } else if ((t.text == "OFFSET" || t.text == "CHANNELS") && stack.empty()) {
-      return fail(t.line, std::string(t.text) + " outside a joint");
-    } else if (t.text == "OFFSET") {
-      vec3 o;
-      for (int k = 0; k < 3; ++k) {
-        Token v;
-        if (!lex.next(v) || !parse_float(v.text, o[k]))
-          return fail(t.line, "OFFSET of '" + clip.joints[stack.back()].name + "' needs three numbers");
-      }
-      clip.joints[stack.back()].offset = o * units;
-    } else if (t.text == "CHANNELS") {
-      BvhJoint& j = clip.joints[stack.back()];
-      if (j.end_site) return fail(t.line, "End Site cannot have CHANNELS");
-      if (!j.channels.empty()) return fail(t.line, "second CHANNELS for '" + j.name + "'");
-      Token n;
-      long count = 0;
-      if (!lex.next(n) || !parse_count(n.text, count) || count > 6)
-        return fail(t.line, "CHANNELS needs a count from 0 to 6");
-      for (long k = 0; k < count; ++k) {
-        Token c;
-        BvhChannel ch;
-        if (!lex.next(c) || !channel_from(c.text, ch))
-          return fail(c.line ? c.line : t.line, "unknown channel '" + std::string(c.text) + "' for '" + j.name + "'");
-        for (BvhChannel prev : j.channels)
-          if (prev == ch) return fail(c.line, "channel '" + std::string(c.text) + "' twice for '" + j.name + "'");
-        j.channels.push_back(ch);
-      }
-      j.first_channel = clip.channel_count;
-      clip.channel_count += j.channels.size();
-    } else if (t.text == "MOTION") {
-      if (!seen_root) return fail(t.line, "MOTION before any ROOT");
-      if (pending >= 0 || !stack.empty()) return fail(t.line, "MOTION inside joint '" + clip.joints[stack.empty() ? pending : stack.back()].name + "' (missing '}')");
-      break;
-    } else {
-      return fail(t.line, "unexpected '" + std::string(t.text) + "' in HIERARCHY");
-    }
-  }
-  if (clip.joints.empty()) return fail(t.line, "no joints");
-
-  // 2. MOTION header: "Frames: N" and "Frame Time: s".
-  lex.skip_rest_of_line();
-  long frames = -1;
-  float frame_time = 0.0f;
-  std::string_view line;
-  int line_no = 0;
-  while (frames < 0 || frame_time <= 0.0f) {
-    if (!lex.next_line(line, line_no)) return fail(lex.line(), "file ends before 'Frames:' and 'Frame Time:'");
-    // Runs of blanks count as one space ("Frame\tTime:" is seen in the wild).
-    std::string collapsed;
-    for (char ch : line) {
-      bool blank = ch == ' ' || ch == '\t' || ch == '\r';
-      if (blank) {
-        if (!collapsed.empty() && collapsed.back() != ' ') collapsed.push_back(' ');
-      } else {
-        collapsed.push_back(ch);
-      }
-    }
-    while (!collapsed.empty() && collapsed.back() == ' ') collapsed.pop_back();
-    std::string_view s = collapsed;
-    if (s.empty()) continue;
-    auto value_after = [&](std::string_view key, std::string_view& v) {
-      if (s.substr(0, key.size()) != key) return false;
-      v = s.substr(key.size());
-      while (!v.empty() && (v.front() == ' ' || v.front() == '\t')) v.remove_prefix(1);
-      return true;
-    };
-    std::string_view v;
-    if (value_after("Frames:", v)) {
-      if (!parse_count(v, frames)) return fail(line_no, "'Frames:' needs a whole number");
-    } else if (value_after("Frame Time:", v)) {
-      if (!parse_float(v, frame_time) || frame_time <= 0.0f || frame_time > 10.0f)
-        return fail(line_no, "'Frame Time:' needs a positive number of seconds");
-    } else {
-      return fail(line_no, "expected 'Frames:' and 'Frame Time:' after MOTION");
-    }
-  }
-  if (clip.channel_count > 0 && static_cast<size_t>(frames) > kMaxValues / clip.channel_count)
-    return fail(line_no, "too many frames");
-  clip.frame_time = frame_time;
-
-  // 3. Frames: one line each, channel_count numbers.
-  clip.values.reserve(static_cast<size_t>(frames) * clip.channel_count);
-  size_t done = 0;
-  while (done < static_cast<size_t>(frames)) {
-    if (!lex.next_line(line, line_no)) {
-      return fail(line_no + 1, "file ends after " + std::to_string(done) + " of " + std::to_string(frames) + " frames");
-    }
-    size_t n = 0, p = 0;
-    bool blank = true;
-    while (p < line.size()) {
-      while (p < line.size() && (line[p] == ' ' || line[p] == '\t' || line[p] == '\r')) ++p;
-      if (p >= line.size()) break;
-      size_t q = p;
-      while (q < line.size() && line[q] != ' ' && line[q] != '\t' && line[q] != '\r') ++q;
-      blank = false;
-      float v;
-      if (!parse_float(line.substr(p, q - p), v))
-        return fail(line_no, "frame " + std::to_string(done) + ": '" + std::string(line.substr(p, std::min<size_t>(q - p, 32))) + "' is not a finite number");
-      if (n >= clip.channel_count)
-        return fail(line_no, "frame " + std::to_string(done) + " has more than " + std::to_string(clip.channel_count) + " values");
-      clip.values.push_back(v);
-      ++n;
-      p = q;
-    }
-    if (blank && clip.channel_count > 0) continue;
-    if (n != clip.channel_count)
-      return fail(line_no, "frame " + std::to_string(done) + " has " + std::to_string(n) + " values, expected " + std::to_string(clip.channel_count));
-    ++done;
-  }
-  clip.frame_count = done;
-  // Positions to metres once.
-  for (const auto& j : clip.joints)
-    for (size_t k = 0; k < j.channels.size(); ++k)
-      if (static_cast<int>(j.channels[k]) < 3)
-        for (size_t f = 0; f < clip.frame_count; ++f) clip.values[f * clip.channel_count + j.first_channel + k] *= units;
-  result.clip = std::move(clip);
+  BvhParser parser(text, units);
+  if (parser.parse()) result.clip = parser.take_clip();
+  else result.error = parser.error();
   return result;
 }
 
