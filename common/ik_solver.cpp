@@ -145,40 +145,57 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   w.p[ha] = r.end;
 }
 
-void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float body_yaw, IkState& st, float dt) {
-  const size_t hips = index(Slot::hips);
-  // Average leg length (hip joint to ankle), metres.
-  const float leg = 0.5f * (rig.sides[0].thigh + rig.sides[0].shin + rig.sides[1].thigh + rig.sides[1].shin) * w.scale;
-  const vec3 vel = horizontal(st.body_velocity);
-  const float speed = glm::length(vel);
-  // Gait narrows the base of support: feet under the hip joints standing, near the midline walking.
-  const float width = 1.0f - kT.walk_narrowing * std::clamp(speed / kT.walk_speed, 0.0f, 1.0f);
-  vec3 support = horizontal(w.p[hips]) + kT.support_head_share * horizontal(head - w.p[hips]);
-  std::array<vec3, 2> desired;
-  for (int s = 0; s < 2; ++s) {
-    vec3 stance = rig.sides[s].stance * w.scale;
-    stance.x *= width;
-    desired[s] = support + w.yaw * stance;
-    desired[s].y = rig.sides[s].ankle_height * w.scale;
-  }
-  if (!st.initialised) {
-    for (int s = 0; s < 2; ++s) {
-      st.feet[s].planted = desired[s];
-      st.feet[s].planted_yaw = body_yaw;
-      st.feet[s].step_t = 1.0f;
-    }
-    return;
-  }
-  // Where a foot should land: ahead of where the body will be, by the gait's lead.
-  auto lead_for = [&](float seconds) {
+// ---- the feet (update_feet's steps) -----------------------------------------------------------
+
+// The gait's inputs this tick: the legs, the body's travel and where each ankle should stand.
+struct Gait {
+  float leg = 0.0f;             // average leg length (hip joint to ankle), metres
+  vec3 vel{0.0f};               // the body's horizontal travel, m/s
+  float speed = 0.0f;
+  std::array<vec3, 2> desired;  // each ankle's place under the body now
+
+  // Where a foot should land, relative to its place: ahead of where the body will be after
+  // `seconds`, never further than max_lead.
+  vec3 lead(float seconds) const {
     vec3 lead = vel * seconds;
     float ll = glm::length(lead);
     return ll > kT.max_lead * leg ? lead * (kT.max_lead * leg / ll) : lead;
-  };
-  float step_time = std::max(kT.step_time_min, kT.step_time - kT.step_time_per_speed * speed);
-  // Gait clock: walking, the head is lowest when a foot lands and the other lifts.
+  }
+};
+
+// Gait narrows the base of support: feet under the hip joints standing, near the midline walking;
+// the support sits under the hips, a little toward the head (a lean carries the weight along).
+Gait gait_now(const IkRig& rig, const WorkPose& w, const vec3& head, const IkState& st) {
+  const size_t hips = index(Slot::hips);
+  Gait g;
+  g.leg = 0.5f * (rig.sides[0].thigh + rig.sides[0].shin + rig.sides[1].thigh + rig.sides[1].shin) * w.scale;
+  g.vel = horizontal(st.body_velocity);
+  g.speed = glm::length(g.vel);
+  const float width = 1.0f - kT.walk_narrowing * std::clamp(g.speed / kT.walk_speed, 0.0f, 1.0f);
+  vec3 support = horizontal(w.p[hips]) + kT.support_head_share * horizontal(head - w.p[hips]);
+  for (int s = 0; s < 2; ++s) {
+    vec3 stance = rig.sides[s].stance * w.scale;
+    stance.x *= width;
+    g.desired[s] = support + w.yaw * stance;
+    g.desired[s].y = rig.sides[s].ankle_height * w.scale;
+  }
+  return g;
+}
+
+// The first solve: both feet stand where they should, facing the body.
+void plant_feet(const Gait& g, float body_yaw, IkState& st) {
+  for (int s = 0; s < 2; ++s) {
+    st.feet[s].planted = g.desired[s];
+    st.feet[s].planted_yaw = body_yaw;
+    st.feet[s].step_t = 1.0f;
+  }
+}
+
+// Gait clock: walking, the head is lowest when a foot lands and the other lifts. A low point is
+// one the head dropped to from its last high (a wobble at the top is none); the time between low
+// points is the bob period (0 when the head has not bobbed for a while). True at a low point.
+bool read_head_bob(IkState& st, const vec3& head, float leg, float dt) {
   const float vy = st.head_velocity.y;
-  // A low point is one the head dropped to from its last high (a wobble at the top is none).
   st.head_y_peak = std::max(st.head_y_peak, head.y);
   const bool bob_low = st.head_vy_prev < 0.0f && vy >= 0.0f && st.since_bob > kT.bob_min_period &&
                        st.head_y_peak - head.y > kT.bob_min_drop * leg;
@@ -191,101 +208,136 @@ void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float bo
     st.since_bob = 0.0f;
   }
   if (st.since_bob > kT.bob_max_period) st.bob_period = 0.0f;
-  const bool walking = speed > kT.sway_min_speed && st.bob_period > 0.0f;
-  if (walking) step_time = std::clamp(kT.bob_swing_share * st.bob_period, kT.step_time_min, kT.walk_step_time_max);
-  bool lift_now = false;
-  if (walking && bob_low) {
-    // The head's low point: one foot lands, the other lifts. A foot that has just lifted is the
-    // one that should be in the air; one late in its swing lands quickly (never a jump), and the
-    // foot further behind lifts.
-    bool swinging = false;
-    for (auto& f : st.feet) {
-      if (f.step_t >= 1.0f) continue;
-      if (f.step_t < kT.swing_keep) {
-        swinging = true;
-        f.duration = std::max(f.duration, step_time);  // a swing begun before the gait was known
-      } else {
-        f.duration = std::min(f.duration, kT.land_time / std::max(1e-3f, 1.0f - f.step_t));
-      }
-    }
-    lift_now = !swinging;
-  }
-  if (lift_now) {
-    int pick = glm::dot(st.feet[0].planted - desired[0], vel) < glm::dot(st.feet[1].planted - desired[1], vel) ? 0 : 1;
-    if (st.feet[pick].step_t < 1.0f) pick = 1 - pick;
-    auto& f = st.feet[pick];
-    if (f.step_t >= 1.0f) {
-      f.from = f.planted;
-      f.from_yaw = f.planted_yaw;
-      f.to = desired[pick] + lead_for(step_time + kT.step_lead);
-      f.to_yaw = body_yaw;
-      // The low point is seen late (the head's velocity is smoothed): the swing is that far on.
-      f.step_t = std::min(0.5f, kT.sway_smoothing / step_time);
-      f.duration = step_time;
-      st.last_step = pick;
+  return bob_low;
+}
+
+// Foot `pick` leaves where it stands for `to`, `step_t` of the way into a swing of `duration`.
+void begin_step(IkState& st, int pick, const vec3& to, float body_yaw, float step_t, float duration) {
+  auto& f = st.feet[pick];
+  f.from = f.planted;
+  f.from_yaw = f.planted_yaw;
+  f.to = to;
+  f.to_yaw = body_yaw;
+  f.step_t = step_t;
+  f.duration = duration;
+  st.last_step = pick;
+}
+
+// The head's low point, walking: a foot that has just lifted is the one that should be in the air
+// (a swing begun before the gait was known takes the walking swing time); one late in its swing
+// lands quickly (never a jump). True when a foot is still early in its swing.
+bool time_swings_to_low_point(IkState& st, float step_time) {
+  bool swinging = false;
+  for (auto& f : st.feet) {
+    if (f.step_t >= 1.0f) continue;
+    if (f.step_t < kT.swing_keep) {
+      swinging = true;
+      f.duration = std::max(f.duration, step_time);
+    } else {
+      f.duration = std::min(f.duration, kT.land_time / std::max(1e-3f, 1.0f - f.step_t));
     }
   }
+  return swinging;
+}
+
+// ... and when none is, the foot further behind lifts. The low point is seen late (the head's
+// velocity is smoothed): the swing starts that far on.
+void lift_trailing_foot(const Gait& g, float body_yaw, float step_time, IkState& st) {
+  int pick = glm::dot(st.feet[0].planted - g.desired[0], g.vel) < glm::dot(st.feet[1].planted - g.desired[1], g.vel) ? 0 : 1;
+  if (st.feet[pick].step_t < 1.0f) pick = 1 - pick;
+  if (st.feet[pick].step_t >= 1.0f)
+    begin_step(st, pick, g.desired[pick] + g.lead(step_time + kT.step_lead), body_yaw,
+               std::min(0.5f, kT.sway_smoothing / step_time), step_time);
+}
+
+// Swinging feet move on (lifted in an arc, the landing re-aimed as the body keeps moving). True
+// while one is still in the air.
+bool advance_swings(const Gait& g, float body_yaw, float dt, IkState& st) {
   bool stepping = false;
   for (int s = 0; s < 2; ++s) {
     auto& f = st.feet[s];
     if (f.step_t < 1.0f) {
       f.step_t = std::min(1.0f, f.step_t + dt / f.duration);
-      // Re-aim the landing while in the air (the body keeps moving).
-      vec3 aim = desired[s] + lead_for(f.duration * (1.0f - f.step_t) + kT.step_lead);
+      vec3 aim = g.desired[s] + g.lead(f.duration * (1.0f - f.step_t) + kT.step_lead);
       f.to = glm::mix(f.to, aim, filter_gain(dt, kT.aim_smoothing));
       f.to_yaw = f.to_yaw + wrap_angle(body_yaw - f.to_yaw) * filter_gain(dt, kT.aim_smoothing);
       float e = smootherstep01(f.step_t);
       float lift = std::sin(kPi * f.step_t);
       f.planted = glm::mix(f.from, f.to, e);
-      f.planted.y = glm::mix(f.from.y, f.to.y, e) + kT.step_lift * leg * lift * lift;
+      f.planted.y = glm::mix(f.from.y, f.to.y, e) + kT.step_lift * g.leg * lift * lift;
       f.planted_yaw = f.from_yaw + wrap_angle(f.to_yaw - f.from_yaw) * e;
       if (f.step_t < 1.0f) stepping = true;
     }
   }
-  if (stepping || walking) return;
-  // Standing, a step is taken when the body's weight leaves the base of support (the segment
-  // between the ankles, widened by a margin): a sway or a lean over one foot is no step. A foot
-  // also steps when it is far from where it should be, turned far from the body or its leg is
-  // overstretched. Which foot: the one furthest from where it should be. Moving, a foot stays
-  // planted longer (it lands ahead and is left behind).
-  const float threshold = kT.step_threshold * leg + kT.step_threshold_per_speed * speed;
-  bool off_balance = false;
-  {
-    const vec3 c = horizontal(0.5f * (desired[0] + desired[1]));
-    const vec3 a = horizontal(st.feet[0].planted), ab = horizontal(st.feet[1].planted) - a;
-    const float ll = glm::dot(ab, ab);
-    const float t = ll > 1e-8f ? std::clamp(glm::dot(c - a, ab) / ll, 0.0f, 1.0f) : 0.0f;
-    off_balance = glm::length(c - (a + t * ab)) > kT.balance_margin * leg + kT.step_threshold_per_speed * speed;
+  return stepping;
+}
+
+// The body's weight leaves the base of support: the segment between the ankles, widened by a
+// margin (more when moving).
+bool off_balance(const Gait& g, const IkState& st) {
+  const vec3 c = horizontal(0.5f * (g.desired[0] + g.desired[1]));
+  const vec3 a = horizontal(st.feet[0].planted), ab = horizontal(st.feet[1].planted) - a;
+  const float ll = glm::dot(ab, ab);
+  const float t = ll > 1e-8f ? std::clamp(glm::dot(c - a, ab) / ll, 0.0f, 1.0f) : 0.0f;
+  return glm::length(c - (a + t * ab)) > kT.balance_margin * g.leg + kT.step_threshold_per_speed * g.speed;
+}
+
+// How much foot `s` wants to step (1 and more: it steps): far from its place (off balance, any
+// distance counts more), turned far from the body, its leg overstretched; the foot that did not
+// step last a little more; walking, the foot the head sways toward bears the weight and stays.
+float step_urge(const IkRig& rig, const WorkPose& w, const Gait& g, const IkState& st, int s, float body_yaw,
+                float threshold, bool off) {
+  const auto& f = st.feet[s];
+  const float away = glm::length(horizontal(f.planted - g.desired[s])) / threshold;
+  float e = off ? std::max(away, 1.0f) * (0.5f + away) : away;
+  e = std::max(e, std::abs(wrap_angle(f.planted_yaw - body_yaw)) / kT.step_turn);
+  const float reach = (rig.sides[s].thigh + rig.sides[s].shin) * w.scale;
+  if (glm::length(f.planted - w.p[side_index(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);
+  if (s != st.last_step) e *= 1.15f;  // alternate feet when both want to go
+  if (g.speed > kT.sway_min_speed) {
+    const float toward = glm::dot(st.head_velocity, w.yaw * vec3(s == 0 ? -1.0f : 1.0f, 0, 0));
+    if (toward > kT.sway_min_velocity) e *= 0.5f;
   }
+  return e;
+}
+
+// Standing, a step is taken when the body's weight leaves the base of support (a sway or a lean
+// over one foot is no step), or a foot is far from where it should be, turned far from the body or
+// its leg is overstretched: the foot that wants it most steps. Moving, a foot stays planted longer
+// (it lands ahead and is left behind).
+void step_if_needed(const IkRig& rig, const WorkPose& w, const Gait& g, float body_yaw, float step_time, IkState& st) {
+  const float threshold = kT.step_threshold * g.leg + kT.step_threshold_per_speed * g.speed;
+  const bool off = off_balance(g, st);
   int pick = -1;
   float worst = 0.0f;
   for (int s = 0; s < 2; ++s) {
-    const auto& f = st.feet[s];
-    const float off = glm::length(horizontal(f.planted - desired[s])) / threshold;
-    float e = off_balance ? std::max(off, 1.0f) * (0.5f + off) : off;
-    e = std::max(e, std::abs(wrap_angle(f.planted_yaw - body_yaw)) / kT.step_turn);
-    const float reach = (rig.sides[s].thigh + rig.sides[s].shin) * w.scale;
-    if (glm::length(f.planted - w.p[side_index(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);
-    if (s != st.last_step) e *= 1.15f;  // alternate feet when both want to go
-    // Walking, the head sways toward the foot that bears the weight: that foot stays down.
-    if (speed > kT.sway_min_speed) {
-      const float toward = glm::dot(st.head_velocity, w.yaw * vec3(s == 0 ? -1.0f : 1.0f, 0, 0));
-      if (toward > kT.sway_min_velocity) e *= 0.5f;
-    }
+    const float e = step_urge(rig, w, g, st, s, body_yaw, threshold, off);
     if (e > worst) {
       worst = e;
       pick = s;
     }
   }
   if (pick < 0 || worst < 1.0f) return;
-  auto& f = st.feet[pick];
-  f.from = f.planted;
-  f.from_yaw = f.planted_yaw;
-  f.to = desired[pick] + lead_for(step_time + kT.step_lead);
-  f.to_yaw = body_yaw;
-  f.step_t = 0.0f;
-  f.duration = step_time;
-  st.last_step = pick;
+  begin_step(st, pick, g.desired[pick] + g.lead(step_time + kT.step_lead), body_yaw, 0.0f, step_time);
+}
+
+// Planted feet, and the steps between: walking, the head's bob times the steps; standing, balance
+// and comfort do.
+void update_feet(const IkRig& rig, const WorkPose& w, const vec3& head, float body_yaw, IkState& st, float dt) {
+  const Gait g = gait_now(rig, w, head, st);
+  if (!st.initialised) {
+    plant_feet(g, body_yaw, st);
+    return;
+  }
+  float step_time = std::max(kT.step_time_min, kT.step_time - kT.step_time_per_speed * g.speed);
+  const bool bob_low = read_head_bob(st, head, g.leg, dt);
+  const bool walking = g.speed > kT.sway_min_speed && st.bob_period > 0.0f;
+  if (walking) step_time = std::clamp(kT.bob_swing_share * st.bob_period, kT.step_time_min, kT.walk_step_time_max);
+  // Walking, at the head's low point one foot lands and the other lifts.
+  if (walking && bob_low && !time_swings_to_low_point(st, step_time)) lift_trailing_foot(g, body_yaw, step_time, st);
+  const bool stepping = advance_swings(g, body_yaw, dt, st);
+  if (stepping || walking) return;
+  step_if_needed(rig, w, g, body_yaw, step_time, st);
 }
 
 void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foot) {
@@ -311,48 +363,38 @@ void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foo
   }
 }
 
-}  // namespace
 
-void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt, IkOutput& out) {
-  WorkPose w = kFreshWorkPose;
-  w.scale = st.scale;
-  const float s = st.scale;
-  const vec3 hmd_p = st.head.position;
-  const quat hmd_q = st.head.rotation;
+// ---- the torso and the heading (solve_full's steps) ------------------------------------------
 
-  // 1. Head joint from the headset (the eyes sit at a fixed offset in the head).
-  const vec3 head_t = hmd_p - hmd_q * (rig.body.eye_offset * s);
-  const float head_yaw = view_yaw(hmd_q);
-
-  // 2. Body heading: the head's, biased toward the hands, with a dead zone, clamped to the head.
-  float target = head_yaw;
-  {
-    vec3 acc(0.0f);
-    for (const TrackedPose* h : {&tf.left, &tf.right}) {
-      if (!h->valid) continue;
-      vec3 d = horizontal(h->position - head_t);
-      if (glm::length(d) > 0.1f * s * rig.body.torso_length) acc += glm::normalize(d);
-    }
-    if (glm::length(acc) > 0.2f) {
-      float off = wrap_angle(std::atan2(-acc.x, -acc.z) - head_yaw);
-      target = head_yaw + std::clamp(kT.hand_yaw_bias * off, -kT.hand_yaw_bias_max, kT.hand_yaw_bias_max);
-    }
+// 2a. The heading the body turns toward: the head's, biased toward the hands (reaching to one side
+//     turns the body a little; a hand near the head's vertical says nothing).
+float heading_target(const IkRig& rig, const TrackingFrame& tf, const vec3& head_t, float head_yaw, float s) {
+  vec3 acc(0.0f);
+  for (const TrackedPose* h : {&tf.left, &tf.right}) {
+    if (!h->valid) continue;
+    vec3 d = horizontal(h->position - head_t);
+    if (glm::length(d) > 0.1f * s * rig.body.torso_length) acc += glm::normalize(d);
   }
+  if (!(glm::length(acc) > 0.2f)) return head_yaw;
+  float off = wrap_angle(std::atan2(-acc.x, -acc.z) - head_yaw);
+  return head_yaw + std::clamp(kT.hand_yaw_bias * off, -kT.hand_yaw_bias_max, kT.hand_yaw_bias_max);
+}
+
+// 2b. The body follows its target past a dead zone (quickly) and drifts back under the head
+//     inside it (slowly), never turned further than yaw_max_twist from the head.
+void follow_heading(IkState& st, float target, float head_yaw, float dt) {
   if (!st.initialised) st.body_yaw = target;
-  {
-    float err = wrap_angle(target - st.body_yaw);
-    float excess = std::abs(err) > kT.yaw_dead_zone ? err - std::copysign(kT.yaw_dead_zone, err) : 0.0f;
-    st.body_yaw += excess * std::min(1.0f, dt * kT.yaw_follow_rate) + (err - excess) * std::min(1.0f, dt * kT.yaw_recentre_rate);
-    float rel = std::clamp(wrap_angle(st.body_yaw - head_yaw), -kT.yaw_max_twist, kT.yaw_max_twist);
-    st.body_yaw = wrap_angle(head_yaw + rel);
-  }
-  const float yaw = st.body_yaw;
-  w.yaw = yaw_quat(yaw);
-  const quat d_head = glm::normalize(hmd_q * conj(w.yaw));
+  float err = wrap_angle(target - st.body_yaw);
+  float excess = std::abs(err) > kT.yaw_dead_zone ? err - std::copysign(kT.yaw_dead_zone, err) : 0.0f;
+  st.body_yaw += excess * std::min(1.0f, dt * kT.yaw_follow_rate) + (err - excess) * std::min(1.0f, dt * kT.yaw_recentre_rate);
+  float rel = std::clamp(wrap_angle(st.body_yaw - head_yaw), -kT.yaw_max_twist, kT.yaw_max_twist);
+  st.body_yaw = wrap_angle(head_yaw + rel);
+}
 
-  // 3. Torso: a head that drops is shared between a crouch (hips down) and a stoop (torso
-  //    leaning forward); looking down favours the stoop. The hips' height follows from the share,
-  //    the lean from the spine's geometry (a few Newton steps on its vertical extent).
+// 3a. How far the top of the spine (neck base, else head) stands above the hips: a head that drops
+//     is shared between a crouch (hips down) and a stoop (torso leaning forward); looking down
+//     favours the stoop, and small drops (posture, soft knees) are the knees' alone.
+float spine_rise(const IkRig& rig, const quat& hmd_q, const vec3& head_t, float s) {
   const size_t hips = index(Slot::hips), head = index(Slot::head);
   const int top = rig.slots.node[index(Slot::neck)] >= 0 ? static_cast<int>(index(Slot::neck)) : static_cast<int>(head);
   const float hips_stand = rig.body.hips_stand * s;
@@ -361,60 +403,71 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   const float pitch = std::asin(std::clamp(-(hmd_q * vec3(0, 0, -1)).y, -1.0f, 1.0f));
   const float stoop = smoothstep01((pitch - kT.stoop_pitch_start) / (kT.stoop_pitch_full - kT.stoop_pitch_start));
   const float crouch_share = kT.crouch_share_level + (kT.crouch_share_looking_down - kT.crouch_share_level) * stoop;
-  // Small drops (posture, soft knees) are the knees' alone: leaning only pays off further down.
   const float drop = std::max(0.0f, head_stand - head_t.y);
   const float stoop_drop = (1.0f - crouch_share) * std::max(0.0f, drop - kT.stoop_min_drop * rig.body.torso_length * s);
   const float hips_y = hips_stand - (drop - stoop_drop);
+  return top_y - hips_y;
+}
+
+// 3b. The forward lean that brings the spine's vertical extent down to `want`: each segment (hips,
+//     spine, chest) leans by its share of it; a few Newton steps on sum(len_k cos(share_k lean)).
+float spine_lean(const IkRig& rig, float s, float want) {
+  const size_t segs[3] = {index(Slot::hips), index(Slot::spine), index(Slot::chest)};
+  float len[3] = {0, 0, 0};
+  for (int k = 0; k < 3; ++k)
+    if (rig.slots.node[segs[k]] >= 0) len[k] = rig.slots.bone[segs[k]].y * s;
   float lean = 0.0f;
-  {
-    const size_t segs[3] = {hips, index(Slot::spine), index(Slot::chest)};
-    float len[3] = {0, 0, 0};
-    for (int k = 0; k < 3; ++k)
-      if (rig.slots.node[segs[k]] >= 0) len[k] = rig.slots.bone[segs[k]].y * s;
-    const float want = top_y - hips_y;
-    float total = len[0] + len[1] + len[2];
-    if (want < total) {
-      lean = std::acos(std::clamp(want / std::max(total, 1e-6f), -1.0f, 1.0f));
-      for (int it = 0; it < 2; ++it) {
-        float f = -want, df = 0.0f;
-        for (int k = 0; k < 3; ++k) {
-          f += len[k] * std::cos(kT.lean_share[k] * lean);
-          df -= len[k] * kT.lean_share[k] * std::sin(kT.lean_share[k] * lean);
-        }
-        if (std::abs(df) < 1e-6f) break;
-        lean = std::clamp(lean - f / df, 0.0f, kT.lean_max);
+  float total = len[0] + len[1] + len[2];
+  if (want < total) {
+    lean = std::acos(std::clamp(want / std::max(total, 1e-6f), -1.0f, 1.0f));
+    for (int it = 0; it < 2; ++it) {
+      float f = -want, df = 0.0f;
+      for (int k = 0; k < 3; ++k) {
+        f += len[k] * std::cos(kT.lean_share[k] * lean);
+        df -= len[k] * kT.lean_share[k] * std::sin(kT.lean_share[k] * lean);
       }
+      if (std::abs(df) < 1e-6f) break;
+      lean = std::clamp(lean - f / df, 0.0f, kT.lean_max);
     }
-    lean = std::min(lean, kT.lean_max);
   }
-  const float head_rel = wrap_angle(head_yaw - yaw);
+  return std::min(lean, kT.lean_max);
+}
+
+// 4a. The spine chain's rotations: the head's twist (relative to the body) and the lean, each
+//     bone taking its share by a normalised blend of the whole turn; a missing chest moves with
+//     the spine.
+void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float lean) {
   const vec3 right = w.yaw * vec3(1, 0, 0);
-  // The whole twist and lean once; each chain bone takes its share by a normalised blend.
   const quat twist_all = yaw_quat(head_rel);
   const quat lean_all = glm::angleAxis(-lean, right);
   const quat identity(1, 0, 0, 0);
-  auto torso_delta = [&](int k) {
-    return glm::normalize(nlerp(identity, twist_all, kT.twist_share[k]) * nlerp(identity, lean_all, kT.lean_share[k]));
-  };
-
-  // 4. Spine chain: rotations shared along it, then the hips hung below the neck so that the
-  //    head lands exactly on its target.
-  const size_t chain[4] = {hips, index(Slot::spine), index(Slot::chest), index(Slot::neck)};
+  const size_t chain[4] = {index(Slot::hips), index(Slot::spine), index(Slot::chest), index(Slot::neck)};
   for (int k = 0; k < 4; ++k) {
     size_t sl = chain[k];
     if (rig.slots.node[sl] < 0) continue;
-    w.d[sl] = torso_delta(k);
+    w.d[sl] = glm::normalize(nlerp(identity, twist_all, kT.twist_share[k]) * nlerp(identity, lean_all, kT.lean_share[k]));
   }
   if (rig.slots.node[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
-  quat d_upper = rig.slots.node[index(Slot::chest)] >= 0 ? w.d[index(Slot::chest)] : w.d[index(Slot::spine)];
-  if (rig.slots.node[index(Slot::neck)] >= 0) {
-    // The neck is neutral when the eyes look a little down (the normal line of sight, 10-15
-    // degrees below the horizon): it bends by its share of the head's turn away from that.
+}
+
+// 4b. The head takes the headset's rotation; the neck is neutral when the eyes look a little down
+//     (the normal line of sight, 10-15 degrees below the horizon) and bends by its share of the
+//     head's turn away from that.
+void turn_neck_and_head(const IkRig& rig, WorkPose& w, const quat& d_head) {
+  const size_t chest = index(Slot::chest), spine = index(Slot::spine), neck = index(Slot::neck);
+  quat d_upper = rig.slots.node[chest] >= 0 ? w.d[chest] : w.d[spine];
+  if (rig.slots.node[neck] >= 0) {
     const quat pitch_up(std::cos(0.5f * kT.neutral_gaze_pitch), std::sin(0.5f * kT.neutral_gaze_pitch), 0.0f, 0.0f);
     const quat d_head_neutral = qmul(d_head, qmul(qmul(w.yaw, pitch_up), conj(w.yaw)));
-    w.d[index(Slot::neck)] = glm::normalize(nlerp(d_upper, d_head_neutral, kT.neck_share));
+    w.d[neck] = glm::normalize(nlerp(d_upper, d_head_neutral, kT.neck_share));
   }
-  w.d[head] = d_head;
+  w.d[index(Slot::head)] = d_head;
+}
+
+// 4c. The posed spine hangs below the head: built up from the hips at the origin, then moved so
+//     that the head joint lands exactly on its target.
+void hang_torso_below_head(const IkRig& rig, WorkPose& w, const vec3& head_t) {
+  const size_t hips = index(Slot::hips), head = index(Slot::head);
   w.p[hips] = vec3(0.0f);
   for (size_t sl : {index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
     if (rig.slots.node[sl] >= 0) place(rig, w, sl);
@@ -422,6 +475,46 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   for (size_t sl : {hips, index(Slot::spine), index(Slot::chest), index(Slot::neck), head})
     if (rig.slots.node[sl] >= 0) w.p[sl] += shift;
   w.p[head] = head_t;
+}
+
+// 6a. The body's travel is the head's, smoothed over a step (nodding moves the solved hips more
+//     than walking does); the lightly smoothed head velocity carries sway and bob.
+void track_travel(IkState& st, const vec3& head_t, float dt) {
+  if (st.initialised && dt > 0.0f) {
+    vec3 v = (head_t - st.last_head) / dt;
+    if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
+    st.head_velocity = glm::mix(st.head_velocity, v, filter_gain(dt, kT.sway_smoothing));
+    st.body_velocity = glm::mix(st.body_velocity, v, filter_gain(dt, kT.velocity_smoothing));
+  }
+  st.last_head = head_t;
+}
+
+}  // namespace
+
+void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt, IkOutput& out) {
+  WorkPose w = kFreshWorkPose;
+  w.scale = st.scale;
+  const float s = st.scale;
+  const quat hmd_q = st.head.rotation;
+
+  // 1. Head joint from the headset (the eyes sit at a fixed offset in the head).
+  const vec3 head_t = st.head.position - hmd_q * (rig.body.eye_offset * s);
+  const float head_yaw = view_yaw(hmd_q);
+
+  // 2. Body heading: the head's, biased toward the hands, with a dead zone, clamped to the head.
+  follow_heading(st, heading_target(rig, tf, head_t, head_yaw, s), head_yaw, dt);
+  const float yaw = st.body_yaw;
+  w.yaw = yaw_quat(yaw);
+  const quat d_head = glm::normalize(hmd_q * conj(w.yaw));
+
+  // 3. Torso: the hips' height from the crouch / stoop share, the lean from the spine's geometry.
+  const float lean = spine_lean(rig, s, spine_rise(rig, hmd_q, head_t, s));
+
+  // 4. Spine chain: rotations shared along it, then the hips hung below the neck so that the
+  //    head lands exactly on its target.
+  bend_spine(rig, w, wrap_angle(head_yaw - yaw), lean);
+  turn_neck_and_head(rig, w, d_head);
+  hang_torso_below_head(rig, w, head_t);
 
   // 5. Arms.
   const quat head_yaw_q = yaw_quat(head_yaw);
@@ -432,15 +525,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   }
 
   // 6. Legs: feet planted on the floor, stepping when the body moved or turned away from them.
-  //    The body's travel is the head's, smoothed over a step (nodding moves the solved hips
-  //    more than walking does); the lightly smoothed head velocity carries sway and bob.
-  if (st.initialised && dt > 0.0f) {
-    vec3 v = (head_t - st.last_head) / dt;
-    if (!is_finite(v) || glm::length(v) > 20.0f) v = vec3(0.0f);
-    st.head_velocity = glm::mix(st.head_velocity, v, filter_gain(dt, kT.sway_smoothing));
-    st.body_velocity = glm::mix(st.body_velocity, v, filter_gain(dt, kT.velocity_smoothing));
-  }
-  st.last_head = head_t;
+  track_travel(st, head_t, dt);
   update_feet(rig, w, head_t, yaw, st, dt);
   for (int side = 0; side < 2; ++side) solve_leg(rig, w, side, st.feet[side]);
 
