@@ -1,6 +1,7 @@
 // The `full` strategy: structure finds the body (pelvis, chest, limbs from their ends), names
 // say which bone of a chain is which, geometry decides up, facing and the anatomical sides.
-// One linear function with numbered steps (Godot's auto-mapping style); helpers above it.
+// classify_full, at the end, reads as numbered steps (Godot's auto-mapping style); each step is a
+// named function above it, the shape tests (pelvis_split, chest_split, find_arm, ...) above those.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -72,6 +73,20 @@ struct PelvisSplit {
   float score = 0.0f;  // the shortest of the three branches
 };
 
+// Up at a candidate split `n`: the file's own (glTF is +Y up), else the way the spine starts
+// (the first bone of its main chain clearly away from `n`); nullopt when the spine does not leave.
+std::optional<vec3> up_at_split(const RigGraph& g, int n, int spine, const std::optional<vec3>& up) {
+  if (up) return *up;
+  vec3 along(0.0f);
+  for (int c : g.main_chain(spine))
+    if (g.dist(n, c) >= 0.05f * g.scale) {
+      along = glm::normalize(g.pos(c) - g.pos(n));
+      break;
+    }
+  if (glm::length(along) < 0.5f) return std::nullopt;
+  return along;
+}
+
 // Whether `n` is where a spine and two legs part: it carries most of the body (a hand whose
 // fingers branch far from the wrist has three long branches too, but few bones), the spine is the
 // branch with the most bones (arms and head included; a spine name wins), the legs the two
@@ -112,19 +127,9 @@ std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::opt
     return g.branch_reach(n, a) > g.branch_reach(n, b);
   });
   if (legs.size() < 2) return std::nullopt;
-  // Up: the file's own (glTF is +Y up), else the way the spine starts (the first bone of its
-  // main chain clearly away from `n`).
-  vec3 along(0.0f);
-  if (up) {
-    along = *up;
-  } else {
-    for (int c : g.main_chain(p.spine))
-      if (g.dist(n, c) >= 0.05f * g.scale) {
-        along = glm::normalize(g.pos(c) - g.pos(n));
-        break;
-      }
-    if (glm::length(along) < 0.5f) return std::nullopt;
-  }
+  const std::optional<vec3> split_up = up_at_split(g, n, p.spine, up);
+  if (!split_up) return std::nullopt;
+  const vec3 along = *split_up;
   float body_low = 1e30f, body_high = -1e30f;
   for (size_t d = 0; d < g.sk.nodes.size(); ++d) {
     if (!g.member[d] || g.cut[d]) continue;
@@ -378,103 +383,125 @@ int foot_from_end(const RigGraph& g, int thigh, int calf, const vec3& up, const 
   return best;
 }
 
+std::vector<int> pickable_kids(const RigGraph& g, int n) {
+  std::vector<int> out;
+  for (int k : g.kids[n])
+    if (g.pickable[k]) out.push_back(k);
+  return out;
+}
+
+bool names_finger_kind(const RigGraph& g, int n) {
+  return g.names[n].part >= BonePart::thumb && g.names[n].part <= BonePart::little;
+}
+
+// Where the fingers fan out: the hand, a generic palm bone below it ("FingerBase"), or the
+// forearm when the hand is one of several palm bones hanging from it. The chains' roots there.
+std::vector<int> finger_roots(const RigGraph& g, int hand) {
+  std::vector<int> roots = pickable_kids(g, hand);
+  while (roots.size() == 1 && !names_finger_kind(g, roots[0]) && pickable_kids(g, roots[0]).size() >= 2)
+    roots = pickable_kids(g, roots[0]);
+  if (roots.size() < 2) {
+    int parent = g.sk.nodes[hand].parent;
+    if (parent >= 0 && g.member[parent] && pickable_kids(g, parent).size() >= 3) roots = pickable_kids(g, parent);
+  }
+  return roots;
+}
+
+// The kind of a chain (0 thumb .. 4 little, -1 unnamed) and the bone that carries it: a generic
+// first bone (metacarpal, palm) with one kid lets the kid say the kind, and the kid is then the
+// finger's first bone (`n` moves to it).
+int finger_kind(const RigGraph& g, int& n) {
+  int at = n;
+  for (int depth = 0; depth < 2 && at >= 0; ++depth) {
+    if (names_finger_kind(g, at)) {
+      n = at;
+      return static_cast<int>(g.names[at].part) - static_cast<int>(BonePart::thumb);
+    }
+    at = g.kids[at].size() == 1 && g.pickable[g.kids[at][0]] ? g.kids[at][0] : -1;
+  }
+  return -1;
+}
+
+using FingerSlots = std::array<int, 5>;  // thumb, index, middle, ring, little: the first bone, -1
+
+// The thumb when no name says thumb: the chain farthest from the other chains (roots and tips);
+// a Biped-style number 0 is the thumb too. It leaves `rest`.
+void thumb_by_geometry(const RigGraph& g, std::vector<int>& rest, FingerSlots& slot) {
+  std::vector<int> all = rest;
+  for (int i = 1; i < 5; ++i)
+    if (slot[i] >= 0) all.push_back(slot[i]);
+  int thumb = -1;
+  float best = -1.0f;
+  for (int r : rest) {
+    float sum = 0.0f;
+    for (int o : all)
+      if (o != r) sum += glm::length(g.pos(r) - g.pos(o)) + glm::length(g.pos(g.main_chain(r).back()) - g.pos(g.main_chain(o).back()));
+    if (sum > best) best = sum, thumb = r;
+  }
+  for (int r : rest)
+    if (g.names[r].part == BonePart::finger && g.names[r].number == 0) thumb = r;
+  slot[0] = thumb;
+  rest.erase(std::find(rest.begin(), rest.end(), thumb));
+}
+
+// The unnamed fingers in order from the index on: by their finger number when all are numbered
+// fingers ("Finger1".."Finger4", "Digit21"), else across the knuckles from the thumb's side (the
+// side of the fingers' line, hand -> mean finger, where the thumb is).
+void order_fingers(const RigGraph& g, int hand, const FingerSlots& slot, std::vector<int>& rest) {
+  bool numbered = std::all_of(rest.begin(), rest.end(), [&](int r) {
+    return g.names[r].number >= 0 && g.names[r].part == BonePart::finger;
+  });
+  if (numbered) {
+    std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return g.names[a].number < g.names[b].number; });
+    return;
+  }
+  if (slot[0] < 0) return;
+  auto where = [&](int r) {  // a finger's root and next bone, averaged
+    const auto& k = g.kids[r];
+    return k.empty() ? g.pos(r) : 0.5f * (g.pos(r) + g.pos(k[0]));
+  };
+  vec3 mean(0.0f);
+  for (int r : rest) mean += where(r);
+  mean /= float(rest.size());
+  const vec3 h = g.pos(hand);
+  vec3 along = mean - h;
+  along = glm::length(along) > 1e-9f ? glm::normalize(along) : vec3(0, 0, 1);
+  vec3 thumb_side = where(slot[0]) - h;
+  thumb_side -= along * glm::dot(thumb_side, along);
+  std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) {
+    return glm::dot(where(a) - h, thumb_side) > glm::dot(where(b) - h, thumb_side);
+  });
+}
+
+// The ordered unnamed fingers take the free slots; of fewer than four, index and middle come
+// first, and of three the outermost is the little one.
+void fill_free_fingers(const std::vector<int>& rest, FingerSlots& slot) {
+  std::vector<int> free_slots;
+  for (int i = 1; i < 5; ++i)
+    if (slot[i] < 0) free_slots.push_back(i);
+  if (rest.size() == 3 && free_slots.size() == 4) free_slots = {1, 2, 4};
+  for (size_t i = 0; i < rest.size() && i < free_slots.size(); ++i) slot[free_slots[i]] = rest[i];
+}
+
 // Finger chains of one hand, assigned to thumb..little: names first (thumb, index, ...), then a
 // Biped-style number (Finger0..4), then geometry (the thumb stands apart, the others in a row).
 void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
-  // Where the fingers fan out: the hand, a generic palm bone below it ("FingerBase"), or the
-  // forearm when the hand is one of several palm bones hanging from it.
-  auto pickable_kids = [&](int n) {
-    std::vector<int> out;
-    for (int k : g.kids[n])
-      if (g.pickable[k]) out.push_back(k);
-    return out;
-  };
-  auto has_kind = [&](int n) { return g.names[n].part >= BonePart::thumb && g.names[n].part <= BonePart::little; };
-  int fan = hand;
-  std::vector<int> roots = pickable_kids(fan);
-  while (roots.size() == 1 && !has_kind(roots[0]) && pickable_kids(roots[0]).size() >= 2) {
-    fan = roots[0];
-    roots = pickable_kids(fan);
-  }
-  if (roots.size() < 2) {
-    int parent = g.sk.nodes[hand].parent;
-    if (parent >= 0 && g.member[parent] && pickable_kids(parent).size() >= 3) roots = pickable_kids(parent);
-  }
+  const std::vector<int> roots = finger_roots(g, hand);
   if (roots.size() < 2) return;
-  const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
-  // The kind of a chain and the bone that carries it: a generic first bone (metacarpal, palm)
-  // with one kid lets the kid say the kind, and the kid is the finger's first bone.
-  auto kind_of = [&](int& n) -> int {
-    int at = n;
-    for (int depth = 0; depth < 2 && at >= 0; ++depth) {
-      if (has_kind(at)) {
-        n = at;
-        return static_cast<int>(g.names[at].part) - static_cast<int>(BonePart::thumb);
-      }
-      at = g.kids[at].size() == 1 && g.pickable[g.kids[at][0]] ? g.kids[at][0] : -1;
-    }
-    return -1;
-  };
-  std::array<int, 5> slot{-1, -1, -1, -1, -1};
-  std::vector<int> rest;
+  FingerSlots slot{-1, -1, -1, -1, -1};
+  std::vector<int> rest;  // chains no name assigns
   for (int r : roots) {
     int first = r;
-    int k = kind_of(first);
+    int k = finger_kind(g, first);
     if (k >= 0 && slot[k] < 0) slot[k] = first;
     else rest.push_back(r);
   }
   if (!rest.empty()) {
-    // Thumb by geometry when no name says thumb: the chain farthest from the other chains.
-    if (slot[0] < 0 && rest.size() + 4 - std::count(slot.begin() + 1, slot.end(), -1) >= 2) {
-      std::vector<int> all = rest;
-      for (int i = 1; i < 5; ++i)
-        if (slot[i] >= 0) all.push_back(slot[i]);
-      int thumb = -1;
-      float best = -1.0f;
-      for (int r : rest) {
-        float sum = 0.0f;
-        for (int o : all)
-          if (o != r) sum += glm::length(g.pos(r) - g.pos(o)) + glm::length(g.pos(g.main_chain(r).back()) - g.pos(g.main_chain(o).back()));
-        if (sum > best) best = sum, thumb = r;
-      }
-      // A Biped-style number 0 is the thumb too.
-      for (int r : rest)
-        if (g.names[r].part == BonePart::finger && g.names[r].number == 0) thumb = r;
-      slot[0] = thumb;
-      rest.erase(std::find(rest.begin(), rest.end(), thumb));
-    }
-    // The others: by their finger number when all are numbered fingers ("Finger1".."Finger4",
-    // "Digit21"), else across the knuckles from the thumb's side: the side of the fingers'
-    // line (hand -> mean finger) where the thumb is.
-    bool numbered = std::all_of(rest.begin(), rest.end(), [&](int r) {
-      return g.names[r].number >= 0 && g.names[r].part == BonePart::finger;
-    });
-    if (numbered) {
-      std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return g.names[a].number < g.names[b].number; });
-    } else if (slot[0] >= 0) {
-      auto where = [&](int r) {  // a finger's root and next bone, averaged
-        const auto& k = g.kids[r];
-        return k.empty() ? g.pos(r) : 0.5f * (g.pos(r) + g.pos(k[0]));
-      };
-      vec3 mean(0.0f);
-      for (int r : rest) mean += where(r);
-      mean /= float(rest.size());
-      const vec3 h = g.pos(hand);
-      vec3 along = mean - h;
-      along = glm::length(along) > 1e-9f ? glm::normalize(along) : vec3(0, 0, 1);
-      vec3 thumb_side = where(slot[0]) - h;
-      thumb_side -= along * glm::dot(thumb_side, along);
-      std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) {
-        return glm::dot(where(a) - h, thumb_side) > glm::dot(where(b) - h, thumb_side);
-      });
-    }
-    std::vector<int> free_slots;
-    for (int i = 1; i < 5; ++i)
-      if (slot[i] < 0) free_slots.push_back(i);
-    // Fewer than four fingers: index and middle first; of three, the outermost is the little one.
-    if (rest.size() == 3 && free_slots.size() == 4) free_slots = {1, 2, 4};
-    for (size_t i = 0; i < rest.size() && i < free_slots.size(); ++i) slot[free_slots[i]] = rest[i];
+    if (slot[0] < 0 && rest.size() + 4 - std::count(slot.begin() + 1, slot.end(), -1) >= 2) thumb_by_geometry(g, rest, slot);
+    order_fingers(g, hand, slot, rest);
+    fill_free_fingers(rest, slot);
   }
+  const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
   for (int i = 0; i < 5; ++i) m.nodes[index(base) + i] = slot[i];
 }
 
@@ -539,111 +566,116 @@ HumanoidMap settle(const RigGraph& g, HumanoidMap m, bool arms_named, bool legs_
   return m;
 }
 
-}  // namespace
+// ---- classify_full's steps --------------------------------------------------------------------
 
-HumanoidMap classify_full(const Skeleton& sk) {
-  HumanoidMap m;
-  m.strategy = "full";
-  if (sk.nodes.empty()) return refuse(m, "no nodes");
-  RigGraph g(sk);
+// 1. A VRM humanoid map in the file, when it is complete and passes the same checks.
+std::optional<HumanoidMap> vrm_map_that_stands(const RigGraph& g, const Skeleton& sk) {
+  auto vrm = slots_from_vrm(sk);
+  if (!vrm) return std::nullopt;
+  vrm->strategy = "full";
+  if (!missing_required(*vrm).empty()) return std::nullopt;
+  HumanoidMap v = settle(g, *vrm, true, true);
+  if (!v.humanoid) return std::nullopt;
+  return v;
+}
 
-  // 1. A VRM humanoid map in the file: used when it is complete and passes the same checks.
-  if (auto vrm = slots_from_vrm(sk)) {
-    vrm->strategy = "full";
-    if (missing_required(*vrm).empty()) {
-      HumanoidMap v = settle(g, *vrm, true, true);
-      if (v.humanoid) return v;
-    }
-  }
-  if (std::none_of(g.member.begin(), g.member.end(), [](char c) { return c != 0; }))
-    return refuse(m, "no rig: the file has no joints");
-
-  // 2. Guess Hips: the bone with a spine and two legs below it (pelvis_split), legs that reach
-  //    the ground first (a chest with long hanging arms has such a shape too), then the one
-  //    whose shortest branch is longest; its parent when the legs hang from the first spine
-  //    bone (3ds Max Biped): a parent named pelvis, or one the thighs sit nearer to.
-  //    Each bone is tried with glTF's +Y up and with no up assumed (a file that ignores the
-  //    convention), the best of all taken.
-  std::optional<PelvisSplit> best_split;
+// 2a. The bone with a spine and two legs below it, tried with glTF's +Y up and with no up assumed
+//     (a file that ignores the convention), the best of all (better_split).
+std::optional<PelvisSplit> best_pelvis_split(const RigGraph& g) {
+  std::optional<PelvisSplit> best;
   for (std::optional<vec3> up : {std::optional<vec3>(vec3(0, 1, 0)), std::optional<vec3>()}) {
-    for (size_t i = 0; i < sk.nodes.size(); ++i)
-      if (auto p = pelvis_split(g, static_cast<int>(i), up); p && (!best_split || better_split(*p, *best_split)))
-        best_split = p;
+    for (size_t i = 0; i < g.sk.nodes.size(); ++i)
+      if (auto p = pelvis_split(g, static_cast<int>(i), up); p && (!best || better_split(*p, *best))) best = p;
   }
-  if (!best_split || best_split->score < 0.1f * g.scale)
-    return refuse(m, "no pelvis: no bone has a spine above it and two legs below it");
-  const int split = best_split->node;
-  int hips = split;
-  if (g.names[split].part != BonePart::hips) {
-    int p = sk.nodes[split].parent;
-    if (p >= 0 && g.member[p] && g.pickable[p] && g.kids[p].size() == 1) {
-      // A pelvis-named parent, or a parent the thighs sit nearer to than to the split itself.
-      bool legs_at_parent = true;
-      for (int l : best_split->legs) legs_at_parent = legs_at_parent && g.dist(l, p) < 0.8f * g.dist(l, split);
-      if (g.names[p].part == BonePart::hips || (legs_at_parent && g.names[split].part != BonePart::root)) hips = p;
-    }
-  }
-  m.nodes[index(Slot::hips)] = hips;
+  return best;
+}
 
-  // 3. The spine branch and the two leg branches come with the split.
-  const int spine_root = best_split->spine;
-  const int leg_roots[2] = {best_split->legs[0], best_split->legs[1]};
+// 2b. Hips is the split itself, or its parent when the legs hang from the first spine bone (3ds
+//     Max Biped): a parent named pelvis, or one the thighs sit nearer to.
+int hips_at_split(const RigGraph& g, const PelvisSplit& split) {
+  const int n = split.node;
+  if (g.names[n].part == BonePart::hips) return n;
+  int p = g.sk.nodes[n].parent;
+  if (p < 0 || !g.member[p] || !g.pickable[p] || g.kids[p].size() != 1) return n;
+  bool legs_at_parent = true;
+  for (int l : split.legs) legs_at_parent = legs_at_parent && g.dist(l, p) < 0.8f * g.dist(l, n);
+  if (g.names[p].part == BonePart::hips || (legs_at_parent && g.names[n].part != BonePart::root)) return p;
+  return n;
+}
 
-  // 4. Guess Chest: the bone of the spine branch with a head above it and two long side branches
-  //    (the arms).
-  std::optional<ChestSplit> best_chest;
-  vec3 up_guess = best_split->up;
+// 4. The bone of the spine branch with a head above it and two long side branches (the arms).
+std::optional<ChestSplit> best_chest_split(const RigGraph& g, int spine_root, const vec3& up) {
+  std::optional<ChestSplit> best;
   std::vector<int> spine_nodes = g.subtree(spine_root);
   spine_nodes.insert(spine_nodes.begin(), spine_root);
   for (int n : spine_nodes)
-    if (auto c = chest_split(g, n, up_guess); c && (!best_chest || c->score > best_chest->score * 1.0001f))
-      best_chest = c;
-  if (!best_chest) return refuse(m, "no chest: no spine bone carries two arms and a head");
-  const int chest = best_chest->node;
-  const int arm_roots[2] = {best_chest->arms[0], best_chest->arms[1]};
-  const int head_root = best_chest->head;
-  up_guess = glm::normalize(g.pos(chest) - g.pos(split) + up_guess * 1e-3f * g.scale);
+    if (auto c = chest_split(g, n, up); c && (!best || c->score > best->score * 1.0001f)) best = c;
+  return best;
+}
 
-  // 5. Guess Spine and Chest slots along the path from the pelvis to the chest.
-  std::vector<int> spine_path = pickable_only(g, g.path(spine_root, chest));
-  if (hips != split) spine_path.insert(spine_path.begin(), split);
-  if (spine_path.empty()) return refuse(m, "no spine between the pelvis and the chest");
-  int neck_at_chest = -1;
+// 5. Spine and Chest slots at the ends of the path from the pelvis to the chest. When the arms
+//    grow out of a bone named neck, that is the neck (`neck_at_chest`) and the chest the bone
+//    below it. False when there is no bone between.
+bool guess_spine_and_chest(const RigGraph& g, const PelvisSplit& split, int hips, int chest, HumanoidMap& m,
+                           int& neck_at_chest) {
+  std::vector<int> spine_path = pickable_only(g, g.path(split.spine, chest));
+  if (hips != split.node) spine_path.insert(spine_path.begin(), split.node);
+  if (spine_path.empty()) return false;
+  neck_at_chest = -1;
   if (g.names[chest].part == BonePart::neck && spine_path.size() >= 2 && spine_path.back() == chest) {
-    neck_at_chest = chest;  // arms grow out of the neck: the chest is the bone below it
+    neck_at_chest = chest;
     spine_path.pop_back();
   }
   m.nodes[index(Slot::spine)] = spine_path.front();
   m.nodes[index(Slot::chest)] = spine_path.back();
+  return true;
+}
 
-  // 6. Guess Neck and Head: the path to the highest bone above the chest; "head" by name, else
-  //    from the end (head_on_path).
-  {
-    std::vector<int> cand = g.subtree(head_root);
-    cand.insert(cand.begin(), head_root);
-    int top = head_root;
-    for (int n : cand)
-      if (height_of(g, n, up_guess) > height_of(g, top, up_guess)) top = n;
-    std::vector<int> p = pickable_only(g, g.path(head_root, top));
-    if (p.empty()) return refuse(m, "no head above the chest");
-    int h = find_named(g, p, 0, {BonePart::head});
-    if (h < 0) h = head_on_path(g, chest, p);
-    m.nodes[index(Slot::head)] = p[h];
-    if (neck_at_chest >= 0) m.nodes[index(Slot::neck)] = neck_at_chest;
-    else if (h >= 1) m.nodes[index(Slot::neck)] = p[0];
-  }
+// 6. Neck and Head: the path to the highest bone above the chest; "head" by name, else from the
+//    end (head_on_path), the neck the first bone of the path below it. False without a head.
+bool guess_neck_and_head(const RigGraph& g, const ChestSplit& chest, const vec3& up, int neck_at_chest, HumanoidMap& m) {
+  std::vector<int> cand = g.subtree(chest.head);
+  cand.insert(cand.begin(), chest.head);
+  int top = chest.head;
+  for (int n : cand)
+    if (height_of(g, n, up) > height_of(g, top, up)) top = n;
+  std::vector<int> p = pickable_only(g, g.path(chest.head, top));
+  if (p.empty()) return false;
+  int h = find_named(g, p, 0, {BonePart::head});
+  if (h < 0) h = head_on_path(g, chest.node, p);
+  m.nodes[index(Slot::head)] = p[h];
+  if (neck_at_chest >= 0) m.nodes[index(Slot::neck)] = neck_at_chest;
+  else if (h >= 1) m.nodes[index(Slot::neck)] = p[0];
+  return true;
+}
 
-  // 7. Guess Arms from the hands back (sides are provisional until step 9).
-  Arm arms[2] = {find_arm(g, arm_roots[0]), find_arm(g, arm_roots[1])};
-  NameSide arm_side0 = chain_side(g, arms[0].chain), arm_side1 = chain_side(g, arms[1].chain);
-  bool arms_named = arm_side0 != arm_side1 && (arm_side0 != NameSide::none || arm_side1 != NameSide::none);
-  bool first_left = !(arm_side0 == NameSide::right || arm_side1 == NameSide::left);
-  set_arm(m, arms[0], first_left);
-  set_arm(m, arms[1], !first_left);
+// Which of two limbs the names put on the left (provisional: step 9 checks the anatomical
+// sides), and whether the names say anything about it.
+struct NamedSides {
+  bool named = false;       // the two chains' names disagree, at least one says a side
+  bool first_left = true;   // the first chain is the left one
+};
 
-  // 8. Guess Legs from the feet back; a foot parented elsewhere is found where the leg ends.
-  const vec3 up_body = glm::normalize(g.pos(m.node(Slot::head)) - g.pos(split) + vec3(1e-9f));
-  Leg legs[2] = {find_leg(g, leg_roots[0], up_body), find_leg(g, leg_roots[1], up_body)};
+NamedSides named_sides(const RigGraph& g, const std::vector<int>& chain0, const std::vector<int>& chain1) {
+  NameSide side0 = chain_side(g, chain0), side1 = chain_side(g, chain1);
+  return {side0 != side1 && (side0 != NameSide::none || side1 != NameSide::none),
+          !(side0 == NameSide::right || side1 == NameSide::left)};
+}
+
+// 7. Arms from the hands back. True when their names say the sides.
+bool guess_arms(const RigGraph& g, const ChestSplit& chest, HumanoidMap& m) {
+  Arm arms[2] = {find_arm(g, chest.arms[0]), find_arm(g, chest.arms[1])};
+  const NamedSides sides = named_sides(g, arms[0].chain, arms[1].chain);
+  set_arm(m, arms[0], sides.first_left);
+  set_arm(m, arms[1], !sides.first_left);
+  return sides.named;
+}
+
+// 8. Legs from the feet back; a foot parented elsewhere is found where the leg ends (a bone no
+//    slot or leg has taken). True when their names say the sides.
+bool guess_legs(const RigGraph& g, const PelvisSplit& split, HumanoidMap& m) {
+  const vec3 up_body = glm::normalize(g.pos(m.node(Slot::head)) - g.pos(split.node) + vec3(1e-9f));
+  Leg legs[2] = {find_leg(g, split.legs[0], up_body), find_leg(g, split.legs[1], up_body)};
   for (auto& l : legs) {
     if (l.calf >= 0 && l.foot < 0) {
       std::vector<int> used(m.nodes.begin(), m.nodes.end());
@@ -655,11 +687,66 @@ HumanoidMap classify_full(const Skeleton& sk) {
       }
     }
   }
-  NameSide leg_side0 = chain_side(g, legs[0].chain), leg_side1 = chain_side(g, legs[1].chain);
-  bool legs_named = leg_side0 != leg_side1 && (leg_side0 != NameSide::none || leg_side1 != NameSide::none);
-  first_left = !(leg_side0 == NameSide::right || leg_side1 == NameSide::left);
-  set_leg(m, legs[0], first_left);
-  set_leg(m, legs[1], !first_left);
+  const NamedSides sides = named_sides(g, legs[0].chain, legs[1].chain);
+  set_leg(m, legs[0], sides.first_left);
+  set_leg(m, legs[1], !sides.first_left);
+  return sides.named;
+}
+
+// 11. Optional slots that were not found warn; the body stands without them.
+void warn_missing_optional(HumanoidMap& m) {
+  std::string absent;
+  for (Slot s : {Slot::chest, Slot::neck, Slot::leftShoulder, Slot::rightShoulder, Slot::leftToes, Slot::rightToes})
+    if (!m.has(s)) absent += (absent.empty() ? "" : ", ") + std::string(slot_name(s));
+  for (Slot thumb : {Slot::leftThumb, Slot::rightThumb}) {
+    bool any = false;
+    for (size_t f = 0; f < 5; ++f) any = any || m.nodes[index(thumb) + f] >= 0;
+    if (!any) absent += (absent.empty() ? "" : ", ") + std::string(thumb == Slot::leftThumb ? "left" : "right") + " fingers";
+  }
+  if (!absent.empty()) m.warnings.push_back("optional slots not found: " + absent);
+}
+
+}  // namespace
+
+HumanoidMap classify_full(const Skeleton& sk) {
+  HumanoidMap m;
+  m.strategy = "full";
+  if (sk.nodes.empty()) return refuse(m, "no nodes");
+  RigGraph g(sk);
+
+  // 1. A VRM humanoid map in the file: used when it is complete and passes the same checks.
+  if (auto vrm = vrm_map_that_stands(g, sk)) return *vrm;
+  if (std::none_of(g.member.begin(), g.member.end(), [](char c) { return c != 0; }))
+    return refuse(m, "no rig: the file has no joints");
+
+  // 2. Guess Hips: the bone with a spine and two legs below it (pelvis_split), legs that reach
+  //    the ground first (a chest with long hanging arms has such a shape too), then the one
+  //    whose shortest branch is longest; its parent when the legs hang from the first spine
+  //    bone (hips_at_split).
+  const std::optional<PelvisSplit> split = best_pelvis_split(g);
+  if (!split || split->score < 0.1f * g.scale) return refuse(m, "no pelvis: no bone has a spine above it and two legs below it");
+  const int hips = hips_at_split(g, *split);
+  m.nodes[index(Slot::hips)] = hips;
+
+  // 3. The spine branch and the two leg branches come with the split (split->spine, ->legs).
+
+  // 4. Guess Chest: the bone of the spine branch with a head above it and two long side branches
+  //    (the arms); from here on up is the way from the pelvis to the chest.
+  const std::optional<ChestSplit> chest = best_chest_split(g, split->spine, split->up);
+  if (!chest) return refuse(m, "no chest: no spine bone carries two arms and a head");
+  const vec3 up_guess = glm::normalize(g.pos(chest->node) - g.pos(split->node) + split->up * 1e-3f * g.scale);
+
+  // 5. Guess Spine and Chest slots along the path from the pelvis to the chest.
+  int neck_at_chest = -1;
+  if (!guess_spine_and_chest(g, *split, hips, chest->node, m, neck_at_chest))
+    return refuse(m, "no spine between the pelvis and the chest");
+
+  // 6. Guess Neck and Head: the path to the highest bone above the chest.
+  if (!guess_neck_and_head(g, *chest, up_guess, neck_at_chest, m)) return refuse(m, "no head above the chest");
+
+  // 7. Guess Arms from the hands back, 8. Legs from the feet back (sides provisional until 9).
+  const bool arms_named = guess_arms(g, *chest, m);
+  const bool legs_named = guess_legs(g, *split, m);
 
   // 9. Required slots, then geometry: up, facing, anatomical sides, standing body, pose.
   if (std::string missing = missing_required(m); !missing.empty())
@@ -671,16 +758,8 @@ HumanoidMap classify_full(const Skeleton& sk) {
   find_fingers(g, m.node(Slot::leftHand), true, m);
   find_fingers(g, m.node(Slot::rightHand), false, m);
 
-  // 11. Optional slots that were not found warn; the body stands without them.
-  std::string absent;
-  for (Slot s : {Slot::chest, Slot::neck, Slot::leftShoulder, Slot::rightShoulder, Slot::leftToes, Slot::rightToes})
-    if (!m.has(s)) absent += (absent.empty() ? "" : ", ") + std::string(slot_name(s));
-  for (Slot thumb : {Slot::leftThumb, Slot::rightThumb}) {
-    bool any = false;
-    for (size_t f = 0; f < 5; ++f) any = any || m.nodes[index(thumb) + f] >= 0;
-    if (!any) absent += (absent.empty() ? "" : ", ") + std::string(thumb == Slot::leftThumb ? "left" : "right") + " fingers";
-  }
-  if (!absent.empty()) m.warnings.push_back("optional slots not found: " + absent);
+  // 11. Optional slots that were not found warn.
+  warn_missing_optional(m);
   return m;
 }
 
