@@ -358,122 +358,158 @@ std::vector<std::string> split_bone_name(std::string_view raw) {
   return out;
 }
 
-BoneName analyze_bone_name(std::string_view raw) {
-  BoneName out;
-  std::vector<std::string> words = split_bone_name(raw);
+namespace {
 
-  // 1. Drop tool-chain prefixes at the front (with their numbers: "Bip01", "mixamorig12").
+// ---- analyze_bone_name's steps ----------------------------------------------------------------
+
+// 1-2. The words that name the bone: tool-chain prefixes dropped at the front (with their
+//      numbers: "Bip01", "mixamorig12"), exporter suffixes at the back (noise words, and numbers
+//      after a noise word: "_Armature.001"). At least one word is kept.
+std::vector<std::string> core_words(const std::vector<std::string>& words) {
   size_t first = 0;
   while (first < words.size() && words.size() - first > 1 &&
          (in(words[first], cPrefixes) || (first > 0 && all_digits(words[first]) && in(words[first - 1], cPrefixes))))
     ++first;
-  // 2. Drop exporter suffixes at the back: numbers after a noise word ("_Armature.001"), noise words.
   size_t last = words.size();
   while (last > first + 1 && (in(words[last - 1], cNoise) ||
                               (all_digits(words[last - 1]) && last >= 2 && in(words[last - 2], cNoise))))
     --last;
-  std::vector<std::string> kept(words.begin() + static_cast<long>(first), words.begin() + static_cast<long>(last));
+  return std::vector<std::string>(words.begin() + static_cast<long>(first), words.begin() + static_cast<long>(last));
+}
 
-  // 3. Sides on word boundaries only; the role and part from the remaining words.
-  std::string joined;
-  std::vector<std::string> meaningful;
+// The words left once the side words are taken out, with the lists each is in.
+struct MeaningfulWords {
+  std::vector<std::string> words;
   std::vector<uint32_t> cats;
+};
+
+// 3a. Sides on word boundaries only (the first side word says it).
+MeaningfulWords take_side(const std::vector<std::string>& kept, NameSide& side) {
+  MeaningfulWords m;
   for (const auto& w : kept) {
     const uint32_t c = categories(w);
     if (c & (cLeft | cRight)) {
-      if (out.side == NameSide::none) out.side = (c & cLeft) ? NameSide::left : NameSide::right;
+      if (side == NameSide::none) side = (c & cLeft) ? NameSide::left : NameSide::right;
       continue;
     }
-    meaningful.push_back(w);
-    cats.push_back(c);
+    m.words.push_back(w);
+    m.cats.push_back(c);
   }
-  for (size_t i = 0; i < meaningful.size(); ++i) {
-    const uint32_t c = cats[i];
-    const bool free = out.role == BoneRole::body;
-    if (c & cEnd) out.role = BoneRole::end;
-    else if (c & cControl) out.role = BoneRole::control;
-    else if ((c & cTwist) && free) out.role = BoneRole::twist;
-    else if ((c & cHelper) && free) out.role = BoneRole::helper;
-    else if ((c & cSocket) && free) out.role = BoneRole::socket;
-    else if ((c & cAccessory) && free) out.role = BoneRole::accessory;
-    else if ((c & cFace) && free) out.role = BoneRole::face;
-    if (!all_digits(meaningful[i]) && !(c & cNoise)) joined += meaningful[i];
+  return m;
+}
+
+// 3b. The role from the words: an end or control word always decides, the others only a bone
+//     still free (a body bone). `joined` is the words without numbers and noise, glued together
+//     (what the compound patterns are searched in).
+BoneRole role_of_words(const MeaningfulWords& m, std::string& joined) {
+  BoneRole role = BoneRole::body;
+  for (size_t i = 0; i < m.words.size(); ++i) {
+    const uint32_t c = m.cats[i];
+    const bool free = role == BoneRole::body;
+    if (c & cEnd) role = BoneRole::end;
+    else if (c & cControl) role = BoneRole::control;
+    else if ((c & cTwist) && free) role = BoneRole::twist;
+    else if ((c & cHelper) && free) role = BoneRole::helper;
+    else if ((c & cSocket) && free) role = BoneRole::socket;
+    else if ((c & cAccessory) && free) role = BoneRole::accessory;
+    else if ((c & cFace) && free) role = BoneRole::face;
+    if (!all_digits(m.words[i]) && !(c & cNoise)) joined += m.words[i];
   }
-  // Roles glued into one word ("handslot", "thightwist", "armHelper" in lower case).
-  if (out.role == BoneRole::body) {
-    static constexpr std::pair<std::string_view, BoneRole> kGlued[] = {
-        {"socket", BoneRole::socket}, {"slot", BoneRole::socket},   {"attach", BoneRole::socket},
-        {"twist", BoneRole::twist},   {"helper", BoneRole::helper}, {"target", BoneRole::control},
-        {"pole", BoneRole::control}};
-    for (auto [w, r] : kGlued)
-      if (joined.find(w) != std::string::npos) {
-        out.role = r;
-        break;
-      }
-  }
-  // CJK words may carry a role inside ("左腕捩", "頭先").
-  for (const auto& w : meaningful) {
+  return role;
+}
+
+// 3c. Roles glued into one word ("handslot", "thightwist", "armHelper" in lower case): body when none.
+BoneRole glued_role(const std::string& joined) {
+  static constexpr std::pair<std::string_view, BoneRole> kGlued[] = {
+      {"socket", BoneRole::socket}, {"slot", BoneRole::socket},   {"attach", BoneRole::socket},
+      {"twist", BoneRole::twist},   {"helper", BoneRole::helper}, {"target", BoneRole::control},
+      {"pole", BoneRole::control}};
+  for (auto [w, r] : kGlued)
+    if (joined.find(w) != std::string::npos) return r;
+  return BoneRole::body;
+}
+
+// 3d. CJK words may carry a role inside ("左腕捩", "頭先"; つま先, the toe tip, is a toe).
+void cjk_role(const std::vector<std::string>& words, BoneRole& role) {
+  for (const auto& w : words) {
     if (is_ascii_word(w)) continue;
     for (std::string_view t : kTwist)
-      if (!is_ascii_word(t) && w.find(t) != std::string::npos) out.role = BoneRole::twist;
+      if (!is_ascii_word(t) && w.find(t) != std::string::npos) role = BoneRole::twist;
     for (std::string_view a : kAccessory)
-      if (!is_ascii_word(a) && w.find(a) != std::string::npos) out.role = BoneRole::accessory;
+      if (!is_ascii_word(a) && w.find(a) != std::string::npos) role = BoneRole::accessory;
     bool toe_tip = w.find("\xe3\x81\xa4\xe3\x81\xbe\xe5\x85\x88") != std::string::npos;  // つま先
-    if (!toe_tip && w.size() > 3 && w.compare(w.size() - 3, 3, "\xe5\x85\x88") == 0) out.role = BoneRole::end;
+    if (!toe_tip && w.size() > 3 && w.compare(w.size() - 3, 3, "\xe5\x85\x88") == 0) role = BoneRole::end;
   }
+}
 
-  // 4. The part: finger words whole, then compounds in the joined words, then Japanese words.
-  size_t part_word = std::string::npos;
-  for (size_t i = 0; i < meaningful.size() && out.part == BonePart::unknown; ++i)
+// 4. The part: finger words whole (`part_word` is then that word's index), then compounds in the
+//    joined words, then Japanese words.
+BonePart part_of_words(const std::vector<std::string>& words, const std::string& joined, size_t& part_word) {
+  part_word = std::string::npos;
+  for (size_t i = 0; i < words.size(); ++i)
     for (const auto& fw : kFingerWords)
-      if (meaningful[i] == fw.word) {
-        out.part = fw.part;
+      if (words[i] == fw.word) {
         part_word = i;
-        break;
+        return fw.part;
       }
-  if (out.part == BonePart::unknown) {
-    for (const auto& cw : kCompound) {
-      if (joined.find(cw.word) != std::string::npos) {
-        out.part = cw.part;
-        break;
-      }
-    }
+  for (const auto& cw : kCompound)
+    if (joined.find(cw.word) != std::string::npos) return cw.part;
+  for (const auto& w : words) {
+    if (is_ascii_word(w)) continue;
+    for (const auto& jw : kJapanese)
+      if (w.find(jw.word) != std::string::npos) return jw.part;
   }
-  if (out.part == BonePart::unknown) {
-    for (const auto& w : meaningful) {
-      if (is_ascii_word(w)) continue;
-      for (const auto& jw : kJapanese)
-        if (w.find(jw.word) != std::string::npos) {
-          out.part = jw.part;
-          break;
-        }
-      if (out.part != BonePart::unknown) break;
-    }
-  }
-  // A twisting neck or spine bone is the neck or spine itself (CC3 NeckTwist01): twist helpers
-  // belong to limbs.
-  if (out.role == BoneRole::twist && (out.part == BonePart::neck || out.part == BonePart::spine)) out.role = BoneRole::body;
-  // A hip with a side is the bone between pelvis and thigh, not the pelvis.
-  if (out.part == BonePart::hips && out.side != NameSide::none) out.part = BonePart::hip_bone;
+  return BonePart::unknown;
+}
 
-  // 5. The first number after the part word (or anywhere when the part came from a compound).
-  for (size_t i = part_word == std::string::npos ? 0 : part_word + 1; i < meaningful.size(); ++i)
-    if (all_digits(meaningful[i])) {
-      out.number = std::stoi(meaningful[i].substr(0, 6));
-      break;
-    }
+// 5. The first number after the part word (or anywhere when the part came from a compound); -1.
+int number_after(const std::vector<std::string>& words, size_t part_word) {
+  for (size_t i = part_word == std::string::npos ? 0 : part_word + 1; i < words.size(); ++i)
+    if (all_digits(words[i])) return std::stoi(words[i].substr(0, 6));
+  return -1;
+}
 
-  // 6. Names that say nothing: only generic words, numbers and ids.
-  bool informative = false;
-  for (const auto& w : meaningful)
-    if (!all_digits(w) && !looks_hex_id(w) && !in(w, cGeneric | cNoise)) informative = true;
-  std::string compact;  // the whole name as one word: a UUID or hash splits into letter/digit bits
+// 6. Whether a name says anything: more than generic words, numbers and ids, and not a UUID or
+//    hash as a whole (it splits into letter/digit bits).
+bool informative(const std::vector<std::string>& words, std::string_view raw) {
+  bool any = false;
+  for (const auto& w : words)
+    if (!all_digits(w) && !looks_hex_id(w) && !in(w, cGeneric | cNoise)) any = true;
+  std::string compact;  // the whole name as one word
   for (char c : raw)
     if (std::isalnum(static_cast<unsigned char>(c))) compact += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (compact.size() >= 16 && looks_hex_id(compact)) informative = false;
-  out.says_nothing = !informative && out.side == NameSide::none;
+  if (compact.size() >= 16 && looks_hex_id(compact)) any = false;
+  return any;
+}
+
+}  // namespace
+
+BoneName analyze_bone_name(std::string_view raw) {
+  BoneName out;
+  // 1-2. Tool-chain prefixes and exporter suffixes off.
+  const std::vector<std::string> kept = core_words(split_bone_name(raw));
+
+  // 3. Sides on word boundaries only; the role from the remaining words, glued words, CJK words.
+  MeaningfulWords meaningful = take_side(kept, out.side);
+  std::string joined;
+  out.role = role_of_words(meaningful, joined);
+  if (out.role == BoneRole::body) out.role = glued_role(joined);
+  cjk_role(meaningful.words, out.role);
+
+  // 4. The part. A twisting neck or spine bone is the neck or spine itself (CC3 NeckTwist01):
+  //    twist helpers belong to limbs. A hip with a side is the bone between pelvis and thigh.
+  size_t part_word = std::string::npos;
+  out.part = part_of_words(meaningful.words, joined, part_word);
+  if (out.role == BoneRole::twist && (out.part == BonePart::neck || out.part == BonePart::spine)) out.role = BoneRole::body;
+  if (out.part == BonePart::hips && out.side != NameSide::none) out.part = BonePart::hip_bone;
+
+  // 5. The number.
+  out.number = number_after(meaningful.words, part_word);
+
+  // 6. Names that say nothing: only generic words, numbers and ids (and no side).
+  out.says_nothing = !informative(meaningful.words, raw) && out.side == NameSide::none;
   if (out.says_nothing) out.part = BonePart::unknown;
-  out.words = std::move(meaningful);
+  out.words = std::move(meaningful.words);
   return out;
 }
 
