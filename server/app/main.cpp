@@ -110,6 +110,101 @@ void log_start(const Config& config, uint16_t port, bool tls) {
   if (config.allowed_origins.empty()) spdlog::info("no --allowed-origins: pages from any origin may connect");
 }
 
+// TLS first: a bad certificate stops the start (before seconds of avatar loading), and it never
+// falls back to plain http. False (logged) when the certificate or key cannot be used.
+bool load_tls(const Config& config, Metrics& metrics, TlsSetup& tls) {
+  if (config.tls_cert.empty()) return true;
+  tls = make_tls_context(config.tls_cert, config.tls_key);
+  if (!tls.context) {
+    spdlog::error("{}", tls.error);
+    return false;
+  }
+  metrics.tls = 1;
+  return true;
+}
+
+// The files served: <assets>/web, and the folder above <assets> (protocol/js/, node_modules/).
+// False (logged) when the assets folder does not exist.
+bool locate_site(const std::filesystem::path& assets, HttpSite& site) {
+  std::error_code ec;
+  site.web_root = assets / "web";
+  site.project_root = std::filesystem::canonical(assets, ec).parent_path();
+  if (ec) {
+    spdlog::error("assets folder '{}' not found", assets.string());
+    return false;
+  }
+  return true;
+}
+
+// The listening socket; null (logged) when the address cannot be bound.
+std::shared_ptr<Listener> open_listener(net::io_context& ioc, const Config& config, ConnectionContext& ctx, const TlsSetup& tls) {
+  try {
+    return std::make_shared<Listener>(ioc, tcp::endpoint(net::ip::make_address(config.host), config.port), ctx,
+                                      tls.context.get());
+  } catch (const std::exception& e) {
+    spdlog::error("cannot listen on {}:{}: {}", config.host, config.port, e.what());
+    return nullptr;
+  }
+}
+
+// The cluster directory learns which rooms this node hosts and how to fence one, and starts;
+// sessions reach it through ctx (set before the first accept: every session copies ctx).
+void connect_cluster(ClusterDirectory& cluster, RoomManager& rooms, ConnectionContext& ctx) {
+  cluster.set_local_rooms([&rooms](const std::string& room) { return rooms.hosts(room); },
+                          [&rooms](const std::string& room, const std::string& url) { rooms.fence(room, url); });
+  cluster.start();
+  ctx.session.cluster = &cluster;
+}
+
+// SIGTERM / SIGINT: stop accepting, close every session with 1001, give them a moment to go, then
+// stop the io_context (run() returns). Exit once every session has closed and every room has seen
+// its users leave (and released its cluster lease), or after two seconds whatever the stragglers
+// do. Lives beside the io_context until main returns: the grace timer calls back after the signal.
+class GracefulStop {
+ public:
+  GracefulStop(net::io_context& ioc, Listener& listener, SessionRegistry& sessions, const RoomManager& rooms,
+               std::atomic<bool>& shutting_down)
+      : ioc_(ioc), listener_(listener), sessions_(sessions), rooms_(rooms), shutting_down_(shutting_down),
+        signals_(ioc, SIGINT, SIGTERM), grace_(ioc) {
+    signals_.async_wait([this](beast::error_code ec, int sig) {
+      if (!ec) begin(sig);
+    });
+  }
+
+ private:
+  void begin(int sig) {
+    spdlog::info("signal {}: closing {} sessions", sig, sessions_.size());
+    shutting_down_ = true;
+    listener_.stop();
+    for (auto& s : sessions_.all()) s->shut_down();
+    give_up_ = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    check();
+  }
+  void check() {
+    const bool drained = sessions_.size() == 0 && rooms_.size() == 0;
+    if (drained || std::chrono::steady_clock::now() > give_up_) return ioc_.stop();
+    grace_.expires_after(std::chrono::milliseconds(20));
+    grace_.async_wait([this](beast::error_code) { check(); });
+  }
+
+  net::io_context& ioc_;
+  Listener& listener_;
+  SessionRegistry& sessions_;
+  const RoomManager& rooms_;
+  std::atomic<bool>& shutting_down_;
+  net::signal_set signals_;
+  net::steady_timer grace_;
+  std::chrono::steady_clock::time_point give_up_;
+};
+
+// The io_context on `threads` threads (this one included), until it is stopped.
+void run_io(net::io_context& ioc, unsigned threads) {
+  std::vector<std::thread> pool;
+  for (unsigned i = 1; i < threads; ++i) pool.emplace_back([&] { ioc.run(); });
+  ioc.run();
+  for (auto& t : pool) t.join();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -123,28 +218,15 @@ int main(int argc, char** argv) {
   setup_logging(config.log_format, config.log_level);
   Metrics metrics;
 
-  // TLS first: a bad certificate stops the start (before seconds of avatar loading), and it never
-  // falls back to plain http.
+  // 1. What does not need the network: TLS, the files served, the avatars.
   TlsSetup tls;
-  if (!config.tls_cert.empty()) {
-    tls = make_tls_context(config.tls_cert, config.tls_key);
-    if (!tls.context) {
-      spdlog::error("{}", tls.error);
-      return 2;
-    }
-    metrics.tls = 1;
-  }
+  if (!load_tls(config, metrics, tls)) return 2;
   const std::filesystem::path assets = config.assets;
-  std::error_code ec;
   HttpSite site;
-  site.web_root = assets / "web";
-  site.project_root = std::filesystem::canonical(assets, ec).parent_path();
-  if (ec) {
-    spdlog::error("assets folder '{}' not found", assets.string());
-    return 2;
-  }
+  if (!locate_site(assets, site)) return 2;
   const AvatarRegistry avatars = load_avatars(assets / "avatars", config, metrics);
 
+  // 2. The parts, each handed only what it needs.
   ServerIoContext ioc(static_cast<int>(config.threads));
   std::atomic<bool> shutting_down{false};
   std::atomic<uint32_t> next_user_id{1};
@@ -162,53 +244,18 @@ int main(int argc, char** argv) {
                         SessionContext{config.limits, config.auth_secret, avatars, rooms, nullptr, metrics, sessions,
                                        next_user_id, shutting_down}};
 
-  std::shared_ptr<Listener> listener;
-  try {
-    listener = std::make_shared<Listener>(ioc, tcp::endpoint(net::ip::make_address(config.host), config.port), ctx,
-                                          tls.context.get());
-  } catch (const std::exception& e) {
-    spdlog::error("cannot listen on {}:{}: {}", config.host, config.port, e.what());
-    return 1;
-  }
+  // 3. Listen, join the cluster (before the first accept), accept.
+  std::shared_ptr<Listener> listener = open_listener(ioc, config, ctx, tls);
+  if (!listener) return 1;
   cluster = make_cluster(config, listener->port(), tls.context != nullptr, metrics);
-  if (cluster) {
-    cluster->set_local_rooms([&rooms](const std::string& room) { return rooms.hosts(room); },
-                             [&rooms](const std::string& room, const std::string& url) { rooms.fence(room, url); });
-    cluster->start();
-    ctx.session.cluster = cluster.get();  // before the first accept: every session copies ctx
-  }
+  if (cluster) connect_cluster(*cluster, rooms, ctx);
   listener->run();
   write_port_file(config.port_file, listener->port());
   log_start(config, listener->port(), tls.context != nullptr);
 
-  // SIGTERM / SIGINT: stop accepting, close every session with 1001, give them a moment to go, exit 0.
-  net::signal_set signals(ioc, SIGINT, SIGTERM);
-  net::steady_timer grace(ioc);
-  std::chrono::steady_clock::time_point give_up;
-  std::function<void(beast::error_code)> check;
-  signals.async_wait([&](beast::error_code ec, int sig) {
-    if (ec) return;
-    spdlog::info("signal {}: closing {} sessions", sig, sessions.size());
-    shutting_down = true;
-    listener->stop();
-    for (auto& s : sessions.all()) s->shut_down();
-    // Exit once every session has closed and every room has seen its users leave (and released
-    // its cluster lease), or after two seconds whatever the stragglers do. (give_up and check
-    // live beside `grace`: the timer calls back after this handler returned.)
-    give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-    check = [&](beast::error_code) {
-      const bool drained = sessions.size() == 0 && rooms.size() == 0;
-      if (drained || std::chrono::steady_clock::now() > give_up) return ioc.stop();
-      grace.expires_after(std::chrono::milliseconds(20));
-      grace.async_wait(check);
-    };
-    check({});
-  });
-
-  std::vector<std::thread> threads;
-  for (unsigned i = 1; i < config.threads; ++i) threads.emplace_back([&] { ioc.run(); });
-  ioc.run();
-  for (auto& t : threads) t.join();
+  // 4. Serve until SIGTERM / SIGINT, then stop in order.
+  GracefulStop stop(ioc, *listener, sessions, rooms, shutting_down);
+  run_io(ioc, config.threads);
   rooms.drop_all_after_stop();  // a straggler's session and room hold each other
   if (cluster) cluster->stop();
   ioc.shutdown();  // before main's locals go: see ServerIoContext
