@@ -1,10 +1,13 @@
 #include "classifier.hpp"
+#include "classifier_seed.hpp"
 
 #include <cstdio>
 
 #include "classifier_internal.hpp"
 
 namespace embody {
+
+HumanoidMap classify(const Skeleton& skeleton) { return classify(skeleton, Strategy::full); }
 
 HumanoidMap classify(const Skeleton& skeleton, Strategy strategy) {
   HumanoidMap m = strategy == Strategy::seed ? detail::classify_seed(skeleton) : detail::classify_full(skeleton);

@@ -8,10 +8,9 @@
 
 namespace embody {
 
-enum class Strategy { seed, full };
-
-// `seed`: the paper's rules as written (the baseline). `full`: names, structure and geometry.
-// Never throws; a non-humanoid comes back with humanoid == false and a reason.
-HumanoidMap classify(const Skeleton& skeleton, Strategy strategy = Strategy::full);
+// Names, structure and geometry (classifier_full.cpp; a complete VRM humanoid map in the file is
+// used when it passes the same checks). Never throws; a non-humanoid comes back with
+// humanoid == false and a reason. The seed rules it is measured against: classifier_seed.hpp.
+HumanoidMap classify(const Skeleton& skeleton);
 
 }  // namespace embody

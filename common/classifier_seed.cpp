@@ -1,5 +1,6 @@
-// The `seed` strategy: the paper's rules as written (skeleton-recognition-paper.txt, section 3
-// and Table 1), weaknesses included, as the baseline the `full` strategy is measured against.
+// The `seed` strategy (classifier_seed.hpp): the rules of the skeleton-recognition paper the
+// project started from as written (its section 3 and Table 1), weaknesses included, as the
+// baseline the `full` strategy is measured against.
 // Bone names are matched as case-insensitive substrings; sides come from names only; no
 // geometry is used to find bones (pose and facing are reported as for every strategy).
 #include <algorithm>

@@ -1,6 +1,7 @@
-// Poses a Skeleton with an IkOutput the way a client does (DESIGN.md, snapshot): the placement
-// above the scene roots, rest TRS everywhere except the slots' rotations and the hips translation.
-// For evaluation and tests, not for the tick path (it writes into a caller-owned vector).
+// Poses a Skeleton with an IkOutput the way a client does (protocol/PROTOCOL.md 4.2, "Placing the
+// avatar"): the placement above the scene roots, rest TRS everywhere except the slots' rotations
+// and the hips translation. For evaluation and tests, not for the tick path (it writes into a
+// caller-owned vector).
 #pragma once
 
 #include <vector>

@@ -1,6 +1,7 @@
-// The baseline: what the seed's engine does. Two-bone arms that assume equal bone lengths and
-// bend toward gravity (no pole), the head looking where the headset looks, a rigid upright torso
-// under the head, legs that bend when the head drops; nothing else.
+// The baseline (Solver::baseline, ik_baseline.hpp): what the solver the project started from does.
+// Two-bone arms that assume equal bone lengths and bend toward gravity (no pole), the head looking
+// where the headset looks, a rigid upright torso under the head, legs that bend when the head
+// drops; nothing else.
 #include <algorithm>
 #include <cmath>
 

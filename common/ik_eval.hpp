@@ -10,7 +10,7 @@
 
 #include "bvh.hpp"
 #include "humanoid.hpp"
-#include "ik_solver.hpp"
+#include "ik_baseline.hpp"
 #include "skeleton.hpp"
 
 namespace embody {

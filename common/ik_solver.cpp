@@ -1,6 +1,8 @@
 // The full solver: body yaw, torso and spine, clavicles, arms, hands, planted feet and legs.
 #include "ik_solver.hpp"
 
+#include "ik_baseline.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -533,6 +535,11 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
 }
 
 }  // namespace ik
+
+void solve(const IkRig& rig, const Calibration& calibration, const TrackingFrame& tracking, IkState& state, float dt,
+           IkOutput& out) {
+  solve(rig, Solver::full, calibration, tracking, state, dt, out);
+}
 
 void solve(const IkRig& rig, Solver solver, const Calibration& calibration, const TrackingFrame& tracking,
            IkState& state, float dt, IkOutput& out) {

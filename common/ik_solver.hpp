@@ -39,8 +39,6 @@ struct Calibration {
 // eyes sit at height * kEyeHeightRatio.
 inline constexpr float kEyeHeightRatio = 0.936f;
 
-enum class Solver { full, baseline };
-
 // What one solve produces: enough to fill a snapshot entry.
 struct IkOutput {
   std::array<quat, kBodySlotCount> local_rotation;  // per body slot (identity for absent slots)
@@ -88,11 +86,12 @@ struct IkState {
   void reset() { *this = IkState{}; }
 };
 
-// Solves one tick. Never allocates, never throws; with an invalid rig it writes the rest pose.
+// Solves one tick with the full solver (ik_solver.cpp; the baseline it is measured against:
+// ik_baseline.hpp). Never allocates, never throws; with an invalid rig it writes the rest pose.
 // A pose with valid == false is treated as lost: the head holds its last pose, a hand holds and
 // then relaxes to the side. dt in seconds (clamped to a sane range).
-void solve(const IkRig& rig, Solver solver, const Calibration& calibration,
-           const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
+void solve(const IkRig& rig, const Calibration& calibration, const TrackingFrame& tracking, IkState& state, float dt,
+           IkOutput& out);
 
 // The headset / controller pose a tracker rigidly attached to this rig would report, given the
 // posed world pose (room space) of the head or hand node. Used by evaluation and tests.

@@ -3,7 +3,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "classifier.hpp"
+#include "classifier_seed.hpp"
 #include "commands.hpp"
 #include "gltf_loader.hpp"
 

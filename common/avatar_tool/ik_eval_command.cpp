@@ -84,7 +84,7 @@ int load_avatar(const std::string& path, Skeleton& avatar, HumanoidMap& map) {
   } catch (const AvatarLoadError& e) {
     return input_error(e.what());
   }
-  map = classify(avatar, Strategy::full);
+  map = classify(avatar);
   if (!map.humanoid) return input_error(path + ": not a humanoid: " + map.reason);
   return 0;
 }
@@ -166,7 +166,7 @@ int ik_eval_command(const Args& args) {
   if (!bvh.clip) return input_error(bvh.error);
   Skeleton skeleton = bvh.clip->skeleton();
   skeleton.source = o.bvh_path;
-  HumanoidMap map = classify(skeleton, Strategy::full);
+  HumanoidMap map = classify(skeleton);
   if (!map.humanoid)
     return input_error(o.bvh_path + ": the clip's skeleton is not recognised as a humanoid: " + map.reason);
 

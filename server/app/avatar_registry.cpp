@@ -89,7 +89,7 @@ AvatarRegistry AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
       reg.refused_.push_back({file, e.what()});
       continue;
     }
-    avatar->humanoid = classify(avatar->skeleton, Strategy::full);
+    avatar->humanoid = classify(avatar->skeleton);
     if (!avatar->humanoid.humanoid) {
       reg.refused_.push_back({file, "not a humanoid: " + avatar->humanoid.reason});
       continue;

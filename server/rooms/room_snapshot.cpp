@@ -53,7 +53,7 @@ std::span<const uint8_t> build_room_snapshot(std::span<User* const> users, uint3
   const auto started = Clock::now();
   for (User* u : users) {
     take_input(*u);
-    solve(*u->solved_avatar->rig, Solver::full, u->calibration, u->last_input.frame, u->ik, dt, u->output);
+    solve(*u->solved_avatar->rig, u->calibration, u->last_input.frame, u->ik, dt, u->output);
     fill_entry(*u, entry);
     (void)writer.add(entry);
   }

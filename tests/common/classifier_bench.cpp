@@ -6,6 +6,7 @@
 #include <string>
 
 #include "classifier.hpp"
+#include "classifier_seed.hpp"
 #include "classifier_corpus.hpp"
 
 namespace {

@@ -2,6 +2,7 @@
 // strategies printed, `full` held to its targets), the project's own avatars, CMU BVH skeletons,
 // and the refusals.
 #include "classifier.hpp"
+#include "classifier_seed.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,7 @@
 // The classifier on variants of every corpus humanoid made at run time (skeleton_variants.hpp):
 // the same labels must hold, and the sides must stay anatomical in every one of them.
 #include "classifier.hpp"
+#include "classifier_seed.hpp"
 
 #include <gtest/gtest.h>
 

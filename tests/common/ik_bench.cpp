@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "ik_baseline.hpp"
 #include "ik_rig.hpp"
 #include "ik_solver.hpp"
 #include "ik_test_rigs.hpp"

@@ -4,6 +4,7 @@
 
 #include "bvh.hpp"
 #include "classifier.hpp"
+#include "classifier_seed.hpp"
 #include "gltf_loader.hpp"
 #include "test_paths.hpp"
 

@@ -10,8 +10,10 @@
 #include <type_traits>
 
 #include "classifier.hpp"
+#include "classifier_seed.hpp"
 #include "gltf_loader.hpp"
 #include "ik_apply.hpp"
+#include "ik_baseline.hpp"
 #include "ik_rig.hpp"
 #include "ik_test_rigs.hpp"
 #include "test_paths.hpp"

@@ -12,6 +12,7 @@
 #include <span>
 
 #include "classifier.hpp"
+#include "classifier_seed.hpp"
 #include "fuzz_check.hpp"
 #include "gltf_loader.hpp"
 #include "ik_rig.hpp"

@@ -64,7 +64,7 @@ class BvhMotion final : public MotionSource {
     const BvhClip& clip = *r.clip;
     if (clip.frame_count < 4) return path + ": fewer than 4 frames";
     Skeleton skeleton = clip.skeleton();
-    HumanoidMap map = classify(skeleton, Strategy::full);
+    HumanoidMap map = classify(skeleton);
     IkRig rig(skeleton, map);
     if (!rig.valid()) return path + ": not a humanoid clip: " + rig.error();
     const int head = rig.node(Slot::head);
