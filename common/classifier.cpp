@@ -1,5 +1,4 @@
 #include "classifier.hpp"
-#include "classifier_seed.hpp"
 
 #include <cstdio>
 
@@ -7,10 +6,8 @@
 
 namespace embody {
 
-HumanoidMap classify(const Skeleton& skeleton) { return classify(skeleton, Strategy::full); }
-
-HumanoidMap classify(const Skeleton& skeleton, Strategy strategy) {
-  HumanoidMap m = strategy == Strategy::seed ? detail::classify_seed(skeleton) : detail::classify_full(skeleton);
+HumanoidMap classify(const Skeleton& skeleton) {
+  HumanoidMap m = detail::classify_full(skeleton);
   detail::add_file_warnings(skeleton, m);
   return m;
 }

@@ -8,7 +8,6 @@
 
 namespace embody::detail {
 
-HumanoidMap classify_seed(const Skeleton& skeleton);
 HumanoidMap classify_full(const Skeleton& skeleton);
 
 // The slots a VRM humanoid map states (as the file says, sides not yet checked); nullopt without

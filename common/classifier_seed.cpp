@@ -10,6 +10,7 @@
 
 #include "body_geometry.hpp"
 #include "classifier_internal.hpp"
+#include "classifier_seed.hpp"
 
 namespace embody::detail {
 namespace {
@@ -253,6 +254,23 @@ struct Seed {
 };
 
 }  // namespace
+
+HumanoidMap classify_seed(const Skeleton& sk);
+
+}  // namespace embody::detail
+
+namespace embody {
+
+HumanoidMap classify(const Skeleton& skeleton, Strategy strategy) {
+  if (strategy == Strategy::full) return classify(skeleton);
+  HumanoidMap m = detail::classify_seed(skeleton);
+  detail::add_file_warnings(skeleton, m);
+  return m;
+}
+
+}  // namespace embody
+
+namespace embody::detail {
 
 HumanoidMap classify_seed(const Skeleton& sk) {
   Seed seed(sk);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ik_baseline.hpp"
 #include "ik_pose.hpp"
 #include "two_bone_ik.hpp"
 
@@ -83,3 +84,13 @@ void solve_baseline(const IkRig& rig, const TrackingFrame& tf, IkState& st, floa
 }
 
 }  // namespace embody::ik
+
+namespace embody {
+
+void solve(const IkRig& rig, Solver solver, const Calibration& calibration, const TrackingFrame& tracking,
+           IkState& state, float dt, IkOutput& out) {
+  ik::solve_guarded(rig, solver == Solver::baseline ? ik::solve_baseline : ik::solve_full, calibration, tracking,
+                    state, dt, out);
+}
+
+}  // namespace embody

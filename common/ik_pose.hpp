@@ -136,4 +136,11 @@ HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, cons
 void solve_baseline(const IkRig& rig, const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
 void solve_full(const IkRig& rig, const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
 
+// What solve() does around a body solver (solve_full, or solve_baseline for the evaluation):
+// clamps dt, calibrates the scale, stands at rest until the head is tracked, and never hands out
+// a non-finite pose.
+using BodySolver = void (*)(const IkRig&, const TrackingFrame&, IkState&, float, IkOutput&);
+void solve_guarded(const IkRig& rig, BodySolver body_solver, const Calibration& calibration,
+                   const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out);
+
 }  // namespace embody::ik

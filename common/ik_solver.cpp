@@ -1,7 +1,6 @@
 // The full solver: body yaw, torso and spine, clavicles, arms, hands, planted feet and legs.
 #include "ik_solver.hpp"
 
-#include "ik_baseline.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -538,11 +537,13 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
 
 void solve(const IkRig& rig, const Calibration& calibration, const TrackingFrame& tracking, IkState& state, float dt,
            IkOutput& out) {
-  solve(rig, Solver::full, calibration, tracking, state, dt, out);
+  ik::solve_guarded(rig, ik::solve_full, calibration, tracking, state, dt, out);
 }
 
-void solve(const IkRig& rig, Solver solver, const Calibration& calibration, const TrackingFrame& tracking,
-           IkState& state, float dt, IkOutput& out) {
+namespace ik {
+
+void solve_guarded(const IkRig& rig, BodySolver body_solver, const Calibration& calibration,
+                   const TrackingFrame& tracking, IkState& state, float dt, IkOutput& out) {
   if (!(dt >= 0.0f)) dt = 0.0f;
   dt = std::min(dt, 0.1f);
   if (!rig.valid()) {
@@ -568,8 +569,7 @@ void solve(const IkRig& rig, Solver solver, const Calibration& calibration, cons
     ik::write_rest(rig, state.scale, vec3(0.0f), 0.0f, out);
     return;
   }
-  if (solver == Solver::baseline) ik::solve_baseline(rig, tracking, state, dt, out);
-  else ik::solve_full(rig, tracking, state, dt, out);
+  body_solver(rig, tracking, state, dt, out);
   state.initialised = true;
   // Last line of defence: whatever went wrong numerically, never hand out a non-finite pose.
   bool finite = is_finite(out.hips_translation) && is_finite(out.root_position) && is_finite(out.root_rotation) &&
@@ -581,4 +581,5 @@ void solve(const IkRig& rig, Solver solver, const Calibration& calibration, cons
   }
 }
 
+}  // namespace ik
 }  // namespace embody
