@@ -5,6 +5,7 @@ add_library(embody_protocol
   quat_pack.cpp
   pose_frame.cpp
   snapshot_frame.cpp
+  snapshot_scan.cpp
   message_json.cpp
   message_parse.cpp
 )

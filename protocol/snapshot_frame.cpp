@@ -1,16 +1,17 @@
 #include "snapshot_frame.hpp"
 
+#include <algorithm>
 #include <string>
 
 #include "byte_io.hpp"
 #include "quat_pack.hpp"
+#include "snapshot_scan.hpp"
 
 namespace embody::protocol {
 namespace {
 
-// Entry field offsets (PROTOCOL.md "Snapshot frame").
-constexpr size_t kId = 0, kAck = 4, kBoneCount = 6, kFlags = 7, kRootPos = 8, kRootRot = 20,
-                 kScale = 24, kHips = 28, kBones = 40;
+// Entry field offsets (PROTOCOL.md "Snapshot frame", 4.2).
+namespace off = snapshot_entry_offset;
 
 Error writer_error(std::string what) {
   return make_error(protocol_error::internal, "snapshot writer: " + std::move(what));
@@ -24,7 +25,22 @@ void put_vec3(uint8_t* p, const Vec3& v) {
 
 Vec3 get_vec3(const uint8_t* p) { return {le::get_f32(p), le::get_f32(p + 4), le::get_f32(p + 8)}; }
 
-std::string entry_place(size_t i) { return "snapshot.entries[" + std::to_string(i) + "]"; }
+// The scanner has checked that the entry is whole and its bone_count at most 21.
+void decode_entry(const SnapshotEntryView& v, SnapshotEntry& e) {
+  const uint8_t* q = v.data();
+  e.id = v.id();
+  e.ack_seq = v.ack_seq();
+  e.bone_count = v.bone_count();
+  e.flags = v.flags();
+  e.root_position = get_vec3(q + off::root_position);
+  e.root_rotation = unpack_quat(le::get_u32(q + off::root_rotation));
+  e.scale = le::get_f32(q + off::scale);
+  e.hips_translation = get_vec3(q + off::hips_translation);
+  const uint8_t* b = q + off::bones;
+  for (size_t k = 0; k < e.bone_count; ++k, b += 4) e.bones[k] = unpack_quat(le::get_u32(b));
+  for (size_t k = e.bone_count; k < kMaxSnapshotBones; ++k) e.bones[k] = Quat{};
+  e.buttons = {b[0], b[1], b[2], b[3]};
+}
 
 }  // namespace
 
@@ -39,10 +55,10 @@ Result<void> SnapshotWriter::begin(uint32_t tick, size_t count) {
   if (count > kMaxSnapshotAvatars) return writer_error("more than 65535 avatars");
   if (buffer_.size() < kSnapshotHeaderSize) return writer_error("buffer smaller than the header");
   uint8_t* p = buffer_.data();
-  le::put_u8(p + 0, static_cast<uint8_t>(FrameKind::snapshot));
-  le::put_u8(p + 1, 0);
-  le::put_u16(p + 2, static_cast<uint16_t>(count));
-  le::put_u32(p + 4, tick);
+  le::put_u8(p + snapshot_header_offset::kind, static_cast<uint8_t>(FrameKind::snapshot));
+  le::put_u8(p + snapshot_header_offset::reserved, 0);
+  le::put_u16(p + snapshot_header_offset::avatar_count, static_cast<uint16_t>(count));
+  le::put_u32(p + snapshot_header_offset::tick, tick);
   used_ = kSnapshotHeaderSize;
   expected_ = count;
   added_ = 0;
@@ -57,15 +73,15 @@ Result<void> SnapshotWriter::add(const SnapshotEntry& e) {
   const size_t size = snapshot_entry_size(e.bone_count);
   if (buffer_.size() - used_ < size) return writer_error("buffer full");
   uint8_t* p = buffer_.data() + used_;
-  le::put_u32(p + kId, e.id);
-  le::put_u16(p + kAck, e.ack_seq);
-  le::put_u8(p + kBoneCount, e.bone_count);
-  le::put_u8(p + kFlags, e.flags);
-  put_vec3(p + kRootPos, e.root_position);
-  le::put_u32(p + kRootRot, pack_quat(e.root_rotation));
-  le::put_f32(p + kScale, e.scale);
-  put_vec3(p + kHips, e.hips_translation);
-  uint8_t* b = p + kBones;
+  le::put_u32(p + off::id, e.id);
+  le::put_u16(p + off::ack_seq, e.ack_seq);
+  le::put_u8(p + off::bone_count, e.bone_count);
+  le::put_u8(p + off::flags, e.flags);
+  put_vec3(p + off::root_position, e.root_position);
+  le::put_u32(p + off::root_rotation, pack_quat(e.root_rotation));
+  le::put_f32(p + off::scale, e.scale);
+  put_vec3(p + off::hips_translation, e.hips_translation);
+  uint8_t* b = p + off::bones;
   for (size_t i = 0; i < e.bone_count; ++i, b += 4) le::put_u32(b, pack_quat(e.bones[i]));
   le::put_u8(b + 0, e.buttons.left_grip);
   le::put_u8(b + 1, e.buttons.left_trigger);
@@ -86,47 +102,15 @@ Result<std::span<const uint8_t>> SnapshotWriter::finish() {
 }
 
 Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
-  if (!frame.empty() && frame[0] != static_cast<uint8_t>(FrameKind::snapshot))
-    return make_error(protocol_error::bad_frame_kind,
-                      "snapshot.kind: " + std::to_string(frame[0]) + ", expected 2");
-  if (frame.size() < kSnapshotHeaderSize)
-    return make_error(protocol_error::bad_frame_size, "snapshot: " + std::to_string(frame.size()) +
-                                                          " bytes, shorter than the header");
-  const uint8_t* p = frame.data();
-  if (p[1] != 0) return make_error(protocol_error::bad_field, "snapshot.reserved: not zero");
-  const size_t count = le::get_u16(p + 2);
-  out.tick = le::get_u32(p + 4);
-  out.entries.resize(count);
-  size_t at = kSnapshotHeaderSize;
-  for (size_t i = 0; i < count; ++i) {
-    if (frame.size() - at < kSnapshotEntryFixedSize)
-      return make_error(protocol_error::bad_frame_size, entry_place(i) + ": truncated");
-    const uint8_t* q = p + at;
-    SnapshotEntry& e = out.entries[i];
-    e.bone_count = le::get_u8(q + kBoneCount);
-    if (e.bone_count > kMaxSnapshotBones)
-      return make_error(
-          protocol_error::bad_field,
-          entry_place(i) + ".bone_count: " + std::to_string(e.bone_count) + ", at most 21");
-    if (frame.size() - at < snapshot_entry_size(e.bone_count))
-      return make_error(protocol_error::bad_frame_size, entry_place(i) + ": truncated");
-    e.id = le::get_u32(q + kId);
-    e.ack_seq = le::get_u16(q + kAck);
-    e.flags = le::get_u8(q + kFlags);
-    e.root_position = get_vec3(q + kRootPos);
-    e.root_rotation = unpack_quat(le::get_u32(q + kRootRot));
-    e.scale = le::get_f32(q + kScale);
-    e.hips_translation = get_vec3(q + kHips);
-    const uint8_t* b = q + kBones;
-    for (size_t k = 0; k < e.bone_count; ++k, b += 4) e.bones[k] = unpack_quat(le::get_u32(b));
-    for (size_t k = e.bone_count; k < kMaxSnapshotBones; ++k) e.bones[k] = Quat{};
-    e.buttons = {b[0], b[1], b[2], b[3]};
-    at += snapshot_entry_size(e.bone_count);
-  }
-  if (at != frame.size())
-    return make_error(
-        protocol_error::bad_frame_size,
-        "snapshot: " + std::to_string(frame.size() - at) + " bytes after the last entry");
+  SnapshotScanner scan(frame);
+  if (scan.problem()) return to_error(scan.problem());
+  out.tick = scan.tick();
+  // A frame whose count is larger than its bytes can hold fails below; it must not make us
+  // allocate room for 65535 entries first.
+  const size_t fits = (frame.size() - kSnapshotHeaderSize) / kSnapshotEntryFixedSize;
+  out.entries.resize(std::min(scan.count(), fits));
+  for (SnapshotEntryView v; scan.next(v);) decode_entry(v, out.entries[v.index()]);
+  if (scan.problem()) return to_error(scan.problem());
   return {};
 }
 

@@ -1,5 +1,5 @@
 // Snapshot frame, server to client (kind 2, little-endian): an 8-byte header, then one entry per
-// avatar in the room of 44 + 4 * bone_count bytes. Layout in PROTOCOL.md "Snapshot frame".
+// avatar in the room of 44 + 4 * bone_count bytes. Layout in PROTOCOL.md "Snapshot frame" (4.2).
 //
 // The server encodes one snapshot per room per tick on its hot path, so SnapshotWriter writes into
 // a buffer the caller owns and sized once (snapshot_capacity): begin / add / finish never allocate.
@@ -20,6 +20,16 @@ inline constexpr size_t kSnapshotHeaderSize = 8;
 inline constexpr size_t kSnapshotEntryFixedSize = 44;  // every field of an entry but the bones
 inline constexpr size_t kMaxSnapshotBones = 21;        // the body slots (common/humanoid.hpp)
 inline constexpr size_t kMaxSnapshotAvatars = 65535;   // avatar_count is a u16
+
+// Byte offsets of the header's and of an entry's fields (PROTOCOL.md 4.2). An entry's rotations
+// start at `bones`; its four button bytes follow the last rotation.
+namespace snapshot_header_offset {
+inline constexpr size_t kind = 0, reserved = 1, avatar_count = 2, tick = 4;
+}
+namespace snapshot_entry_offset {
+inline constexpr size_t id = 0, ack_seq = 4, bone_count = 6, flags = 7, root_position = 8,
+                        root_rotation = 20, scale = 24, hips_translation = 28, bones = 40;
+}
 
 constexpr size_t snapshot_entry_size(size_t bone_count) {
   return kSnapshotEntryFixedSize + 4 * bone_count;
@@ -87,6 +97,8 @@ class SnapshotWriter {
 // Validates and decodes a whole snapshot. Errors: bad_frame_kind (first byte != 2, checked first),
 // bad_frame_size (shorter or longer than its entries say), bad_field (reserved byte not zero,
 // bone_count > 21), each message naming the place ("snapshot.entries[3].bone_count: ...").
+// The layout checks are SnapshotScanner's (snapshot_scan.hpp): a frame decodes exactly when it
+// scans, with the same error.
 Result<Snapshot> decode_snapshot(std::span<const uint8_t> frame);
 // The same, reusing `out`'s storage (no allocation once its vector has grown to the room size).
 Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out);
