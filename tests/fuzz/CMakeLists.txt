@@ -1,4 +1,5 @@
-# Fuzz targets (issue 9): the glTF/GLB loader + classifier, the BVH reader, the HTTP request path.
+# Fuzz targets (issue 9): the glTF/GLB loader + classifier, the BVH reader, the HTTP request path;
+# and the wire protocol's decoders (issue 5), at the end of this file.
 #
 # In every build, <name>_fuzz_smoke runs the target (<name>_fuzz.cpp) through fuzz_driver.cpp on
 # the seed corpus and a fixed number of deterministic mutations: a ctest test each.
@@ -40,3 +41,23 @@ endfunction()
 embody_fuzz_target(gltf 3000 embody_common)
 embody_fuzz_target(bvh 20000 embody_common)
 embody_fuzz_target(http 50000 embody_server_core embody_test_support Boost::headers)
+
+# The protocol's decoders: pose and snapshot frames, client and server control JSON
+# (protocol_fuzz.cpp). Its smoke run has a driver of its own (protocol_fuzz_smoke.cpp): the seeds
+# are the golden vectors, mutated in memory, and it writes them out as files for the libFuzzer
+# target (run.sh). With clang, protocol_fuzz compiles the library's sources in so that libFuzzer
+# sees their coverage (run by hand: protocol_fuzz -max_total_time=60 CORPUS_DIR, or run.sh).
+add_executable(protocol_fuzz_smoke protocol_fuzz.cpp protocol_fuzz_smoke.cpp)
+target_include_directories(protocol_fuzz_smoke PRIVATE ${PROJECT_SOURCE_DIR}/tests/protocol)  # golden_json.hpp
+target_link_libraries(protocol_fuzz_smoke PRIVATE embody_protocol nlohmann_json::nlohmann_json)
+add_test(NAME protocol_fuzz_smoke
+         COMMAND protocol_fuzz_smoke ${PROJECT_SOURCE_DIR}/protocol/golden/vectors.json 100000)
+
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  file(GLOB _protocol_sources ${PROJECT_SOURCE_DIR}/protocol/*.cpp)
+  add_executable(protocol_fuzz protocol_fuzz.cpp ${_protocol_sources})
+  target_include_directories(protocol_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/protocol)
+  target_link_libraries(protocol_fuzz PRIVATE Boost::headers nlohmann_json::nlohmann_json)
+  target_compile_options(protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+endif()

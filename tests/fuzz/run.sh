@@ -2,7 +2,7 @@
 # Builds the libFuzzer targets with clang (ASan + UBSan, the whole project instrumented for
 # coverage) in their own build folder, then runs each for SECONDS.
 #   tests/fuzz/run.sh SECONDS [gltf|bvh|http|protocol ...]
-# protocol: pose frames, snapshots, client and server control JSON (tests/protocol/protocol_fuzz.cpp),
+# protocol: pose frames, snapshots, client and server control JSON (tests/fuzz/protocol_fuzz.cpp),
 # seeded with the golden vectors.
 # Build folder: $EMBODY_FUZZ_BUILD, default <checkout>/build-fuzz. Per target it keeps
 #   fuzz/<t>/corpus/     inputs libFuzzer found (grows run after run; the seeds are read too)

@@ -40,20 +40,4 @@ else()
   message(STATUS "protocol_js_codec skipped: node not found")
 endif()
 
-# Fuzzing. protocol_fuzz_smoke runs the fuzz body on mutated golden vectors in every build;
-# with clang, protocol_fuzz is a real libFuzzer target (run by hand:
-#   protocol_fuzz -max_total_time=60 CORPUS_DIR).
-add_executable(protocol_fuzz_smoke protocol_fuzz.cpp protocol_fuzz_smoke.cpp)
-target_link_libraries(protocol_fuzz_smoke PRIVATE embody_protocol nlohmann_json::nlohmann_json)
-add_test(NAME protocol_fuzz_smoke
-         COMMAND protocol_fuzz_smoke ${PROJECT_SOURCE_DIR}/protocol/golden/vectors.json 100000)
-
-if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  # The library's sources are compiled in so that libFuzzer sees their coverage.
-  file(GLOB _protocol_sources ${PROJECT_SOURCE_DIR}/protocol/*.cpp)
-  add_executable(protocol_fuzz protocol_fuzz.cpp ${_protocol_sources})
-  target_include_directories(protocol_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/protocol)
-  target_link_libraries(protocol_fuzz PRIVATE Boost::headers nlohmann_json::nlohmann_json)
-  target_compile_options(protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-endif()
+# The protocol's fuzz target and its protocol_fuzz_smoke test are with the others in tests/fuzz/.
