@@ -1,14 +1,22 @@
 # embody-sim (issue 7): simulated users against a real server; the load benchmark's driver.
+# The client's WebSocket framing: the handshake's SHA-1 and base64, and the handshake key's
+# random bytes, are OpenSSL's (already the server's dependency).
+find_package(OpenSSL REQUIRED)
 add_library(embody_sim_core STATIC
   sim_options.cpp
   motion.cpp
   metrics_scrape.cpp
+  ws_client_framing.cpp
+  shard_send.cpp
+  shard_receive.cpp
+  shard_pacer.cpp
   user_session.cpp
   report.cpp
 )
 target_include_directories(embody_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_sim_core
-  PUBLIC embody_protocol embody_common Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
+  PUBLIC embody_protocol embody_common Boost::headers Threads::Threads nlohmann_json::nlohmann_json
+  PRIVATE OpenSSL::Crypto)
 
 # The chaos mode (issue 13): embody-sim --chaos SECONDS. Redis is read with hiredis (pkg-config,
 # as the server does: Debian's CMake config for it is broken).
@@ -38,8 +46,9 @@ target_link_libraries(embody-sim PRIVATE embody_sim_chaos embody_sim_core)
 # The load benchmark's floor lives with the benchmark script (tests/load/).
 add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../load ${CMAKE_CURRENT_BINARY_DIR}/load)
 
-# Unit tests of the simulator's parts and the CI smoke test (a real server, 50 users, 5 s).
-add_executable(sim_tests sim_test.cpp chaos_test.cpp)
+# Unit tests of the simulator's parts (the client framing against Beast on loopback among them)
+# and the CI smoke test (a real server, 50 users, 5 s).
+add_executable(sim_tests sim_test.cpp ws_client_framing_test.cpp chaos_test.cpp)
 target_include_directories(sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/server)
 target_link_libraries(sim_tests PRIVATE embody_sim_chaos embody_sim_core embody_test_support GTest::gtest_main)
 add_dependencies(sim_tests embody-server embody-sim chaos_smoke_test)

@@ -1,7 +1,9 @@
 #include "chaos_link.hpp"
 
 #include <boost/asio/write.hpp>
-#include <cstring>
+#include <algorithm>
+
+#include "ws_client_framing.hpp"
 
 namespace embody::sim::chaos {
 
@@ -11,24 +13,11 @@ constexpr auto kHandshakeTimeout = std::chrono::seconds(5);
 }  // namespace
 
 std::vector<uint8_t> client_frame(uint8_t opcode, std::span<const uint8_t> payload, uint32_t key, bool masked) {
-  std::vector<uint8_t> f;
-  f.push_back(static_cast<uint8_t>(0x80 | opcode));
-  const uint8_t mask_bit = masked ? 0x80 : 0x00;
-  const size_t n = payload.size();
-  if (n < 126) {
-    f.push_back(static_cast<uint8_t>(mask_bit | n));
-  } else if (n <= 0xffff) {
-    f.push_back(mask_bit | 126);
-    f.push_back(static_cast<uint8_t>(n >> 8));
-    f.push_back(static_cast<uint8_t>(n));
-  } else {
-    f.push_back(mask_bit | 127);
-    for (int i = 7; i >= 0; --i) f.push_back(static_cast<uint8_t>(static_cast<uint64_t>(n) >> (8 * i)));
-  }
-  uint8_t k[4];
-  std::memcpy(k, &key, 4);
-  if (masked) f.insert(f.end(), k, k + 4);
-  for (size_t i = 0; i < n; ++i) f.push_back(masked ? static_cast<uint8_t>(payload[i] ^ k[i & 3]) : payload[i]);
+  std::vector<uint8_t> f(ws::kMaxFrameHeader + payload.size());
+  const size_t h = ws::write_frame_header(f.data(), opcode, payload.size(), key, masked);
+  std::copy(payload.begin(), payload.end(), f.begin() + static_cast<std::ptrdiff_t>(h));
+  if (masked) ws::mask_payload(f.data() + h, payload.size(), key);
+  f.resize(h + payload.size());
   return f;
 }
 

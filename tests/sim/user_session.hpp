@@ -2,10 +2,11 @@
 // its ramp slot, connects, says hello, reads every message until its stream closes and follows a
 // redirect; one pacer per shard sends every user's pose frames at their deadlines and says bye
 // when the run stops. A shard owns its io_context (one thread, no strands, no locks between its
-// users). The WebSocket framing of the data path is done here, not by Beast: a read takes
-// whatever the socket holds (up to 64 KB, many frames at once), a pose goes out with one
-// non-blocking send, and a snapshot is checked and searched for the user's own entry without
-// decoding it (one in 256 per user is decoded in full). Heavy headers stay in the .cpp.
+// users). The WebSocket framing is the simulator's own (ws_client_framing.hpp), not Beast's
+// stream: a read takes whatever the socket holds (up to 64 KB, many frames at once), a pose goes
+// out with one non-blocking send, and a snapshot is checked and searched for the user's own entry
+// with protocol/snapshot_scan.hpp, without decoding it (one in 256 per user is decoded in full).
+// The implementation is Shard::Impl (shard_impl.hpp), which keeps Asio's heavy headers out of here.
 #pragma once
 
 #include <boost/asio/io_context.hpp>

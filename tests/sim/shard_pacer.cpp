@@ -1,0 +1,114 @@
+// The pacer: one coroutine per shard sends every welcomed user's pose frames at absolute deadlines
+// (a missed deadline is skipped, not sent in a burst); deadlines that fall close together share one
+// wake. At the stop it says bye for every user it still paces.
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "message_json.hpp"
+#include "pose_frame.hpp"
+#include "shard_impl.hpp"
+
+namespace embody::sim {
+
+namespace net = boost::asio;
+
+namespace {
+
+constexpr auto kMinPacerGap = std::chrono::microseconds(500);  // the pacer's wakes, at most 2000/s
+constexpr size_t kPoseHeader = 6;  // 2 bytes (96 < 126: the length fits in the first) + masking key
+
+}  // namespace
+
+// A welcomed user joins the pacer at its own phase of the period (golden-ratio spread).
+void Shard::Impl::start_sending(SimUser& u, const LinkPtr& l) {
+  const double phase = std::fmod(0.5 + 0.6180339887498949 * static_cast<double>(u.index), 1.0);
+  auto at = sh.t0 + std::chrono::duration_cast<Clock::duration>(period * phase);
+  const auto now = Clock::now();
+  if (at < now) at += ((now - at) / period + 1) * period;
+  due.push_back({at, &u, l});
+  std::push_heap(due.begin(), due.end(), later);
+  if (at < pacer_wake) pacer_timer.cancel();
+}
+
+// The hot path: one pose frame, encoded and masked in place on the stack, one send.
+void Shard::Impl::send_pose(SimUser& u, const LinkPtr& l, Clock::time_point now) {
+  if (l->flushing) {
+    // The socket is full (the server does not read): latest wins, this pose is dropped.
+    sh.counters.blocked_sends.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  const MotionSource& motion = *sh.motions[u.index % sh.motions.size()];
+  const int64_t now_ns = sh.since_t0(now);
+  protocol::PoseFrame pose;
+  motion.sample(static_cast<double>(now_ns) / 1e9, u.index, pose);
+  pose.seq = u.next_seq++;
+  pose.client_time_ms = static_cast<uint32_t>(now_ns / 1'000'000);
+  std::array<uint8_t, kPoseHeader + protocol::kPoseFrameSize> frame;
+  const uint32_t key = l->next_mask();
+  (void)ws::write_frame_header(frame.data(), ws::op_binary, protocol::kPoseFrameSize, key);
+  const std::span<uint8_t, protocol::kPoseFrameSize> body(frame.data() + kPoseHeader, protocol::kPoseFrameSize);
+  protocol::encode_pose(pose, body);
+  ws::mask_payload(body.data(), body.size(), key);
+  u.sent_ns[pose.seq % SimUser::kRing] = now_ns;
+  if (sh.in_window(now_ns)) ++u.poses_in_window;
+  if (!write(l, u, frame.data(), frame.size())) return;
+  bytes_out += protocol::kPoseFrameSize;
+  ++poses;
+}
+
+// Every user whose deadline has come: its pose, and its next deadline (late ones skip the periods
+// they missed, counted as late sends).
+void Shard::Impl::send_due_poses(Clock::time_point now) {
+  while (!due.empty() && due.front().at <= now) {
+    std::pop_heap(due.begin(), due.end(), later);
+    Due d = std::move(due.back());
+    due.pop_back();
+    if (d.link->stop != StopReason::none || d.link->ended) continue;  // closed or redirected
+    if (now - d.at >= period) {
+      const auto behind = (now - d.at) / period;
+      sh.counters.late_sends.fetch_add(static_cast<uint64_t>(behind), std::memory_order_relaxed);
+      d.at += behind * period;
+    }
+    send_pose(*d.user, d.link, now);
+    d.at += period;
+    due.push_back(std::move(d));
+    std::push_heap(due.begin(), due.end(), later);
+  }
+}
+
+net::awaitable<void> Shard::Impl::pace() {
+  Clock::time_point last_wake{};
+  while (!sh.stopping.load(std::memory_order_relaxed)) {
+    const auto wake = due.empty() ? Clock::now() + std::chrono::milliseconds(20)
+                                  : std::max(due.front().at, last_wake + kMinPacerGap);
+    pacer_wake = wake;
+    pacer_timer.expires_at(wake);
+    (void)co_await pacer_timer.async_wait(kTuple);
+    pacer_wake = Clock::time_point::max();
+    if (sh.stopping.load(std::memory_order_relaxed)) break;
+    const auto now = Clock::now();
+    last_wake = now;
+    send_due_poses(now);
+    flush();
+  }
+  for (auto& d : due) say_goodbye(d.link, *d.user);
+  due.clear();
+  flush();
+}
+
+// The end of the run for one user: bye (the server removes us and closes with 1000), or in echo
+// mode a close of our own.
+void Shard::Impl::say_goodbye(const LinkPtr& l, const SimUser& u) {
+  if (l->stop != StopReason::none || l->ended) return;
+  l->stop = StopReason::run_over;
+  if (sh.options.mode == SimMode::embody) {
+    static const std::string bye = protocol::to_json(protocol::Bye{});
+    (void)send_text(l, u, bye);
+    arm_watchdog(l, kCloseTimeout);
+  } else {
+    send_close(l, u, 1000);
+  }
+}
+
+}  // namespace embody::sim
