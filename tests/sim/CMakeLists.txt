@@ -12,6 +12,8 @@ add_library(embody_sim_core STATIC
   shard_pacer.cpp
   user_session.cpp
   report.cpp
+  sim_clock.cpp
+  load_run.cpp
 )
 target_include_directories(embody_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_sim_core

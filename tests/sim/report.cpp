@@ -20,26 +20,32 @@ Missed missed_of(const SimUser& u, double tick_rate, double window_s, bool tick_
   return m;
 }
 
-nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& users, const ServerSamples& server,
-                            const RunTimes& times) {
-  const SimOptions& o = sh.options;
-  const Counters& c = sh.counters;
-  const bool echo = o.mode == SimMode::echo;
-  const double tick_rate = echo || c.tick_rate.load() == 0 ? o.rate : static_cast<double>(c.tick_rate.load());
+namespace {
+
+// The per-user accounting folded into totals.
+struct UserTotals {
   uint64_t expected = 0, received = 0, without = 0, welcomed = 0, poses_in_window = 0;
+};
+
+UserTotals fold_users(const std::vector<SimUser>& users, double tick_rate, double window_s, bool echo) {
+  UserTotals t;
   for (const auto& u : users) {
     if (!u.welcomed) continue;
-    ++welcomed;
-    Missed m = missed_of(u, tick_rate, times.window_s, !echo);
+    ++t.welcomed;
+    Missed m = missed_of(u, tick_rate, window_s, !echo);
     // The floor answers each pose: a missed reply is a pose that got none.
     if (echo) m.expected = std::max(u.poses_in_window, u.received);
-    expected += m.expected;
-    received += m.received;
-    poses_in_window += u.poses_in_window;
-    if (u.received == 0) ++without;
+    t.expected += m.expected;
+    t.received += m.received;
+    t.poses_in_window += u.poses_in_window;
+    if (u.received == 0) ++t.without;
   }
-  nlohmann::json j;
-  j["mode"] = echo ? "echo" : "embody";
+  return t;
+}
+
+void add_settings(nlohmann::json& j, const SimShared& sh, double tick_rate, const RunTimes& times) {
+  const SimOptions& o = sh.options;
+  j["mode"] = o.mode == SimMode::echo ? "echo" : "embody";
   j["url"] = o.url.text();
   j["users"] = o.users;
   j["rooms"] = o.rooms;
@@ -52,19 +58,26 @@ nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& use
   nlohmann::json motions = nlohmann::json::array();
   for (const auto& m : sh.motions) motions.push_back(m->describe());
   j["motion"] = motions;
-  j["connected"] = welcomed;
+}
+
+// What the users saw: connections, latency, snapshots, bytes, errors, and the simulator's cost.
+void add_client_side(nlohmann::json& j, const SimShared& sh, const UserTotals& t, double tick_rate,
+                     const RunTimes& times) {
+  const Counters& c = sh.counters;
+  j["connected"] = t.welcomed;
   j["connect_failures"] = c.connect_failures.load();
-  j["users_without_snapshots"] = without;
+  j["users_without_snapshots"] = t.without;
   const auto& h = sh.latency;
   j["latency_ms"] = {{"p50", h.percentile_ms(0.50)}, {"p90", h.percentile_ms(0.90)},  {"p99", h.percentile_ms(0.99)},
                      {"p999", h.percentile_ms(0.999)}, {"max", h.max_ms()}, {"mean", h.mean_ms()},
                      {"samples", h.count()}};
-  const double user_seconds = static_cast<double>(welcomed) * times.window_s;
-  j["snapshots_per_user_per_s"] = user_seconds > 0 ? static_cast<double>(received) / user_seconds : 0.0;
-  j["poses_per_user_per_s"] = user_seconds > 0 ? static_cast<double>(poses_in_window) / user_seconds : 0.0;
-  j["snapshots_received"] = received;
-  j["snapshots_expected"] = expected;
-  j["missed_ratio"] = expected ? static_cast<double>(expected - std::min(expected, received)) / expected : 0.0;
+  const double user_seconds = static_cast<double>(t.welcomed) * times.window_s;
+  j["snapshots_per_user_per_s"] = user_seconds > 0 ? static_cast<double>(t.received) / user_seconds : 0.0;
+  j["poses_per_user_per_s"] = user_seconds > 0 ? static_cast<double>(t.poses_in_window) / user_seconds : 0.0;
+  j["snapshots_received"] = t.received;
+  j["snapshots_expected"] = t.expected;
+  j["missed_ratio"] =
+      t.expected ? static_cast<double>(t.expected - std::min(t.expected, t.received)) / t.expected : 0.0;
   j["bytes_in"] = c.bytes_in.load();
   j["bytes_out"] = c.bytes_out.load();
   j["errors"] = c.errors.load();
@@ -79,45 +92,70 @@ nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& use
               {"cpu_per_user_tick_us", user_seconds > 0 ? times.sim_cpu_s / (user_seconds * tick_rate) * 1e6 : 0.0},
               {"rss_bytes", times.sim_rss_bytes}};
   j["load_average_1m"] = times.load_average;
+}
 
+// The server's counters over the window: the difference of the scrapes at its two ends.
+nlohmann::json server_window(const MetricValues& b, const MetricValues& e, double user_seconds, double tick_rate,
+                             double window_s, bool echo, uint64_t welcomed) {
+  auto delta = [&](const char* name) { return metric(e, name) - metric(b, name); };
   nlohmann::json s;
-  s["scrape_errors"] = server.errors;
+  const double cpu = delta("process_cpu_seconds_total");
+  s["tick_overruns"] = delta("embody_tick_overruns_total");
+  s["cpu_seconds"] = cpu;
+  s["cpu_cores"] = window_s > 0 ? cpu / window_s : 0.0;
+  s["cpu_per_user_tick_us"] = user_seconds > 0 ? cpu / (user_seconds * tick_rate) * 1e6 : 0.0;
+  s["ticks"] = delta("embody_ticks_total");
+  s["snapshots_sent"] = delta("embody_snapshots_sent_total");
+  // Per unit of work actually done (an overloaded server runs fewer ticks than the nominal
+  // users x rate): CPU per snapshot written (the floor: per reply written).
+  const double written = echo ? delta("embody_frames_out_total") : delta("embody_snapshots_sent_total");
+  s["frames_written"] = written;
+  s["cpu_per_snapshot_us"] = written > 0 ? cpu / written * 1e6 : 0.0;
+  s["snapshots_replaced"] = delta("embody_snapshots_replaced_total");
+  s["ik_seconds"] = delta("embody_ik_seconds_total");
+  s["errors"] = metric_sum(e, "embody_errors_total") - metric_sum(b, "embody_errors_total");
+  s["stalled_closed"] = delta("embody_stalled_closed_total");
+  const double tc = delta("embody_tick_duration_seconds_count");
+  const double ts = delta("embody_tick_duration_seconds_sum");
+  s["tick_mean_ms"] = tc > 0 ? ts / tc * 1e3 : 0.0;
+  s["rss_bytes"] = metric(e, "process_resident_memory_bytes");
+  s["connections"] = metric(e, "embody_connections", static_cast<double>(welcomed));
+  return s;
+}
+
+nlohmann::json server_side(const ServerSamples& server, const UserTotals& t, double tick_rate,
+                           const RunTimes& times, bool echo) {
+  nlohmann::json s;
   if (server.begin && server.end) {
-    const auto& b = *server.begin;
-    const auto& e = *server.end;
-    const double cpu = metric(e, "process_cpu_seconds_total") - metric(b, "process_cpu_seconds_total");
-    s["tick_overruns"] = metric(e, "embody_tick_overruns_total") - metric(b, "embody_tick_overruns_total");
-    s["cpu_seconds"] = cpu;
-    s["cpu_cores"] = times.window_s > 0 ? cpu / times.window_s : 0.0;
-    s["cpu_per_user_tick_us"] = user_seconds > 0 ? cpu / (user_seconds * tick_rate) * 1e6 : 0.0;
-    s["ticks"] = metric(e, "embody_ticks_total") - metric(b, "embody_ticks_total");
-    s["snapshots_sent"] = metric(e, "embody_snapshots_sent_total") - metric(b, "embody_snapshots_sent_total");
-    // Per unit of work actually done (an overloaded server runs fewer ticks than the nominal
-    // users x rate): CPU per snapshot written (the floor: per reply written).
-    const double written = echo ? metric(e, "embody_frames_out_total") - metric(b, "embody_frames_out_total")
-                                : metric(e, "embody_snapshots_sent_total") - metric(b, "embody_snapshots_sent_total");
-    s["frames_written"] = written;
-    s["cpu_per_snapshot_us"] = written > 0 ? cpu / written * 1e6 : 0.0;
-    s["snapshots_replaced"] = metric(e, "embody_snapshots_replaced_total") - metric(b, "embody_snapshots_replaced_total");
-    s["ik_seconds"] = metric(e, "embody_ik_seconds_total") - metric(b, "embody_ik_seconds_total");
-    s["errors"] = metric_sum(e, "embody_errors_total") - metric_sum(b, "embody_errors_total");
-    s["stalled_closed"] = metric(e, "embody_stalled_closed_total") - metric(b, "embody_stalled_closed_total");
-    const double tc = metric(e, "embody_tick_duration_seconds_count") - metric(b, "embody_tick_duration_seconds_count");
-    const double ts = metric(e, "embody_tick_duration_seconds_sum") - metric(b, "embody_tick_duration_seconds_sum");
-    s["tick_mean_ms"] = tc > 0 ? ts / tc * 1e3 : 0.0;
-    s["rss_bytes"] = metric(e, "process_resident_memory_bytes");
-    s["connections"] = metric(e, "embody_connections", static_cast<double>(welcomed));
+    const double user_seconds = static_cast<double>(t.welcomed) * times.window_s;
+    s = server_window(*server.begin, *server.end, user_seconds, tick_rate, times.window_s, echo, t.welcomed);
   } else {
     s["tick_overruns"] = nullptr;
     s["cpu_seconds"] = nullptr;
   }
+  s["scrape_errors"] = server.errors;
   if (server.baseline && server.begin) {
     const double base = metric(*server.baseline, "process_resident_memory_bytes");
     const double now = metric(*server.begin, "process_resident_memory_bytes");
     s["rss_baseline_bytes"] = base;
-    s["memory_per_connection_bytes"] = welcomed ? (now - base) / static_cast<double>(welcomed) : 0.0;
+    s["memory_per_connection_bytes"] = t.welcomed ? (now - base) / static_cast<double>(t.welcomed) : 0.0;
   }
-  j["server"] = s;
+  return s;
+}
+
+}  // namespace
+
+nlohmann::json build_report(const SimShared& sh, const std::vector<SimUser>& users, const ServerSamples& server,
+                            const RunTimes& times) {
+  const Counters& c = sh.counters;
+  const bool echo = sh.options.mode == SimMode::echo;
+  const double tick_rate =
+      echo || c.tick_rate.load() == 0 ? sh.options.rate : static_cast<double>(c.tick_rate.load());
+  const UserTotals totals = fold_users(users, tick_rate, times.window_s, echo);
+  nlohmann::json j;
+  add_settings(j, sh, tick_rate, times);
+  add_client_side(j, sh, totals, tick_rate, times);
+  j["server"] = server_side(server, totals, tick_rate, times, echo);
   return j;
 }
 
