@@ -22,7 +22,7 @@ COPY server/ server/
 # The build folder is a cache mount: COPY keeps the files' times, so a rebuild after a source change
 # recompiles only what changed (docker buildx and podman/buildah keep the cache between builds).
 RUN --mount=type=cache,target=/src/build,id=embody-server-build,sharing=locked \
-    cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DEMBODY_TESTS=OFF \
+    cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DEMBODY_TESTS=OFF -DEMBODY_SIM=OFF \
  && cmake --build build --target embody-server embody-avatar \
  && mkdir -p /out \
  && strip --strip-debug -o /out/embody-server build/bin/embody-server \

@@ -13,5 +13,7 @@ add_subdirectory(common)
 add_subdirectory(protocol)
 add_subdirectory(server)
 add_subdirectory(browser)
-add_subdirectory(sim)
 add_subdirectory(fuzz)
+# The load benchmark (tests/load/run.sh) and its floor; the simulator it drives, tests/sim, is
+# added from the top level (it is built without the tests too).
+add_subdirectory(load)

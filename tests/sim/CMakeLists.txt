@@ -1,4 +1,7 @@
-# embody-sim (issue 7): simulated users against a real server; the load benchmark's driver.
+# embody-sim (issue 7): simulated users against a real server. Operators load-test with it, so it
+# is built by default (EMBODY_SIM, from the top level), with or without EMBODY_TESTS; its own tests
+# (the end of this file) need GoogleTest and come with EMBODY_TESTS only.
+
 # The client's WebSocket framing: the handshake's SHA-1 and base64, and the handshake key's
 # random bytes, are OpenSSL's (already the server's dependency).
 find_package(OpenSSL REQUIRED)
@@ -45,8 +48,12 @@ target_link_libraries(embody_sim_chaos PUBLIC embody_sim_core PRIVATE PkgConfig:
 add_executable(embody-sim main.cpp)
 target_link_libraries(embody-sim PRIVATE embody_sim_chaos embody_sim_core)
 
-# The load benchmark's floor lives with the benchmark script (tests/load/).
-add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../load ${CMAKE_CURRENT_BINARY_DIR}/load)
+if(NOT EMBODY_TESTS)
+  return()
+endif()
+
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
 # Unit tests of the simulator's parts (the client framing against Beast on loopback among them)
 # and the CI smoke test (a real server, 50 users, 5 s).
