@@ -25,7 +25,7 @@ void put_vec3(uint8_t* p, const Vec3& v) {
 
 Vec3 get_vec3(const uint8_t* p) { return {le::get_f32(p), le::get_f32(p + 4), le::get_f32(p + 8)}; }
 
-// The scanner has checked that the entry is whole and its bone_count at most 21.
+// walk_snapshot has checked that the entry is whole and its bone_count at most 21.
 void decode_entry(const SnapshotEntryView& v, SnapshotEntry& e) {
   const uint8_t* q = v.data();
   e.id = v.id();
@@ -102,15 +102,20 @@ Result<std::span<const uint8_t>> SnapshotWriter::finish() {
 }
 
 Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
-  SnapshotScanner scan(frame);
-  if (scan.problem()) return to_error(scan.problem());
-  out.tick = scan.tick();
-  // A frame whose count is larger than its bytes can hold fails below; it must not make us
-  // allocate room for 65535 entries first.
-  const size_t fits = (frame.size() - kSnapshotHeaderSize) / kSnapshotEntryFixedSize;
-  out.entries.resize(std::min(scan.count(), fits));
-  for (SnapshotEntryView v; scan.next(v);) decode_entry(v, out.entries[v.index()]);
-  if (scan.problem()) return to_error(scan.problem());
+  SnapshotHeader header;
+  const SnapshotProblem problem = walk_snapshot(frame, header, [&](const SnapshotEntryView& v) {
+    // Sized at the first entry (the header is valid by then): to the count, but never to more
+    // entries than the frame's bytes can hold, so that a count of 65535 in a short frame fails
+    // as truncated without making room for 65535 entries first.
+    if (v.index() == 0) {
+      const size_t fits = (frame.size() - kSnapshotHeaderSize) / kSnapshotEntryFixedSize;
+      out.entries.resize(std::min(header.count, fits));
+    }
+    decode_entry(v, out.entries[v.index()]);
+  });
+  if (problem) return to_error(problem);
+  out.tick = header.tick;
+  out.entries.resize(header.count);  // only changes anything for a room without avatars
   return {};
 }
 

@@ -97,7 +97,7 @@ class SnapshotWriter {
 // Validates and decodes a whole snapshot. Errors: bad_frame_kind (first byte != 2, checked first),
 // bad_frame_size (shorter or longer than its entries say), bad_field (reserved byte not zero,
 // bone_count > 21), each message naming the place ("snapshot.entries[3].bone_count: ...").
-// The layout checks are SnapshotScanner's (snapshot_scan.hpp): a frame decodes exactly when it
+// The layout checks are walk_snapshot's (snapshot_scan.hpp): a frame decodes exactly when it
 // scans, with the same error.
 Result<Snapshot> decode_snapshot(std::span<const uint8_t> frame);
 // The same, reusing `out`'s storage (no allocation once its vector has grown to the room size).

@@ -1,6 +1,6 @@
 // A walk over a snapshot frame that checks its layout in place: no decode, no allocation.
 //
-// decode_snapshot (snapshot_frame.cpp) walks with SnapshotScanner, so the two cannot disagree on
+// decode_snapshot (snapshot_frame.cpp) walks with walk_snapshot, so the two cannot disagree on
 // which frames are valid or on the error a bad one gets. The load simulator (tests/sim) scans every
 // snapshot its users receive with scan_snapshot: it needs the layout checked and its own ack_seq,
 // thousands of times a second, not the unpacked rotations of every avatar.
@@ -41,8 +41,8 @@ struct SnapshotProblem {
 // the error path only.
 Error to_error(const SnapshotProblem& problem);
 
-// One entry, in place in its frame. The scanner hands out only whole entries whose bone_count is
-// valid, so every accessor reads inside the frame.
+// One entry, in place in its frame. walk_snapshot hands out only whole entries whose bone_count
+// is valid, so every accessor reads inside the frame.
 class SnapshotEntryView {
  public:
   SnapshotEntryView() = default;
@@ -61,36 +61,43 @@ class SnapshotEntryView {
   size_t index_ = 0;
 };
 
-// Entry by entry:
-//   SnapshotScanner scan(frame);
-//   for (SnapshotEntryView e; scan.next(e);) use(e);
-//   if (scan.problem()) reject(to_error(scan.problem()));
-// The loop must run until next() returns false: that last call checks that no byte follows the
-// last entry.
-class SnapshotScanner {
- public:
-  explicit SnapshotScanner(std::span<const uint8_t> frame);  // checks the header
-
-  // The next entry if the frame holds all of it and its bone_count is valid. False after the last
-  // entry (then a byte left over is a problem) or at the first problem.
-  bool next(SnapshotEntryView& entry);
-
-  const SnapshotProblem& problem() const { return problem_; }
-  bool done() const { return finished_ && !problem_; }  // every entry walked, the frame valid
-  uint32_t tick() const { return tick_; }               // the header's (0 if it is bad)
-  size_t count() const { return count_; }               // avatar_count (0 if the header is bad)
-
- private:
-  bool fail(SnapshotFault fault, size_t value);
-
-  std::span<const uint8_t> frame_;
-  size_t count_ = 0;
-  size_t next_index_ = 0;
-  size_t at_ = kSnapshotHeaderSize;  // where the next entry starts
-  uint32_t tick_ = 0;
-  bool finished_ = false;
-  SnapshotProblem problem_;
+struct SnapshotHeader {
+  uint32_t tick = 0;
+  size_t count = 0;  // avatar_count
 };
+
+// Checks `frame`'s layout and calls on_entry(const SnapshotEntryView&) for each entry, in order, as
+// far as the frame is valid: the header is checked first, then each entry before it is handed out,
+// then that no byte follows the last. `header` is filled once the header is valid. Returns the
+// first problem, or none. A template so that the walk is inlined into its two callers
+// (decode_snapshot, scan_snapshot): out of line, the simulator's scan took three times as long.
+template <class OnEntry>
+SnapshotProblem walk_snapshot(std::span<const uint8_t> frame, SnapshotHeader& header,
+                              OnEntry&& on_entry) {
+  const uint8_t* p = frame.data();
+  const size_t n = frame.size();
+  // The kind first: a frame of another kind is named as such whatever its length.
+  if (n > 0 && p[snapshot_header_offset::kind] != static_cast<uint8_t>(FrameKind::snapshot))
+    return {SnapshotFault::wrong_kind, 0, p[snapshot_header_offset::kind]};
+  if (n < kSnapshotHeaderSize) return {SnapshotFault::short_header, 0, n};
+  if (p[snapshot_header_offset::reserved] != 0) return {SnapshotFault::reserved_set, 0, 0};
+  header.count = le::get_u16(p + snapshot_header_offset::avatar_count);
+  header.tick = le::get_u32(p + snapshot_header_offset::tick);
+  size_t at = kSnapshotHeaderSize;  // where entry i starts
+  for (size_t i = 0; i < header.count; ++i) {
+    // The fixed part first: bone_count sits inside it, and it says how long the entry is.
+    const size_t left = n - at;
+    if (left < kSnapshotEntryFixedSize) return {SnapshotFault::entry_truncated, i, 0};
+    const uint8_t bones = le::get_u8(p + at + snapshot_entry_offset::bone_count);
+    if (bones > kMaxSnapshotBones) return {SnapshotFault::too_many_bones, i, bones};
+    const size_t size = snapshot_entry_size(bones);
+    if (left < size) return {SnapshotFault::entry_truncated, i, 0};
+    on_entry(SnapshotEntryView(p + at, i));
+    at += size;
+  }
+  if (at != n) return {SnapshotFault::trailing_bytes, header.count, n - at};
+  return {};
+}
 
 // What the simulator asks of every snapshot: is it valid, its tick, and the ack_seq of the
 // recipient's own entry.

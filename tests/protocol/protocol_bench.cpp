@@ -1,5 +1,5 @@
 // The protocol's hot paths: the server encodes one snapshot per room per tick and decodes every
-// pose frame it receives; clients (and the simulator) decode every snapshot.
+// pose frame it receives; clients decode every snapshot, the simulator scans every one.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -9,6 +9,7 @@
 #include "pose_frame.hpp"
 #include "quat_pack.hpp"
 #include "snapshot_frame.hpp"
+#include "snapshot_scan.hpp"
 
 namespace embody::protocol {
 namespace {
@@ -75,6 +76,19 @@ void BM_SnapshotDecode25x21(benchmark::State& state) {
   state.SetBytesProcessed(int64_t(state.iterations()) * int64_t(bytes.size()));
 }
 BENCHMARK(BM_SnapshotDecode25x21);
+
+// What the simulator does with every snapshot: the layout checked, its own ack found.
+void BM_SnapshotScan25x21(benchmark::State& state) {
+  const auto bytes = encoded_room();
+  uint32_t self = 0;
+  for (auto _ : state) {
+    auto s = scan_snapshot(bytes, self++ % kAvatars + 1);
+    if (s.problem) state.SkipWithError("scan");
+    benchmark::DoNotOptimize(s.self_ack);
+  }
+  state.SetBytesProcessed(int64_t(state.iterations()) * int64_t(bytes.size()));
+}
+BENCHMARK(BM_SnapshotScan25x21);
 
 void BM_PoseDecode(benchmark::State& state) {
   PoseFrame p;

@@ -1,4 +1,4 @@
-// SnapshotScanner and scan_snapshot against decode_snapshot: on the golden vectors and on frames
+// walk_snapshot and scan_snapshot against decode_snapshot: on the golden vectors and on frames
 // damaged every way the layout can be (cut at every length, a byte added, each header and
 // bone_count byte changed), the scanner accepts exactly the frames that decode, with the same
 // error, and finds the same ids and acks.
@@ -36,17 +36,18 @@ struct Scanned {
 
 Scanned scan_all(std::span<const uint8_t> frame) {
   Scanned out;
-  SnapshotScanner scan(frame);
-  for (SnapshotEntryView e; scan.next(e);) {
+  SnapshotHeader header;
+  out.problem = walk_snapshot(frame, header, [&](const SnapshotEntryView& e) {
     EXPECT_EQ(e.index(), out.id_acks.size());
+    EXPECT_EQ(e.size(), snapshot_entry_size(e.bone_count()));
     out.id_acks.emplace_back(e.id(), e.ack_seq());
     out.bone_counts.push_back(e.bone_count());
+  });
+  // Entries are handed out only while the frame is valid; all of them when it is.
+  if (!out.problem) {
+    EXPECT_EQ(out.id_acks.size(), header.count);
   }
-  SnapshotEntryView past_the_end;
-  EXPECT_FALSE(scan.next(past_the_end)) << "a finished walk stays finished";
-  out.problem = scan.problem();
-  EXPECT_EQ(scan.done(), !scan.problem());
-  out.tick = scan.tick();
+  out.tick = header.tick;
   return out;
 }
 
@@ -90,7 +91,7 @@ TEST(SnapshotScan, AcceptsTheGoldenSnapshotsLikeTheDecoder) {
   ASSERT_FALSE(frames.empty());
   for (const auto& f : frames) {
     SCOPED_TRACE(golden::to_hex(f));
-    EXPECT_TRUE(SnapshotScanner(f).count() == decode_snapshot(f)->entries.size());
+    EXPECT_EQ(scan_snapshot(f, 0).count, decode_snapshot(f)->entries.size());
     expect_agree(f);
   }
 }
@@ -126,9 +127,11 @@ TEST(SnapshotScan, AgreesWithTheDecoderOnChangedHeaderAndBoneCountBytes) {
     std::vector<size_t> places = {snapshot_header_offset::kind, snapshot_header_offset::reserved,
                                   snapshot_header_offset::avatar_count,
                                   snapshot_header_offset::avatar_count + 1};
-    SnapshotScanner scan(f);
-    for (SnapshotEntryView e; scan.next(e);)
-      places.push_back(static_cast<size_t>(e.data() - f.data()) + snapshot_entry_offset::bone_count);
+    SnapshotHeader header;
+    walk_snapshot(f, header, [&](const SnapshotEntryView& e) {
+      places.push_back(static_cast<size_t>(e.data() - f.data()) +
+                       snapshot_entry_offset::bone_count);
+    });
     for (size_t at : places) {
       for (int value : {0, 1, 2, 3, 15, 20, 21, 22, 255}) {
         auto g = f;
