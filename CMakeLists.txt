@@ -37,6 +37,19 @@ find_package(glm REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(spdlog REQUIRED)
 
+# A library whose headers are included as <embody/NAME/x.hpp> while they stay beside their
+# sources: the library gets an include root of its own in the build tree holding one symbolic
+# link, embody/NAME -> FOLDER, so a target sees the headers of exactly the libraries it links.
+#   embody_library(TARGET NAME FOLDER [STATIC|SHARED] sources...)
+function(embody_library target name folder)
+  add_library(${target} ${ARGN})
+  set(root ${CMAKE_BINARY_DIR}/include/${name})
+  file(MAKE_DIRECTORY ${root}/embody)
+  file(REMOVE ${root}/embody/${name})
+  file(CREATE_LINK ${folder} ${root}/embody/${name} SYMBOLIC)
+  target_include_directories(${target} PUBLIC ${root})
+endfunction()
+
 if(EMBODY_TESTS)
   enable_testing()
 endif()

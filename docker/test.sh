@@ -11,7 +11,7 @@
 #     healthy, a redirect from node2 to node1 (skipped when podman-compose is missing or the ports are taken).
 # Prints "SKIPPED: <reason>" and exits 0 when podman cannot run containers on this machine.
 #
-# Podman set-up (see /work/shared/design/ENVIRONMENT.md): runc runtime, lowered ulimits, vfs storage in
+# Podman set-up (README.md, Deploying): runc runtime, lowered ulimits, vfs storage in
 # $EMBODY_PODMAN_DIR (default /var/tmp/embody-podman; the base images and the build cache stay there
 # between runs). No registry reachable: debian:bookworm is made with debootstrap and tagged
 # debian:bookworm-slim too.

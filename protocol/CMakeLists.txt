@@ -1,6 +1,7 @@
 # embody_protocol: control messages (nlohmann-json), binary frames, quaternion packing.
 # No networking here: the server and the simulator link it; the browser twin is js/.
-add_library(embody_protocol
+# Headers: <embody/protocol/x.hpp> (embody_library(), top-level CMakeLists.txt).
+embody_library(embody_protocol protocol ${CMAKE_CURRENT_SOURCE_DIR}
   protocol_error.cpp
   quat_pack.cpp
   pose_frame.cpp
@@ -9,7 +10,6 @@ add_library(embody_protocol
   message_json.cpp
   message_parse.cpp
 )
-target_include_directories(embody_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Boost.System is header-only in 1.81 (error_code, result); nlohmann stays out of the headers.
 target_link_libraries(embody_protocol
   PUBLIC Boost::headers

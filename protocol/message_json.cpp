@@ -1,4 +1,4 @@
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 #include <cmath>
 #include <nlohmann/json.hpp>

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "messages.hpp"
+#include <embody/protocol/messages.hpp>
 
 namespace embody::protocol {
 

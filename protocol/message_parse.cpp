@@ -1,4 +1,4 @@
-#include "message_parse.hpp"
+#include <embody/protocol/message_parse.hpp>
 
 #include <cmath>
 #include <nlohmann/json.hpp>

@@ -4,8 +4,8 @@
 
 #include <string_view>
 
-#include "limits.hpp"
-#include "messages.hpp"
+#include <embody/protocol/limits.hpp>
+#include <embody/protocol/messages.hpp>
 
 namespace embody::protocol {
 

@@ -9,8 +9,8 @@
 #include <variant>
 #include <vector>
 
-#include "protocol_error.hpp"
-#include "wire_types.hpp"
+#include <embody/protocol/protocol_error.hpp>
+#include <embody/protocol/wire_types.hpp>
 
 namespace embody::protocol {
 

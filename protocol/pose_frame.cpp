@@ -1,9 +1,9 @@
-#include "pose_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
 
 #include <cmath>
 #include <string>
 
-#include "byte_io.hpp"
+#include <embody/protocol/byte_io.hpp>
 
 namespace embody::protocol {
 namespace {
@@ -14,7 +14,7 @@ constexpr size_t kPoseStride = 28;  // 3 x f32 position + 4 x f32 rotation
 constexpr size_t kButtonsOffset = kHeadOffset + 3 * kPoseStride;  // 92
 static_assert(kButtonsOffset + 4 == kPoseFrameSize);
 
-void put_pose(uint8_t* p, const TrackedPose& t) {
+void put_pose(uint8_t* p, const DevicePose& t) {
   le::put_f32(p + 0, t.position.x);
   le::put_f32(p + 4, t.position.y);
   le::put_f32(p + 8, t.position.z);
@@ -24,13 +24,13 @@ void put_pose(uint8_t* p, const TrackedPose& t) {
   le::put_f32(p + 24, t.rotation.w);
 }
 
-TrackedPose get_pose(const uint8_t* p) {
+DevicePose get_pose(const uint8_t* p) {
   return {{le::get_f32(p + 0), le::get_f32(p + 4), le::get_f32(p + 8)},
           {le::get_f32(p + 12), le::get_f32(p + 16), le::get_f32(p + 20), le::get_f32(p + 24)}};
 }
 
 // Checks one valid tracked pose and normalises its rotation. Returns false with `why` set.
-bool check_pose(TrackedPose& t, const PoseLimits& limits, const char*& why) {
+bool check_pose(DevicePose& t, const PoseLimits& limits, const char*& why) {
   const Vec3& p = t.position;
   if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
     why = "position: not finite";
@@ -98,7 +98,7 @@ Result<PoseFrame> decode_pose(std::span<const uint8_t> frame, const PoseLimits& 
   struct Slot {
     const char* name;
     uint8_t bit;
-    TrackedPose* pose;
+    DevicePose* pose;
   };
   const Slot slots[3] = {{"head", pose_head_valid, &out.head},
                          {"left", pose_left_valid, &out.left},

@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <span>
 
-#include "limits.hpp"
-#include "protocol_error.hpp"
-#include "wire_types.hpp"
+#include <embody/protocol/limits.hpp>
+#include <embody/protocol/protocol_error.hpp>
+#include <embody/protocol/wire_types.hpp>
 
 namespace embody::protocol {
 
@@ -22,17 +22,19 @@ enum PoseFlags : uint8_t {
   pose_flags_known = 0x07,  // bits 3-7 are reserved and must be zero in v1
 };
 
-struct TrackedPose {
+// One device (the headset or a controller) as the wire carries it. The solver's own input is
+// embody::TrackedPose (common/ik/solver.hpp), which the session fills from this one.
+struct DevicePose {
   Vec3 position;  // metres, room space, Y up, glTF handedness
   Quat rotation;
-  friend bool operator==(const TrackedPose&, const TrackedPose&) = default;
+  friend bool operator==(const DevicePose&, const DevicePose&) = default;
 };
 
 struct PoseFrame {
   uint8_t flags = 0;              // PoseFlags
   uint16_t seq = 0;               // wraps; echoed as ack_seq in snapshots
   uint32_t client_time_ms = 0;    // the client's clock, for its own latency measurements
-  TrackedPose head, left, right;  // a pose whose flag is clear decodes as origin + identity
+  DevicePose head, left, right;  // a pose whose flag is clear decodes as origin + identity
   Buttons buttons;
 
   bool head_valid() const { return flags & pose_head_valid; }

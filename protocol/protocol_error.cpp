@@ -1,4 +1,4 @@
-#include "protocol_error.hpp"
+#include <embody/protocol/protocol_error.hpp>
 
 #include <array>
 #include <boost/throw_exception.hpp>

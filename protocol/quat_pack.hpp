@@ -1,4 +1,4 @@
-// Smallest-three quaternion packing (32 bits), exactly as DESIGN.md "Wire protocol v1" says:
+// Smallest-three quaternion packing (32 bits), exactly as protocol/PROTOCOL.md (4.3) says:
 // the largest-magnitude component is made positive and dropped; bits 31-30 hold its index
 // (x=0, y=1, z=2, w=3); bits 29-20, 19-10, 9-0 hold the other three in x, y, z, w order, each
 // stored as round((v + 1/sqrt(2)) / sqrt(2) * 1023).
@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "wire_types.hpp"
+#include <embody/protocol/wire_types.hpp>
 
 namespace embody::protocol {
 

@@ -1,11 +1,11 @@
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 
 #include <algorithm>
 #include <string>
 
-#include "byte_io.hpp"
-#include "quat_pack.hpp"
-#include "snapshot_scan.hpp"
+#include <embody/protocol/byte_io.hpp>
+#include <embody/protocol/quat_pack.hpp>
+#include <embody/protocol/snapshot_scan.hpp>
 
 namespace embody::protocol {
 namespace {

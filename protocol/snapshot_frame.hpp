@@ -11,14 +11,14 @@
 #include <span>
 #include <vector>
 
-#include "protocol_error.hpp"
-#include "wire_types.hpp"
+#include <embody/protocol/protocol_error.hpp>
+#include <embody/protocol/wire_types.hpp>
 
 namespace embody::protocol {
 
 inline constexpr size_t kSnapshotHeaderSize = 8;
 inline constexpr size_t kSnapshotEntryFixedSize = 44;  // every field of an entry but the bones
-inline constexpr size_t kMaxSnapshotBones = 21;        // the body slots (common/humanoid.hpp)
+inline constexpr size_t kMaxSnapshotBones = 21;        // the body slots (common/avatar/humanoid.hpp)
 inline constexpr size_t kMaxSnapshotAvatars = 65535;   // avatar_count is a u16
 
 // Byte offsets of the header's and of an entry's fields (PROTOCOL.md 4.2). An entry's rotations

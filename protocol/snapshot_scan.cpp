@@ -1,4 +1,4 @@
-#include "snapshot_scan.hpp"
+#include <embody/protocol/snapshot_scan.hpp>
 
 #include <string>
 

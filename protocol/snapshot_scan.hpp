@@ -12,9 +12,9 @@
 #include <optional>
 #include <span>
 
-#include "byte_io.hpp"
-#include "protocol_error.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/byte_io.hpp>
+#include <embody/protocol/protocol_error.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
 
 namespace embody::protocol {
 

@@ -17,7 +17,7 @@ add_library(embody_server_app STATIC
 )
 target_include_directories(embody_server_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_server_app
-  PUBLIC embody_common embody_protocol spdlog::spdlog Threads::Threads
+  PUBLIC embody_avatar embody_recognize embody_ik embody_os embody_protocol spdlog::spdlog Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(embody_server_rooms STATIC

@@ -1,5 +1,10 @@
 find_package(GTest REQUIRED)
-find_package(benchmark REQUIRED)
+# Benchmarks measure speed and run by hand, never in ctest: a sanitizer build leaves them out
+# (CMakePresets.json), which keeps CI's ASan build shorter.
+option(EMBODY_BENCHMARKS "Build the benchmarks" ON)
+if(EMBODY_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
 include(GoogleTest)
 
 # Shared test helpers: where the corpus lives, temporary folders.

@@ -18,7 +18,7 @@ export const SNAPSHOT_ENTRY_FIXED_SIZE = 44;
 export const MAX_SNAPSHOT_BONES = 21;
 export const ENTRY_FLAGS = Object.freeze({ HEAD_TRACKED: 1, LEFT_TRACKED: 2, RIGHT_TRACKED: 4 });
 
-// The 21 body slots in canonical wire order (common/humanoid.hpp). A snapshot entry carries the
+// The 21 body slots in canonical wire order (common/avatar/humanoid.hpp). A snapshot entry carries the
 // rotations of the slots its avatar has (the catalog's `bones`), in this order.
 export const BODY_SLOTS = Object.freeze([
   'hips', 'spine', 'chest', 'neck', 'head',

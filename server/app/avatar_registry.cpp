@@ -4,9 +4,9 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "classifier.hpp"
-#include "gltf_loader.hpp"
-#include "ik_solver.hpp"
+#include <embody/recognize/classifier.hpp>
+#include <embody/avatar/gltf_loader.hpp>
+#include <embody/ik/solver.hpp>
 
 namespace embody::server {
 

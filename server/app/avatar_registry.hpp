@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "humanoid.hpp"
-#include "skeleton.hpp"
+#include <embody/avatar/humanoid.hpp>
+#include <embody/avatar/skeleton.hpp>
 
 namespace embody {
 class IkRig;

@@ -10,7 +10,7 @@
 #include <mutex>
 #include <string>
 
-#include "process_stats.hpp"
+#include <embody/os/process_stats.hpp>
 
 namespace embody::server {
 

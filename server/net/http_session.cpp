@@ -9,7 +9,7 @@
 #include "net/http_routes.hpp"
 #include "net/origin_check.hpp"
 #include "net/ws_connection.hpp"
-#include "protocol_error.hpp"
+#include <embody/protocol/protocol_error.hpp>
 
 namespace embody::server {
 

@@ -4,7 +4,7 @@
 
 #include "app/config.hpp"
 #include "app/metrics.hpp"
-#include "protocol_error.hpp"
+#include <embody/protocol/protocol_error.hpp>
 #include "session/client_session.hpp"
 
 namespace embody::server {

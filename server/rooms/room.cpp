@@ -3,7 +3,7 @@
 #include <boost/asio/post.hpp>
 
 #include "app/metrics.hpp"
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 #include "rooms/room_manager.hpp"
 #include "rooms/room_snapshot.hpp"
 

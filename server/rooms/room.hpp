@@ -24,7 +24,7 @@
 #include "rooms/room_member.hpp"
 #include "rooms/snapshot_pool.hpp"
 #include "rooms/user.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 
 namespace embody::server {
 

@@ -14,7 +14,7 @@
 #include <memory>
 #include <string>
 
-#include "protocol_error.hpp"
+#include <embody/protocol/protocol_error.hpp>
 #include "rooms/snapshot_pool.hpp"
 
 namespace embody::server {

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <span>
 
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 #include "rooms/user.hpp"
 
 namespace embody::server {

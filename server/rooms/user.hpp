@@ -12,7 +12,7 @@
 #include <string>
 
 #include "app/avatar_registry.hpp"
-#include "ik_solver.hpp"
+#include <embody/ik/solver.hpp>
 #include "rooms/latest_value.hpp"
 
 namespace embody::server {

@@ -7,14 +7,14 @@
 #include "app/config.hpp"
 #include "app/metrics.hpp"
 #include "cluster/cluster_directory.hpp"
-#include "message_json.hpp"
-#include "message_parse.hpp"
-#include "pose_frame.hpp"
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/message_parse.hpp>
+#include <embody/protocol/pose_frame.hpp>
 #include "rooms/room.hpp"
 #include "rooms/room_manager.hpp"
 #include "rooms/user.hpp"
 #include "session/session_registry.hpp"
-#include "tracking_validation.hpp"
+#include <embody/ik/tracking_validation.hpp>
 
 namespace embody::server {
 
@@ -29,7 +29,7 @@ constexpr uint16_t kCloseNormal = 1000;
 constexpr uint16_t kCloseGoingAway = 1001;
 constexpr uint16_t kClosePolicy = 1008;
 
-TrackedPose to_tracked(bool valid, const protocol::TrackedPose& p) {
+TrackedPose to_tracked(bool valid, const protocol::DevicePose& p) {
   TrackedPose t;
   t.valid = valid;
   t.position = vec3(p.position.x, p.position.y, p.position.z);

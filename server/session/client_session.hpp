@@ -23,8 +23,8 @@
 #include <string>
 #include <string_view>
 
-#include "ik_solver.hpp"
-#include "messages.hpp"
+#include <embody/ik/solver.hpp>
+#include <embody/protocol/messages.hpp>
 #include "rooms/room_member.hpp"
 #include "rooms/snapshot_pool.hpp"
 #include "session/input_policy.hpp"

@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-#include "protocol_error.hpp"
+#include <embody/protocol/protocol_error.hpp>
 
 namespace embody::server {
 

@@ -13,7 +13,7 @@
 #include <optional>
 #include <string_view>
 
-#include "protocol_error.hpp"
+#include <embody/protocol/protocol_error.hpp>
 
 namespace embody::server {
 

@@ -12,6 +12,7 @@ add_executable(common_tests
 target_link_libraries(common_tests PRIVATE embody_common embody_test_support GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(common_tests DISCOVERY_TIMEOUT 30)
 
+if(EMBODY_BENCHMARKS)
 add_executable(common_bench
   gltf_loader_bench.cpp
 )
@@ -28,3 +29,4 @@ add_executable(classifier_bench
   classifier_bench.cpp
 )
 target_link_libraries(classifier_bench PRIVATE embody_common embody_test_support benchmark::benchmark nlohmann_json::nlohmann_json)
+endif()

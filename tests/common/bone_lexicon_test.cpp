@@ -1,4 +1,4 @@
-#include "bone_lexicon.hpp"
+#include <embody/recognize/bone_lexicon.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "bvh.hpp"
+#include <embody/eval/bvh.hpp>
 
 #include <gtest/gtest.h>
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "humanoid.hpp"
+#include <embody/avatar/humanoid.hpp>
 
 namespace embody::test {
 

@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <string>
 
-#include "classifier.hpp"
-#include "classifier_seed.hpp"
+#include <embody/recognize/classifier.hpp>
+#include <embody/eval/seed_classifier.hpp>
 #include "classifier_corpus.hpp"
 
 namespace {

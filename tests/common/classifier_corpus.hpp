@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "classification_score.hpp"
-#include "gltf_loader.hpp"
+#include <embody/avatar/gltf_loader.hpp>
 #include "test_paths.hpp"
 
 namespace embody::test {

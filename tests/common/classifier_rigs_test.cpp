@@ -2,7 +2,7 @@
 // Genesis-style rig (legs under a pelvis bone below the hip, twist bones inside the arm chain,
 // Poser "Shldr" names), the same rig with MMD's Japanese names (full-width digits, 捩 twists),
 // and with names that say nothing.
-#include "classifier.hpp"
+#include <embody/recognize/classifier.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,8 +1,8 @@
 // The classifier on real avatars: the shared corpus against its hand-made labels (both
 // strategies printed, `full` held to its targets), the project's own avatars, CMU BVH skeletons,
 // and the refusals.
-#include "classifier.hpp"
-#include "classifier_seed.hpp"
+#include <embody/recognize/classifier.hpp>
+#include <embody/eval/seed_classifier.hpp>
 
 #include <gtest/gtest.h>
 
@@ -18,10 +18,10 @@
 
 #include <unistd.h>
 
-#include "bvh.hpp"
+#include <embody/eval/bvh.hpp>
 #include "classification_score.hpp"
 #include "classifier_corpus.hpp"
-#include "gltf_loader.hpp"
+#include <embody/avatar/gltf_loader.hpp>
 #include "test_paths.hpp"
 
 namespace embody {

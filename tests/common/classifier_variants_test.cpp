@@ -1,7 +1,7 @@
 // The classifier on variants of every corpus humanoid made at run time (skeleton_variants.hpp):
 // the same labels must hold, and the sides must stay anatomical in every one of them.
-#include "classifier.hpp"
-#include "classifier_seed.hpp"
+#include <embody/recognize/classifier.hpp>
+#include <embody/eval/seed_classifier.hpp>
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <map>
 #include <string>
 
-#include "bone_lexicon.hpp"
+#include <embody/recognize/bone_lexicon.hpp>
 #include "classifier_corpus.hpp"
 #include "skeleton_variants.hpp"
 

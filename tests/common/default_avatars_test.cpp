@@ -15,7 +15,7 @@
 
 #include <unistd.h>
 
-#include "gltf_loader.hpp"
+#include <embody/avatar/gltf_loader.hpp>
 #include "test_paths.hpp"
 
 namespace embody {

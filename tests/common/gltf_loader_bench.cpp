@@ -1,7 +1,7 @@
 // Time to load each corpus avatar (parse, validate, world transforms, weights, bounds).
 #include <benchmark/benchmark.h>
 
-#include "gltf_loader.hpp"
+#include <embody/avatar/gltf_loader.hpp>
 #include "test_paths.hpp"
 
 namespace {

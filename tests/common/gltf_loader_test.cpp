@@ -1,4 +1,4 @@
-#include "gltf_loader.hpp"
+#include <embody/avatar/gltf_loader.hpp>
 
 #include <gtest/gtest.h>
 

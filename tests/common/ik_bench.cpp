@@ -3,9 +3,9 @@
 
 #include <cmath>
 
-#include "ik_baseline.hpp"
-#include "ik_rig.hpp"
-#include "ik_solver.hpp"
+#include <embody/eval/baseline_solver.hpp>
+#include <embody/ik/rig.hpp>
+#include <embody/ik/solver.hpp>
 #include "ik_test_rigs.hpp"
 
 namespace {

@@ -1,11 +1,11 @@
-#include "ik_eval.hpp"
+#include <embody/eval/ik_eval.hpp>
 
 #include <gtest/gtest.h>
 
-#include "bvh.hpp"
-#include "classifier.hpp"
-#include "classifier_seed.hpp"
-#include "gltf_loader.hpp"
+#include <embody/eval/bvh.hpp>
+#include <embody/recognize/classifier.hpp>
+#include <embody/eval/seed_classifier.hpp>
+#include <embody/avatar/gltf_loader.hpp>
 #include "test_paths.hpp"
 
 namespace embody {

@@ -1,4 +1,4 @@
-#include "ik_solver.hpp"
+#include <embody/ik/solver.hpp>
 
 #include <gtest/gtest.h>
 
@@ -9,16 +9,16 @@
 #include <random>
 #include <type_traits>
 
-#include "classifier.hpp"
-#include "classifier_seed.hpp"
-#include "gltf_loader.hpp"
-#include "ik_apply.hpp"
-#include "ik_baseline.hpp"
-#include "ik_rig.hpp"
+#include <embody/recognize/classifier.hpp>
+#include <embody/eval/seed_classifier.hpp>
+#include <embody/avatar/gltf_loader.hpp>
+#include <embody/ik/apply_output.hpp>
+#include <embody/eval/baseline_solver.hpp>
+#include <embody/ik/rig.hpp>
 #include "ik_test_rigs.hpp"
 #include "test_paths.hpp"
-#include "tracking_validation.hpp"
-#include "two_bone_ik.hpp"
+#include <embody/ik/tracking_validation.hpp>
+#include <embody/ik/two_bone.hpp>
 
 // Counts heap allocations so that the tick path can be shown not to allocate.
 namespace {

@@ -10,9 +10,9 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
-#include "humanoid.hpp"
-#include "math.hpp"
-#include "skeleton.hpp"
+#include <embody/avatar/humanoid.hpp>
+#include <embody/avatar/math.hpp>
+#include <embody/avatar/skeleton.hpp>
 
 namespace embody::test {
 

@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "skeleton.hpp"
+#include <embody/avatar/skeleton.hpp>
 
 namespace embody::test {
 

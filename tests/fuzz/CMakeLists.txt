@@ -56,7 +56,7 @@ add_test(NAME protocol_fuzz_smoke
 if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   file(GLOB _protocol_sources ${PROJECT_SOURCE_DIR}/protocol/*.cpp)
   add_executable(protocol_fuzz protocol_fuzz.cpp ${_protocol_sources})
-  target_include_directories(protocol_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/protocol)
+  target_include_directories(protocol_fuzz PRIVATE ${CMAKE_BINARY_DIR}/include/protocol)
   target_link_libraries(protocol_fuzz PRIVATE Boost::headers nlohmann_json::nlohmann_json)
   target_compile_options(protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(protocol_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

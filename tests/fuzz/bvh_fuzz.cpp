@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-#include "bvh.hpp"
+#include <embody/eval/bvh.hpp>
 #include "fuzz_check.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

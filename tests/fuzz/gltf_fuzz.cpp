@@ -11,11 +11,11 @@
 #include <cstring>
 #include <span>
 
-#include "classifier.hpp"
-#include "classifier_seed.hpp"
+#include <embody/recognize/classifier.hpp>
+#include <embody/eval/seed_classifier.hpp>
 #include "fuzz_check.hpp"
-#include "gltf_loader.hpp"
-#include "ik_rig.hpp"
+#include <embody/avatar/gltf_loader.hpp>
+#include <embody/ik/rig.hpp>
 
 namespace {
 

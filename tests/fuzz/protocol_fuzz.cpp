@@ -12,11 +12,11 @@
 #include <string_view>
 #include <vector>
 
-#include "message_json.hpp"
-#include "message_parse.hpp"
-#include "pose_frame.hpp"
-#include "quat_pack.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/message_parse.hpp>
+#include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/quat_pack.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
 
 namespace {
 
@@ -28,7 +28,7 @@ void check(bool ok) {
 
 bool near(float a, float b) { return std::fabs(a - b) <= 1e-6f; }
 
-void check_tracked(const TrackedPose& a, const TrackedPose& b) {
+void check_tracked(const DevicePose& a, const DevicePose& b) {
   check(a.position == b.position);
   check(near(a.rotation.x, b.rotation.x) && near(a.rotation.y, b.rotation.y) &&
         near(a.rotation.z, b.rotation.z) && near(a.rotation.w, b.rotation.w));
@@ -37,7 +37,7 @@ void check_tracked(const TrackedPose& a, const TrackedPose& b) {
 void fuzz_pose(std::span<const uint8_t> bytes) {
   auto p = decode_pose(bytes);
   if (!p) return;
-  for (const TrackedPose* t : {&p->head, &p->left, &p->right}) {
+  for (const DevicePose* t : {&p->head, &p->left, &p->right}) {
     const Quat& q = t->rotation;
     const double n =
         std::sqrt(double(q.x) * q.x + double(q.y) * q.y + double(q.z) * q.z + double(q.w) * q.w);

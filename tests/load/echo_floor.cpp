@@ -5,7 +5,7 @@
 // tick. GET /metrics reports process CPU and memory under the server's names.
 //
 //   echo_floor [--host 127.0.0.1] [--port 0] [--port-file F] [--threads 2] [--reply-bytes 3208]
-#include "process_stats.hpp"
+#include <embody/os/process_stats.hpp>
 #include <sys/resource.h>
 #include <unistd.h>
 

@@ -20,8 +20,10 @@ gtest_discover_tests(protocol_tests DISCOVERY_TIMEOUT 30)
 add_executable(protocol_make_golden make_golden.cpp)
 target_link_libraries(protocol_make_golden PRIVATE embody_protocol nlohmann_json::nlohmann_json)
 
-add_executable(protocol_bench protocol_bench.cpp)
-target_link_libraries(protocol_bench PRIVATE embody_protocol benchmark::benchmark)
+if(EMBODY_BENCHMARKS)
+  add_executable(protocol_bench protocol_bench.cpp)
+  target_link_libraries(protocol_bench PRIVATE embody_protocol benchmark::benchmark)
+endif()
 
 # The browser codec against the same vectors, with node's own test runner (node >= 18).
 # Skipped, not failed, on a machine without node.

@@ -1,4 +1,4 @@
-#include "byte_io.hpp"
+#include <embody/protocol/byte_io.hpp>
 
 #include <gtest/gtest.h>
 

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "pose_frame.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
 
 namespace embody::protocol::golden {
 
@@ -59,10 +59,10 @@ inline Buttons buttons(const json& j) {
           j.at("right_grip").get<uint8_t>(), j.at("right_trigger").get<uint8_t>()};
 }
 
-inline json tracked(const TrackedPose& t) {
+inline json tracked(const DevicePose& t) {
   return json{{"position", vec3(t.position)}, {"rotation", quat(t.rotation)}};
 }
-inline TrackedPose tracked(const json& j) {
+inline DevicePose tracked(const json& j) {
   return {vec3(j.at("position")), quat(j.at("rotation"))};
 }
 

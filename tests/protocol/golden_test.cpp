@@ -7,11 +7,11 @@
 #include <sstream>
 
 #include "golden_json.hpp"
-#include "message_json.hpp"
-#include "message_parse.hpp"
-#include "pose_frame.hpp"
-#include "quat_pack.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/message_parse.hpp>
+#include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/quat_pack.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
 #include "test_paths.hpp"
 
 namespace embody::protocol {

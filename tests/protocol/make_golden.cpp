@@ -10,10 +10,10 @@
 #include <random>
 
 #include "golden_json.hpp"
-#include "message_json.hpp"
-#include "message_parse.hpp"
-#include "protocol_error.hpp"
-#include "quat_pack.hpp"
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/message_parse.hpp>
+#include <embody/protocol/protocol_error.hpp>
+#include <embody/protocol/quat_pack.hpp>
 
 using namespace embody::protocol;
 using golden::json;

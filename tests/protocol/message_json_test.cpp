@@ -1,8 +1,8 @@
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 #include <gtest/gtest.h>
 
-#include "message_parse.hpp"
+#include <embody/protocol/message_parse.hpp>
 
 namespace embody::protocol {
 namespace {

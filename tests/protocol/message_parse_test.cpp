@@ -1,10 +1,10 @@
-#include "message_parse.hpp"
+#include <embody/protocol/message_parse.hpp>
 
 #include <gtest/gtest.h>
 
 #include <string>
 
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 namespace embody::protocol {
 namespace {

@@ -1,4 +1,4 @@
-#include "pose_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "byte_io.hpp"
+#include <embody/protocol/byte_io.hpp>
 
 namespace embody::protocol {
 namespace {
@@ -157,8 +157,8 @@ TEST(PoseFrame, PosesWithTheirFlagClearAreNotCheckedAndComeBackNeutral) {
   EXPECT_TRUE(r->head_valid());
   EXPECT_FALSE(r->left_valid());
   EXPECT_FALSE(r->right_valid());
-  EXPECT_EQ(r->left, TrackedPose{});
-  EXPECT_EQ(r->right, TrackedPose{});
+  EXPECT_EQ(r->left, DevicePose{});
+  EXPECT_EQ(r->right, DevicePose{});
   EXPECT_EQ(r->head, p.head);
 }
 

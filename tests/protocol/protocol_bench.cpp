@@ -5,11 +5,11 @@
 #include <cmath>
 #include <vector>
 
-#include "message_parse.hpp"
-#include "pose_frame.hpp"
-#include "quat_pack.hpp"
-#include "snapshot_frame.hpp"
-#include "snapshot_scan.hpp"
+#include <embody/protocol/message_parse.hpp>
+#include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/quat_pack.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
+#include <embody/protocol/snapshot_scan.hpp>
 
 namespace embody::protocol {
 namespace {

@@ -1,4 +1,4 @@
-#include "quat_pack.hpp"
+#include <embody/protocol/quat_pack.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 
 #include <gtest/gtest.h>
 
@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "byte_io.hpp"
-#include "quat_pack.hpp"
+#include <embody/protocol/byte_io.hpp>
+#include <embody/protocol/quat_pack.hpp>
 
 namespace embody::protocol {
 namespace {

@@ -2,7 +2,7 @@
 // damaged every way the layout can be (cut at every length, a byte added, each header and
 // bone_count byte changed), the scanner accepts exactly the frames that decode, with the same
 // error, and finds the same ids and acks.
-#include "snapshot_scan.hpp"
+#include <embody/protocol/snapshot_scan.hpp>
 
 #include <gtest/gtest.h>
 

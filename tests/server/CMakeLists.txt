@@ -40,8 +40,10 @@ add_dependencies(security_tests embody-server)
 gtest_discover_tests(security_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # One room tick (IK + encode) for 25 users, no network (target: under 100 us).
-add_executable(room_tick_bench room_tick_bench.cpp)
-target_link_libraries(room_tick_bench PRIVATE embody_server_core embody_test_support benchmark::benchmark)
+if(EMBODY_BENCHMARKS)
+  add_executable(room_tick_bench room_tick_bench.cpp)
+  target_link_libraries(room_tick_bench PRIVATE embody_server_core embody_test_support benchmark::benchmark)
+endif()
 
 # Fault tests (issue 9): stalled reader, 200 drops, malformed flood, bad poses, SIGTERM under load.
 # Serial: they compare snapshot rates and open hundreds of sockets.

@@ -1,5 +1,5 @@
 // Regression tests for issue 13's cluster triggers, against real embody-server nodes and a real
-// redis-server, each asserting the redesign's behaviour (/work/reliability-spec.md):
+// redis-server, each asserting the redesign's behaviour (README.md, Security and Architecture):
 //   3. ghost members with --redis (hello then an immediate TCP close: 97 of 100 stayed);
 //   4. claims of rooms that never got a local user (a bye before the claim came back,
 //      too_many_rooms) are released;

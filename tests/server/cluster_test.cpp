@@ -7,7 +7,7 @@
 #include "cluster_helpers.hpp"
 #include "redis_process.hpp"
 #include "server_process.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"
 

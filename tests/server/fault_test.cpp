@@ -26,10 +26,10 @@
 #include <thread>
 
 #include "client_helpers.hpp"
-#include "message_json.hpp"
-#include "pose_frame.hpp"
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/pose_frame.hpp>
 #include "server_process.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"
 

@@ -1,6 +1,6 @@
 // Regression tests for issue 13 ("no client can break the server"), one per trigger, each against
 // a real embody-server over loopback and each asserting the behaviour of the redesign
-// (/work/reliability-spec.md): written to fail on the server before it, pass after.
+// (README.md, Security and Architecture): written to fail on the server before it, pass after.
 //   1. a member that stops reading while the room broadcasts (segfault in Room::broadcast_text);
 //   2. a join while unread snapshots are held (use after free of the old room's snapshot pool:
 //      seen by valgrind or ASan, EMBODY_SERVER_WRAPPER="valgrind -q" on a release build);
@@ -30,9 +30,9 @@
 
 #include "client_helpers.hpp"
 #include "session/jwt.hpp"
-#include "pose_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
 #include "server_process.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 #include "test_messages.hpp"
 #include "test_paths.hpp"
 #include "ws_test_client.hpp"

@@ -4,13 +4,13 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "gltf_loader.hpp"
-#include "message_json.hpp"
-#include "pose_frame.hpp"
+#include <embody/avatar/gltf_loader.hpp>
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/pose_frame.hpp>
 #include "server_process.hpp"
 #include "shutdown_expectations.hpp"
 #include "snapshot_fk.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 #include "ws_test_client.hpp"
 
 namespace embody::test {

@@ -1,4 +1,4 @@
-// Forward kinematics of a decoded snapshot entry, written from DESIGN.md's contract alone (not
+// Forward kinematics of a decoded snapshot entry, written from protocol/PROTOCOL.md's contract (4.2) alone (not
 // from the server's code), the way a client poses a model: T(root_p) * R(root_q) * S(scale) above
 // the scene roots, then every node's rest TRS except that slot nodes take the sent rotation and
 // the hips node the sent translation.
@@ -7,9 +7,9 @@
 #include <map>
 #include <vector>
 
-#include "humanoid.hpp"
-#include "skeleton.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/avatar/humanoid.hpp>
+#include <embody/avatar/skeleton.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
 
 namespace embody::test {
 

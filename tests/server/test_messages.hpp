@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "pose_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
 
 namespace embody::test {
 

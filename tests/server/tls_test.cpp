@@ -11,10 +11,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "pose_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
 #include "server_process.hpp"
 #include "shutdown_expectations.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 #include "test_certificate.hpp"
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"

@@ -20,7 +20,7 @@ add_library(embody_sim_core STATIC
 )
 target_include_directories(embody_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_sim_core
-  PUBLIC embody_protocol embody_common Boost::headers Threads::Threads nlohmann_json::nlohmann_json
+  PUBLIC embody_protocol embody_eval embody_os Boost::headers Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE OpenSSL::Crypto)
 
 # The chaos mode (issue 13): embody-sim --chaos SECONDS. Redis is read with hiredis (pkg-config,

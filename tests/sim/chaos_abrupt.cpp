@@ -4,7 +4,7 @@
 // WebSocket frame. Their rooms are mostly the transient ones, so that a room that such a user
 // created must go away again (and its claim with it).
 #include "chaos_actor_base.hpp"
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 namespace embody::sim::chaos {
 

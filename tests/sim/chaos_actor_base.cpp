@@ -4,8 +4,8 @@
 #include <boost/asio/detached.hpp>
 #include <boost/asio/this_coro.hpp>
 
-#include "message_json.hpp"
-#include "message_parse.hpp"
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/message_parse.hpp>
 
 namespace embody::sim::chaos {
 

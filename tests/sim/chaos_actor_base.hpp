@@ -11,8 +11,8 @@
 
 #include "chaos_actors.hpp"
 #include "chaos_link.hpp"
-#include "pose_frame.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
 
 namespace embody::sim::chaos {
 

@@ -3,7 +3,7 @@
 // text that is not UTF-8, an unmasked frame). After a refusal that is not fatal the session must
 // still work (a ping gets its pong); after a fatal one the server must close it.
 #include "chaos_actor_base.hpp"
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 namespace embody::sim::chaos {
 

@@ -4,7 +4,7 @@
 #include <boost/asio/co_spawn.hpp>
 
 #include "chaos_actor_base.hpp"
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 namespace embody::sim::chaos {
 

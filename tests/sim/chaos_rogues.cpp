@@ -4,7 +4,7 @@
 // with a small receive buffer and later leave one way or another, or wait to be closed
 // (`stalled`, 4408).
 #include "chaos_actor_base.hpp"
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 namespace embody::sim::chaos {
 

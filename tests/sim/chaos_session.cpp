@@ -2,7 +2,7 @@
 // frame, TCP close, reset), shared by every kind.
 #include "chaos_actor_base.hpp"
 
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 
 namespace embody::sim::chaos {
 

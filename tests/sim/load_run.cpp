@@ -6,7 +6,7 @@
 #include <iostream>
 #include <thread>
 
-#include "process_stats.hpp"
+#include <embody/os/process_stats.hpp>
 #include "report.hpp"
 #include "sim_clock.hpp"
 #include "user_session.hpp"

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include "bvh.hpp"
-#include "classifier.hpp"
-#include "ik_rig.hpp"
-#include "ik_solver.hpp"
+#include <embody/eval/bvh.hpp>
+#include <embody/recognize/classifier.hpp>
+#include <embody/ik/rig.hpp>
+#include <embody/ik/solver.hpp>
 
 namespace embody::sim {
 
@@ -40,7 +40,7 @@ class SyntheticMotion final : public MotionSource {
     for (int side = 0; side < 2; ++side) {
       const double a = 2 * kPi * 0.5 * t + phase + side * kPi;
       const float sx = side == 0 ? -1.0f : 1.0f;
-      protocol::TrackedPose& hand = side == 0 ? out.left : out.right;
+      protocol::DevicePose& hand = side == 0 ? out.left : out.right;
       hand.position = {base.x + sx * 0.22f + 0.1f * static_cast<float>(std::cos(a)),
                        1.20f + 0.1f * static_cast<float>(std::sin(a)), base.z - 0.35f};
       hand.rotation = {0.0f, 0.0f, 0.0f, 1.0f};
@@ -110,7 +110,7 @@ class BvhMotion final : public MotionSource {
     const size_t f = (offset + static_cast<size_t>(t / frame_time_)) % n;
     const Frame& fr = frames_[f];
     const protocol::Vec3 base = user_placement(user);
-    auto place = [&](protocol::TrackedPose p) {
+    auto place = [&](protocol::DevicePose p) {
       p.position.x += base.x;
       p.position.z += base.z;
       return p;
@@ -127,7 +127,7 @@ class BvhMotion final : public MotionSource {
 
  private:
   struct Frame {
-    protocol::TrackedPose head, left, right;
+    protocol::DevicePose head, left, right;
   };
   std::vector<Frame> frames_;
   double frame_time_ = 1.0 / 120.0;

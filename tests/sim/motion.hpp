@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "pose_frame.hpp"
+#include <embody/protocol/pose_frame.hpp>
 
 namespace embody::sim {
 

@@ -19,7 +19,7 @@
 
 #include "sim_link.hpp"
 #include "sim_state.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 #include "user_session.hpp"
 #include "ws_client_framing.hpp"
 

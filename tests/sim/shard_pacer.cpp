@@ -5,8 +5,8 @@
 #include <array>
 #include <cmath>
 
-#include "message_json.hpp"
-#include "pose_frame.hpp"
+#include <embody/protocol/message_json.hpp>
+#include <embody/protocol/pose_frame.hpp>
 #include "shard_impl.hpp"
 
 namespace embody::sim {

@@ -1,11 +1,11 @@
 // What the server sends a user: frames (control frames answered, fragments put together), its
 // control messages (welcome, error, redirect), snapshots (checked and searched for the user's own
 // ack, one in kFullDecodeEvery decoded in full) and, from the acks, the pose latency.
-#include "byte_io.hpp"
-#include "message_parse.hpp"
-#include "pose_frame.hpp"
+#include <embody/protocol/byte_io.hpp>
+#include <embody/protocol/message_parse.hpp>
+#include <embody/protocol/pose_frame.hpp>
 #include "shard_impl.hpp"
-#include "snapshot_scan.hpp"
+#include <embody/protocol/snapshot_scan.hpp>
 
 namespace embody::sim {
 

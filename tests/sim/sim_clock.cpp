@@ -4,7 +4,7 @@
 #include <cstdlib>
 #include <thread>
 
-#include "process_stats.hpp"
+#include <embody/os/process_stats.hpp>
 
 namespace embody::sim {
 

@@ -15,7 +15,7 @@
 #include "latency_histogram.hpp"
 #include "motion.hpp"
 #include "sim_options.hpp"
-#include "snapshot_frame.hpp"
+#include <embody/protocol/snapshot_frame.hpp>
 
 namespace embody::sim {
 

@@ -8,7 +8,7 @@
 #include <boost/beast/http.hpp>
 #include <cstring>
 
-#include "message_json.hpp"
+#include <embody/protocol/message_json.hpp>
 #include "shard_impl.hpp"
 
 namespace embody::sim {

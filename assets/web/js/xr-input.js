@@ -2,7 +2,7 @@
 // grip/trigger, in the tracking space (local-floor). main.js places that space in the room and
 // sends at most tick_rate frames a second.
 //
-// The solver's controller convention (common/ik_solver.hpp) is the wrist joint, -Z along the
+// The solver's controller convention (common/ik/solver.hpp) is the wrist joint, -Z along the
 // fingers of an open hand, +Y toward the thumb. WebXR's grip space is the centroid of the fist
 // around the controller's handle, -Z along the handle (through the fist, toward the thumb), +X
 // perpendicular to the palm. So: the thumb (+Y) is grip -Z, the open fingers (-Z) are grip -Y,

@@ -1,0 +1,478 @@
+#include <embody/avatar/gltf_loader.hpp>
+
+#include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string_view>
+
+#include <embody/avatar/vrm_bone_map.hpp>
+
+namespace embody {
+namespace {
+
+namespace fs = std::filesystem;
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw AvatarLoadError(file + ": " + what);
+}
+
+std::string trim(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+// The server never decodes images: accept every image as it is, decoded or not.
+bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int,
+                const unsigned char*, int, void*) {
+  return true;
+}
+
+// A checked window onto one accessor's elements. `data == nullptr` means all zeros (no bufferView).
+struct AccessorView {
+  const uint8_t* data = nullptr;
+  size_t count = 0;
+  size_t stride = 0;
+  int component_type = 0;
+  int components = 0;
+  bool normalized = false;
+
+  float component(size_t element, int c) const {
+    if (!data) return 0.0f;
+    const uint8_t* p = data + element * stride;
+    switch (component_type) {
+      case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+        float v;
+        std::memcpy(&v, p + 4 * c, 4);
+        return v;
+      }
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
+        float v = p[c];
+        return normalized ? v / 255.0f : v;
+      }
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+        uint16_t v;
+        std::memcpy(&v, p + 2 * c, 2);
+        return normalized ? v / 65535.0f : static_cast<float>(v);
+      }
+      case TINYGLTF_COMPONENT_TYPE_BYTE: {
+        float v = static_cast<int8_t>(p[c]);
+        return normalized ? std::max(v / 127.0f, -1.0f) : v;
+      }
+      case TINYGLTF_COMPONENT_TYPE_SHORT: {
+        int16_t v;
+        std::memcpy(&v, p + 2 * c, 2);
+        return normalized ? std::max(v / 32767.0f, -1.0f) : static_cast<float>(v);
+      }
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+        uint32_t v;
+        std::memcpy(&v, p + 4 * c, 4);
+        return static_cast<float>(v);
+      }
+    }
+    return 0.0f;
+  }
+};
+
+class ModelReader {
+ public:
+  ModelReader(const tinygltf::Model& model, const std::string& file) : model_(model), file_(file) {}
+
+  // Validates accessors[index] against its bufferView and buffer; throws naming the exact place.
+  AccessorView view(int index, const std::string& used_by) const {
+    const std::string where = "accessors[" + std::to_string(index) + "]";
+    if (index < 0 || index >= static_cast<int>(model_.accessors.size()))
+      fail(file_, used_by + " names " + where + ", which does not exist (" +
+                      std::to_string(model_.accessors.size()) + " accessors)");
+    const auto& acc = model_.accessors[index];
+    AccessorView v;
+    v.count = acc.count;
+    v.component_type = acc.componentType;
+    v.normalized = acc.normalized;
+    v.components = tinygltf::GetNumComponentsInType(acc.type);
+    int component_size = tinygltf::GetComponentSizeInBytes(acc.componentType);
+    if (v.components <= 0 || component_size <= 0) fail(file_, where + " has an unknown type");
+    const size_t element_size = static_cast<size_t>(v.components) * component_size;
+    if (acc.bufferView < 0) return v;  // all zeros per the spec (or a Draco-compressed stream)
+    const std::string bv_where = "bufferViews[" + std::to_string(acc.bufferView) + "]";
+    if (acc.bufferView >= static_cast<int>(model_.bufferViews.size()))
+      fail(file_, where + " names " + bv_where + ", which does not exist");
+    const auto& bv = model_.bufferViews[acc.bufferView];
+    if (bv.buffer < 0 || bv.buffer >= static_cast<int>(model_.buffers.size()))
+      fail(file_, bv_where + " names buffers[" + std::to_string(bv.buffer) + "], which does not exist");
+    const auto& buffer = model_.buffers[bv.buffer];
+    if (bv.byteOffset + bv.byteLength > buffer.data.size())
+      fail(file_, bv_where + " runs past the end of buffers[" + std::to_string(bv.buffer) +
+                      "] (needs " + std::to_string(bv.byteOffset + bv.byteLength) + " bytes, has " +
+                      std::to_string(buffer.data.size()) + ")");
+    v.stride = bv.byteStride ? bv.byteStride : element_size;
+    if (v.stride < element_size) fail(file_, bv_where + " has a byteStride smaller than its elements");
+    const size_t needed = acc.count == 0 ? 0 : acc.byteOffset + v.stride * (acc.count - 1) + element_size;
+    if (needed > bv.byteLength)
+      fail(file_, where + " runs past the end of " + bv_where + " (needs " + std::to_string(needed) +
+                      " bytes, has " + std::to_string(bv.byteLength) + ")");
+    v.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
+    return v;
+  }
+
+ private:
+  const tinygltf::Model& model_;
+  const std::string& file_;
+};
+
+void check_finite(const std::vector<double>& values, const std::string& file, const std::string& where) {
+  for (size_t i = 0; i < values.size(); ++i)
+    if (!std::isfinite(values[i]) || std::fabs(values[i]) > std::numeric_limits<float>::max())
+      fail(file, where + "[" + std::to_string(i) + "] is not finite");
+}
+
+void read_nodes(const tinygltf::Model& model, const std::string& file, Skeleton& sk) {
+  const int n = static_cast<int>(model.nodes.size());
+  sk.nodes.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const auto& src = model.nodes[i];
+    auto& node = sk.nodes[i];
+    const std::string where = "nodes[" + std::to_string(i) + "]";
+    node.name = src.name;
+    node.mesh = src.mesh;
+    node.skin = src.skin;
+    check_finite(src.translation, file, where + ".translation");
+    check_finite(src.rotation, file, where + ".rotation");
+    check_finite(src.scale, file, where + ".scale");
+    check_finite(src.matrix, file, where + ".matrix");
+    if (src.matrix.size() == 16) {
+      mat4 m;
+      for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) m[c][r] = static_cast<float>(src.matrix[c * 4 + r]);
+      node.rest_local = m;
+      node.rest = decompose(m);
+      node.from_matrix = true;
+    } else {
+      if (!src.matrix.empty()) fail(file, where + ".matrix has " + std::to_string(src.matrix.size()) + " values, not 16");
+      if (src.translation.size() == 3)
+        node.rest.translation = vec3(src.translation[0], src.translation[1], src.translation[2]);
+      if (src.rotation.size() == 4) {
+        quat q = quat_xyzw(src.rotation[0], src.rotation[1], src.rotation[2], src.rotation[3]);
+        float len = glm::length(q);
+        if (len < 1e-6f) fail(file, where + ".rotation is a zero quaternion");
+        node.rest.rotation = q / len;
+      }
+      if (src.scale.size() == 3) node.rest.scale = vec3(src.scale[0], src.scale[1], src.scale[2]);
+      node.rest_local = node.rest.matrix();
+    }
+    for (int c : src.children) {
+      if (c < 0 || c >= n) fail(file, where + ".children names nodes[" + std::to_string(c) + "], which does not exist");
+      if (c == i) fail(file, "cycle in the node tree: " + where + " is its own child");
+      if (sk.nodes[c].parent >= 0 && sk.nodes[c].parent != i)
+        fail(file, "nodes[" + std::to_string(c) + "] has two parents (nodes[" +
+                       std::to_string(sk.nodes[c].parent) + "] and nodes[" + std::to_string(i) + "])");
+      sk.nodes[c].parent = i;
+      node.children.push_back(c);
+    }
+  }
+  // Single parents only, so a cycle is a loop of parent links: walk each chain at most n steps.
+  for (int i = 0; i < n; ++i) {
+    int steps = 0;
+    for (int p = sk.nodes[i].parent; p >= 0; p = sk.nodes[p].parent)
+      if (++steps > n) fail(file, "cycle in the node tree through nodes[" + std::to_string(i) + "]");
+  }
+  const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
+  if (scene < static_cast<int>(model.scenes.size())) {
+    for (int r : model.scenes[scene].nodes) {
+      if (r < 0 || r >= n) fail(file, "scenes[" + std::to_string(scene) + "] names nodes[" + std::to_string(r) + "], which does not exist");
+      sk.roots.push_back(r);
+    }
+  }
+  if (sk.roots.empty())
+    for (int i = 0; i < n; ++i)
+      if (sk.nodes[i].parent < 0) sk.roots.push_back(i);
+  sk.update_world();
+}
+
+void read_skins(const tinygltf::Model& model, const std::string& file, const ModelReader& reader, Skeleton& sk) {
+  const int n = static_cast<int>(sk.nodes.size());
+  for (size_t s = 0; s < model.skins.size(); ++s) {
+    const auto& src = model.skins[s];
+    const std::string where = "skins[" + std::to_string(s) + "]";
+    SkeletonSkin skin;
+    skin.name = src.name;
+    skin.skeleton = src.skeleton;
+    for (size_t j = 0; j < src.joints.size(); ++j) {
+      int joint = src.joints[j];
+      if (joint < 0 || joint >= n)
+        fail(file, where + ".joints[" + std::to_string(j) + "] out of range (nodes[" + std::to_string(joint) + "])");
+      sk.nodes[joint].is_joint = true;
+      skin.joints.push_back(joint);
+    }
+    if (src.inverseBindMatrices >= 0) {
+      auto v = reader.view(src.inverseBindMatrices, where + ".inverseBindMatrices");
+      if (v.components != 16 || v.count < src.joints.size())
+        fail(file, where + ".inverseBindMatrices is not one MAT4 per joint");
+    }
+    sk.skins.push_back(std::move(skin));
+  }
+}
+
+// For a skinned primitive the vertices are in bind space; place them with the skin's top joint
+// (its rest world times its inverse bind matrix), which is exact when the rest pose is the bind pose.
+mat4 skinned_mesh_placement(const tinygltf::Model& model, const ModelReader& reader, const Skeleton& sk, int skin_index) {
+  const auto& skin = model.skins[skin_index];
+  if (skin.joints.empty()) return mat4(1.0f);
+  // An unweighted joint's inverse bind matrix moves no vertex, and some exporters leave it
+  // inconsistent: prefer the top joint that carries weight.
+  auto better = [&](size_t a, size_t b) {
+    const auto& na = sk.nodes[skin.joints[a]];
+    const auto& nb = sk.nodes[skin.joints[b]];
+    if ((na.weighted == 1) != (nb.weighted == 1)) return na.weighted == 1;
+    return na.depth < nb.depth;
+  };
+  size_t top = 0;
+  for (size_t j = 1; j < skin.joints.size(); ++j)
+    if (better(j, top)) top = j;
+  mat4 ibm(1.0f);
+  if (skin.inverseBindMatrices >= 0) {
+    auto v = reader.view(skin.inverseBindMatrices, "skins[" + std::to_string(skin_index) + "].inverseBindMatrices");
+    if (v.data)
+      for (int c = 0; c < 16; ++c) ibm[c / 4][c % 4] = v.component(top, c);
+  }
+  return sk.nodes[skin.joints[top]].rest_world * ibm;
+}
+
+// Checks every mesh reference; returns the mesh nodes. Throws naming the bad index.
+std::vector<int> mesh_nodes(const tinygltf::Model& model, const std::string& file, const Skeleton& sk) {
+  std::vector<int> out;
+  for (size_t i = 0; i < sk.nodes.size(); ++i) {
+    const auto& node = sk.nodes[i];
+    if (node.skin >= static_cast<int>(model.skins.size()))
+      fail(file, "nodes[" + std::to_string(i) + "].skin names skins[" + std::to_string(node.skin) + "], which does not exist");
+    if (node.mesh < 0) continue;
+    if (node.mesh >= static_cast<int>(model.meshes.size()))
+      fail(file, "nodes[" + std::to_string(i) + "].mesh names meshes[" + std::to_string(node.mesh) + "], which does not exist");
+    out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
+std::string primitive_name(int mesh, size_t p) {
+  return "meshes[" + std::to_string(mesh) + "].primitives[" + std::to_string(p) + "]";
+}
+
+// Marks joints that some vertex is weighted to (weighted = 1), the others of fully readable skins 0.
+void read_weights(const tinygltf::Model& model, const std::string& file, const ModelReader& reader,
+                  const std::vector<int>& meshes, Skeleton& sk) {
+  bool compressed = false;
+  for (int i : meshes) {
+    const auto& node = sk.nodes[i];
+    if (node.skin < 0) continue;
+    const auto& skin = model.skins[node.skin];
+    const auto& mesh = model.meshes[node.mesh];
+    for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+      const auto& prim = mesh.primitives[p];
+      const std::string where = primitive_name(node.mesh, p);
+      for (int set = 0; set < 4; ++set) {
+        const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
+        auto j = prim.attributes.find(js);
+        auto w = prim.attributes.find(ws);
+        if (j == prim.attributes.end() || w == prim.attributes.end()) break;
+        auto jv = reader.view(j->second, where + "." + js);
+        auto wv = reader.view(w->second, where + "." + ws);
+        if (!jv.data || !wv.data) {  // Draco-compressed: weights stay unknown
+          compressed = true;
+          continue;
+        }
+        if (jv.count != wv.count || jv.components != 4 || wv.components != 4)
+          fail(file, where + ": " + js + " and " + ws + " do not match");
+        for (size_t e = 0; e < jv.count; ++e)
+          for (int c = 0; c < 4; ++c) {
+            if (!(wv.component(e, c) > 0.0f)) continue;
+            size_t joint = static_cast<size_t>(jv.component(e, c));
+            if (joint >= skin.joints.size())
+              fail(file, where + "." + js + " names joint " + std::to_string(joint) + " of skins[" +
+                             std::to_string(node.skin) + "], which has " + std::to_string(skin.joints.size()));
+            sk.nodes[skin.joints[joint]].weighted = 1;
+          }
+      }
+    }
+  }
+  for (auto& node : sk.nodes)
+    if (node.is_joint && node.weighted < 0 && !compressed) node.weighted = 0;
+}
+
+// World-space mesh bounds in the rest pose, from each POSITION accessor's min/max.
+void read_bounds(const tinygltf::Model& model, const std::string& file, const ModelReader& reader,
+                 const std::vector<int>& meshes, Skeleton& sk) {
+  for (int i : meshes) {
+    const auto& node = sk.nodes[i];
+    const mat4 placement = node.skin >= 0 ? skinned_mesh_placement(model, reader, sk, node.skin) : node.rest_world;
+    const auto& mesh = model.meshes[node.mesh];
+    for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+      const auto& prim = mesh.primitives[p];
+      auto pos = prim.attributes.find("POSITION");
+      if (pos == prim.attributes.end()) continue;
+      const std::string where = primitive_name(node.mesh, p) + ".POSITION";
+      auto v = reader.view(pos->second, where);
+      const auto& acc = model.accessors[pos->second];
+      vec3 lo, hi;
+      if (acc.minValues.size() >= 3 && acc.maxValues.size() >= 3) {
+        lo = vec3(acc.minValues[0], acc.minValues[1], acc.minValues[2]);
+        hi = vec3(acc.maxValues[0], acc.maxValues[1], acc.maxValues[2]);
+      } else if (v.data && v.count > 0 && v.components == 3) {
+        lo = hi = vec3(v.component(0, 0), v.component(0, 1), v.component(0, 2));
+        for (size_t e = 1; e < v.count; ++e) {
+          vec3 q(v.component(e, 0), v.component(e, 1), v.component(e, 2));
+          lo = glm::min(lo, q);
+          hi = glm::max(hi, q);
+        }
+      } else {
+        continue;
+      }
+      if (!is_finite(lo) || !is_finite(hi)) fail(file, where + " bounds are not finite");
+      for (int c = 0; c < 8; ++c)
+        sk.bounds.add(transform_point(placement, vec3(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z)));
+    }
+  }
+}
+
+void check_glb_header(std::span<const uint8_t> bytes, const std::string& file) {
+  if (bytes.size() < 12) fail(file, "truncated GLB: " + std::to_string(bytes.size()) + " bytes, the header alone needs 12");
+  uint32_t length;
+  std::memcpy(&length, bytes.data() + 8, 4);
+  if (length > bytes.size())
+    fail(file, "truncated GLB: the header says " + std::to_string(length) + " bytes, the file has " + std::to_string(bytes.size()));
+}
+
+// tinygltf 2.7 refuses a primitive whose index accessor has no bufferView, which is how
+// KHR_draco_mesh_compression stores its indices. The server needs no indices, so drop them from
+// Draco primitives and keep everything else (accessor min/max still give the bounds).
+std::vector<uint8_t> without_draco_indices(std::span<const uint8_t> bytes, bool binary) {
+  static constexpr std::string_view draco = "KHR_draco_mesh_compression";
+  size_t json_offset = 0, json_length = bytes.size();
+  if (binary) {
+    if (bytes.size() < 20) return {};
+    uint32_t chunk_length;
+    std::memcpy(&chunk_length, bytes.data() + 12, 4);
+    if (std::memcmp(bytes.data() + 16, "JSON", 4) != 0 || 20ull + chunk_length > bytes.size()) return {};
+    json_offset = 20;
+    json_length = chunk_length;
+  }
+  std::string_view text(reinterpret_cast<const char*>(bytes.data()) + json_offset, json_length);
+  if (text.find(draco) == std::string_view::npos) return {};
+  auto j = nlohmann::json::parse(text, nullptr, false);
+  if (!j.is_object() || !j.contains("meshes") || !j["meshes"].is_array()) return {};
+  for (auto& mesh : j["meshes"]) {
+    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+    for (auto& prim : mesh["primitives"])
+      if (prim.is_object() && prim.contains("extensions") && prim["extensions"].is_object() &&
+          prim["extensions"].contains(draco))
+        prim.erase("indices");
+  }
+  std::string out_json = j.dump();
+  if (!binary) return std::vector<uint8_t>(out_json.begin(), out_json.end());
+  while (out_json.size() % 4) out_json.push_back(' ');
+  std::vector<uint8_t> out;
+  const size_t rest = 20 + json_length;  // the BIN chunk (and anything after it) as it was
+  const uint32_t total = static_cast<uint32_t>(20 + out_json.size() + (bytes.size() - rest));
+  const uint32_t new_length = static_cast<uint32_t>(out_json.size());
+  out.insert(out.end(), bytes.begin(), bytes.begin() + 8);
+  out.insert(out.end(), reinterpret_cast<const uint8_t*>(&total), reinterpret_cast<const uint8_t*>(&total) + 4);
+  out.insert(out.end(), reinterpret_cast<const uint8_t*>(&new_length), reinterpret_cast<const uint8_t*>(&new_length) + 4);
+  out.insert(out.end(), bytes.begin() + 16, bytes.begin() + 20);
+  out.insert(out.end(), out_json.begin(), out_json.end());
+  out.insert(out.end(), bytes.begin() + rest, bytes.end());
+  return out;
+}
+
+// tinygltf's messages, with the kind of damage said first where tinygltf does not say it.
+std::string explain_parse_error(const std::string& err) {
+  if (err.empty()) return "glTF parse failed";
+  if (err.find("File size mismatch") != std::string::npos) return "short buffer: " + err;
+  if (err.find("File not found") != std::string::npos || err.find("Failed to load external") != std::string::npos)
+    return "missing buffer: " + err;
+  return err;
+}
+
+}  // namespace
+
+Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::string& name,
+                                   const std::string& base_dir, const LoadOptions& options) {
+  if (options.max_bytes && bytes.size() > options.max_bytes)
+    fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the limit of " + std::to_string(options.max_bytes));
+  if (bytes.empty()) fail(name, "empty file");
+  tinygltf::TinyGLTF gltf;
+  gltf.SetImageLoader(skip_image, nullptr);
+  tinygltf::Model model;
+  std::string err, warn;
+  const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+  if (binary) check_glb_header(bytes, name);
+  const std::vector<uint8_t> patched = without_draco_indices(bytes, binary);
+  const std::span<const uint8_t> input = patched.empty() ? bytes : std::span<const uint8_t>(patched);
+  bool ok;
+  if (binary) {
+    ok = gltf.LoadBinaryFromMemory(&model, &err, &warn, input.data(), static_cast<unsigned>(input.size()), base_dir);
+  } else {
+    size_t first = 0;
+    while (first < bytes.size() && std::isspace(bytes[first])) ++first;
+    if (first == bytes.size() || bytes[first] != '{') fail(name, "not a glTF file (neither GLB magic nor a JSON object)");
+    ok = gltf.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(input.data()),
+                                  static_cast<unsigned>(input.size()), base_dir);
+  }
+  if (!ok) fail(name, explain_parse_error(trim(err)));
+  Skeleton sk;
+  sk.source = name;
+  sk.size_bytes = bytes.size();
+  if (!warn.empty()) sk.warnings.push_back(trim(warn));
+  ModelReader reader(model, name);
+  read_nodes(model, name, sk);
+  read_skins(model, name, reader, sk);
+  const auto meshes = mesh_nodes(model, name, sk);
+  if (options.read_weights) read_weights(model, name, reader, meshes, sk);
+  read_bounds(model, name, reader, meshes, sk);
+  sk.vrm = read_vrm_humanoid(model, static_cast<int>(sk.nodes.size()), name);
+  if (sk.bounds.valid) {
+    sk.height = sk.bounds.size().y;
+  } else {
+    // No mesh (a VRM bone map over plain nodes): the joints' own extent stands in for the body.
+    for (const auto& node : sk.nodes) sk.bounds.add(node.world_position());
+    sk.height = sk.bounds.size().y;
+  }
+  return sk;
+}
+
+Skeleton load_skeleton(const std::string& path, const LoadOptions& options) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) fail(path, "no such file");
+  const auto size = fs::file_size(path, ec);
+  if (ec) fail(path, "cannot read: " + ec.message());
+  if (options.max_bytes && size > options.max_bytes)
+    fail(path, "file is " + std::to_string(size) + " bytes, over the limit of " + std::to_string(options.max_bytes));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, "cannot open");
+  std::vector<uint8_t> bytes(size);
+  if (size && !in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
+    fail(path, "cannot read");
+  std::string base = fs::path(path).parent_path().string();
+  if (base.empty()) base = ".";
+  Skeleton sk = load_skeleton_from_memory(bytes, path, base, options);
+  // External buffers count toward what a client downloads.
+  if (bytes.empty() || bytes[0] != 'g') {
+    try {
+      auto j = nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
+      if (j.is_object() && j.contains("buffers") && j["buffers"].is_array())
+        for (const auto& b : j["buffers"])
+          if (b.is_object() && b.contains("uri") && b["uri"].is_string()) {
+            std::string uri = b["uri"];
+            if (uri.rfind("data:", 0) == 0) continue;
+            auto extra = fs::file_size(fs::path(base) / uri, ec);
+            if (!ec) sk.size_bytes += extra;
+          }
+    } catch (...) {
+    }
+  }
+  return sk;
+}
+
+}  // namespace embody

@@ -1,0 +1,103 @@
+// Full-body IK from a headset and two controllers. One IkRig per avatar (built once, read-only,
+// shared by every user of that avatar); one IkState per user; solve() runs per user per tick and
+// must not allocate.
+//
+// Tracker conventions (room space: metres, +Y up, floor at y = 0, glTF handedness):
+// - head: the headset at the eyes; identity rotation looks toward -Z with +Y up (WebXR viewer).
+// - left/right: the controller at the wrist joint; its -Z axis points along the fingers of an
+//   open hand, its +Y axis toward the thumb (IkRig::hand_frame gives the rest hand in that frame).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include <embody/avatar/humanoid.hpp>
+#include <embody/ik/rig.hpp>
+#include <embody/avatar/math.hpp>
+#include <embody/avatar/skeleton.hpp>
+
+namespace embody {
+
+struct TrackedPose {
+  bool valid = false;
+  vec3 position{0.0f};                       // metres, room space, Y up
+  quat rotation{1.0f, 0.0f, 0.0f, 0.0f};
+};
+
+// One client pose frame, already validated (finite, normalised, within reach of the room).
+struct TrackingFrame {
+  TrackedPose head, left, right;
+  uint8_t left_grip = 0, left_trigger = 0, right_grip = 0, right_trigger = 0;
+};
+
+struct Calibration {
+  float height = 1.7f;                       // the user's standing height, metres
+  float arm_span = 0.0f;                     // 0: unknown
+};
+
+// Eye height over standing height (adult anthropometric mean): the avatar is scaled so that its
+// eyes sit at height * kEyeHeightRatio.
+inline constexpr float kEyeHeightRatio = 0.936f;
+
+// What one solve produces: enough to fill a snapshot entry.
+struct IkOutput {
+  std::array<quat, kBodySlotCount> local_rotation;  // per body slot (identity for absent slots)
+  vec3 hips_translation{0.0f};               // the hips node's local translation
+  vec3 root_position{0.0f};                  // avatar placement in the room
+  quat root_rotation{1.0f, 0.0f, 0.0f, 0.0f};
+  float scale = 1.0f;                        // uniform avatar scale (calibration)
+};
+
+// Per-user solver memory: fixed size, no heap. A default-constructed state (or reset()) makes
+// the next solve recalibrate and start from a standing pose under the headset.
+struct IkState {
+  bool initialised = false;
+  float scale = 1.0f;
+  float calibrated_height = 0.0f;
+  float time = 0.0f;                          // seconds since reset
+  float body_yaw = 0.0f;                      // radians about +Y; 0 faces -Z
+  TrackedPose head;                           // last accepted headset pose (held when lost)
+  struct Hand {
+    bool ever_valid = false;
+    float lost_for = 0.0f;                    // seconds since the controller went missing
+    vec3 held_position{0.0f};                 // head-relative (head yaw removed, from the head)
+    quat held_rotation{1, 0, 0, 0};           // head-yaw-relative
+    vec3 pole{0.0f};                          // smoothed elbow direction, room space
+  };
+  std::array<Hand, 2> hands{};
+  struct Foot {
+    vec3 planted{0.0f};                       // ankle on the floor, room space
+    float planted_yaw = 0.0f;
+    vec3 from{0.0f}, to{0.0f};
+    float from_yaw = 0.0f, to_yaw = 0.0f;
+    float step_t = 1.0f;                      // 0..1 while stepping, 1 when planted
+    float duration = 0.45f;                   // of the current step, seconds
+  };
+  std::array<Foot, 2> feet{};
+  int last_step = 1;                          // the foot that stepped last
+  vec3 body_velocity{0.0f};                   // the body's travel: head velocity smoothed over a step
+  vec3 last_head{0.0f};                       // head joint last tick (room)
+  vec3 head_velocity{0.0f};                   // lightly smoothed: the gait's sway and bob
+  float head_vy_prev = 0.0f;
+  float head_y_peak = 0.0f;                   // highest head joint since the bob's last low point
+  float since_bob = 0.0f;                     // seconds since the head's last low point
+  float bob_period = 0.0f;                    // seconds between low points while walking, 0 unknown
+
+  void reset() { *this = IkState{}; }
+};
+
+// Solves one tick with the full solver (common/ik/solver.cpp; the baseline it is measured against:
+// common/eval/baseline_solver.hpp). Never allocates, never throws; with an invalid rig it writes the rest pose.
+// A pose with valid == false is treated as lost: the head holds its last pose, a hand holds and
+// then relaxes to the side. dt in seconds (clamped to a sane range).
+void solve(const IkRig& rig, const Calibration& calibration, const TrackingFrame& tracking, IkState& state, float dt,
+           IkOutput& out);
+
+// The headset / controller pose a tracker rigidly attached to this rig would report, given the
+// posed world pose (room space) of the head or hand node. Used by evaluation and tests.
+// `node_rotation` is the proper-rotation part of that node's world transform (placement included)
+// and `scale` the avatar's uniform scale. side: 0 left, 1 right.
+TrackedPose headset_from_head(const IkRig& rig, const vec3& head_position, const quat& node_rotation, float scale);
+TrackedPose controller_from_hand(const IkRig& rig, int side, const vec3& hand_position, const quat& node_rotation);
+
+}  // namespace embody
