@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "golden_json.hpp"
+#include "golden_vectors.hpp"
 #include <embody/protocol/message_json.hpp>
 #include <embody/protocol/message_parse.hpp>
 #include <embody/protocol/pose_frame.hpp>
@@ -19,15 +20,7 @@ namespace {
 
 using golden::json;
 
-const json& vectors() {
-  static const json doc = [] {
-    const auto path = test::source_dir() / "protocol" / "golden" / "vectors.json";
-    std::ifstream in(path);
-    if (!in) throw std::runtime_error("cannot open " + path.string());
-    return json::parse(in);
-  }();
-  return doc;
-}
+using golden::vectors;
 
 TEST(Golden, FileHasEverySection) {
   for (const char* key : {"quats", "poses", "bad_poses", "snapshots", "bad_snapshots",

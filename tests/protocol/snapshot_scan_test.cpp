@@ -10,6 +10,7 @@
 
 #include "alloc_counter.hpp"
 #include "golden_json.hpp"
+#include "golden_vectors.hpp"
 #include "test_paths.hpp"
 
 namespace embody::protocol {
@@ -17,15 +18,7 @@ namespace {
 
 using golden::json;
 
-const json& vectors() {
-  static const json doc = [] {
-    const auto path = test::source_dir() / "protocol" / "golden" / "vectors.json";
-    std::ifstream in(path);
-    if (!in) throw std::runtime_error("cannot open " + path.string());
-    return json::parse(in);
-  }();
-  return doc;
-}
+using golden::vectors;
 
 struct Scanned {
   SnapshotProblem problem;
