@@ -22,6 +22,9 @@ embody_library(embody_recognize recognize ${CMAKE_CURRENT_SOURCE_DIR}/recognize 
   recognize/body_geometry.cpp
   recognize/classifier.cpp
   recognize/classifier_full.cpp
+  recognize/torso_splits.cpp
+  recognize/limbs.cpp
+  recognize/fingers.cpp
   recognize/slots_from_vrm.cpp
 )
 target_link_libraries(embody_recognize PUBLIC embody_avatar)

@@ -1,0 +1,165 @@
+// The limbs from their ends back: an arm from the hand, a leg from the foot, the names then say
+// which bone of the chain is which when they can.
+#include <algorithm>
+#include <cmath>
+
+#include <embody/recognize/body_geometry.hpp>
+#include <embody/recognize/classifier_parts.hpp>
+
+namespace embody::detail {
+namespace {
+
+// Upper and lower bone of a limb are of about the same length (0.55 to 1.8 times).
+bool plausible_limb(const RigGraph& g, int upper, int lower, int end) {
+  float a = g.dist(upper, lower), b = g.dist(lower, end);
+  return a > 1e-6f && b >= 0.55f * a && b <= 1.8f * a;
+}
+
+// Whether c[k - 2] -> c[k - 1] -> c[k] looks like upper arm, forearm and hand: plausible lengths
+// (forearms may be twice the upper arm on stylised rigs), and one of the two among the longest
+// segments of the chain (not two finger bones).
+bool arm_like(const RigGraph& g, const std::vector<int>& c, int k) {
+  if (k < 2 || k >= static_cast<int>(c.size())) return false;
+  float a = g.dist(c[k - 2], c[k - 1]), b = g.dist(c[k - 1], c[k]);
+  float longest = 0.0f;
+  for (size_t i = 1; i < c.size(); ++i) longest = std::max(longest, g.dist(c[i - 1], c[i]));
+  return a > 1e-6f && b >= 0.55f * a && b <= 2.2f * a && std::max(a, b) >= 0.6f * longest;
+}
+
+}  // namespace
+
+// An arm from its root below the chest: the hand is found from the end (the bone the fingers
+// branch from, or the last bone), the names then say which bone is which when they can.
+Arm find_arm(const RigGraph& g, int root) {
+  Arm a;
+  std::vector<int> all = g.main_chain(root);
+  a.chain = pickable_only(g, all);
+  const auto& c = a.chain;
+  if (c.empty()) return a;
+  // Structure: the hand is the first bone past the elbow whose kids fan out (fingers) and whose
+  // reach is short next to the arm; else the last bone.
+  int hand = static_cast<int>(c.size()) - 1;
+  float along = 0.0f;
+  for (size_t i = 1; i < c.size(); ++i) {
+    along += g.dist(c[i - 1], c[i]);
+    if (i >= 2 && g.kids[c[i]].size() >= 2 && g.reach[c[i]] < 0.6f * along) {
+      hand = static_cast<int>(i);
+      break;
+    }
+  }
+  // Names: upper arm, then forearm, then hand, the clavicle before the upper arm.
+  int nu = find_named(g, c, 0, {BonePart::upper_arm});
+  int nl = nu >= 0 ? find_named(g, c, nu + 1, {BonePart::lower_arm}) : -1;
+  int nh = nl >= 0 ? find_named(g, c, nl + 1, {BonePart::hand}) : -1;
+  if (nu >= 0 && nl >= 0 && nh >= 0 && nh <= hand + 1) {
+    a.upper = c[nu], a.lower = c[nl], a.hand = c[nh];
+    int ns = find_named(g, c, 0, {BonePart::shoulder}, nu);
+    if (ns >= 0) a.shoulder = c[ns];
+    else if (nu >= 1) a.shoulder = c[nu - 1];
+    return a;
+  }
+  // Upper arm and forearm are the long bones of about equal length: when the bones before the
+  // hand found are not, the hand is the nearest bone back that makes them so (a wrist bone
+  // before a hand bone, fingers hanging from a long forearm without a hand bone).
+  // With no such pair at all, the pair of consecutive bones that are both longest.
+  if (!arm_like(g, c, hand)) {
+    int found = -1;
+    for (int k = hand - 1; k >= 2 && found < 0; --k)
+      if (arm_like(g, c, k)) found = k;
+    if (found < 0) {
+      float best = 0.0f;
+      for (int k = 2; k < static_cast<int>(c.size()); ++k) {
+        float both = std::min(g.dist(c[k - 2], c[k - 1]), g.dist(c[k - 1], c[k]));
+        if (both > best) best = both, found = k;
+      }
+    }
+    if (found >= 2) hand = found;
+  }
+  if (hand >= 2) {
+    a.hand = c[hand], a.lower = c[hand - 1], a.upper = c[hand - 2];
+    if (hand >= 3) a.shoulder = c[hand - 3];
+  }
+  return a;
+}
+
+// A leg from its root below the pelvis: the foot is the first bone near the ground (from the
+// end), the names then say which bone is which when they can.
+Leg find_leg(const RigGraph& g, int root, const vec3& up) {
+  Leg l;
+  std::vector<int> all = g.main_chain(root);
+  l.chain = pickable_only(g, all);
+  const auto& c = l.chain;
+  if (c.empty()) return l;
+  float low = height_of(g, all.front(), up);
+  for (int n : all) low = std::min(low, height_of(g, n, up));
+  const float top = height_of(g, c.front(), up) - low;
+  // The ankle: the first bone in the lower third of the leg after which the chain turns forward
+  // (toes), or the first one right at the ground.
+  int foot = -1;
+  for (size_t i = 2; i < c.size() && foot < 0; ++i) {
+    float h = height_of(g, c[i], up) - low;
+    if (h <= 0.12f * top) foot = static_cast<int>(i);
+    auto at = std::find(all.begin(), all.end(), c[i]);
+    if (h <= 0.35f * top && at + 1 != all.end()) {
+      vec3 out = g.pos(*(at + 1)) - g.pos(c[i]);
+      if (glm::length(out) > 1e-6f && std::abs(glm::dot(glm::normalize(out), up)) < 0.8f) foot = static_cast<int>(i);
+    }
+  }
+  while (foot >= 3 && !plausible_limb(g, c[foot - 2], c[foot - 1], c[foot]) &&
+         plausible_limb(g, c[foot - 3], c[foot - 2], c[foot - 1]))
+    --foot;
+  // Names: thigh ("leg" may be one), calf ("leg" may be one), foot (ankle first), toes ("foot"
+  // after an ankle is the ball of the foot).
+  int nt = find_named(g, c, 0, {BonePart::thigh, BonePart::leg});
+  int nc = nt >= 0 ? find_named(g, c, nt + 1, {BonePart::calf, BonePart::leg}) : -1;
+  int nf = nc >= 0 ? find_named(g, c, nc + 1, {BonePart::foot}) : -1;
+  bool names_ok = nt >= 0 && nc >= 0 && nf >= 0 && height_of(g, c[nf], up) - low <= 0.3f * top;
+  if (names_ok) {
+    l.thigh = c[nt], l.calf = c[nc], l.foot = c[nf];
+    int nx = find_named(g, c, nf + 1, {BonePart::toes, BonePart::foot});
+    if (nx < 0 && nf + 1 < static_cast<int>(c.size())) nx = nf + 1;
+    if (nx >= 0) l.toes = c[nx];
+    return l;
+  }
+  if (nt >= 0 && nc >= 0 && nf < 0 && foot < 0) {  // a foot that is an end bone, or lives elsewhere
+    l.thigh = c[nt], l.calf = c[nc];
+    int end = all.back();
+    if (end != l.calf && g.names[end].role == BoneRole::body && height_of(g, end, up) - low <= 0.15f * top)
+      l.foot = end;
+    return l;
+  }
+  if (foot >= 2) {
+    l.foot = c[foot], l.calf = c[foot - 1], l.thigh = c[foot - 2];
+    if (foot + 1 < static_cast<int>(c.size())) l.toes = c[foot + 1];
+  } else if (c.size() >= 2 && foot < 0) {
+    // No bone of the chain reaches the ground: the foot is an end bone there, or lives elsewhere.
+    l.thigh = c[c.size() - 2], l.calf = c.back();
+    int end = all.back();
+    if (end != l.calf && g.names[end].role == BoneRole::body && height_of(g, end, up) - low <= 0.15f * top)
+      l.foot = end;
+  }
+  return l;
+}
+
+// A foot parented elsewhere (IK rigs put it under the root): the pickable bone below the knee and
+// roughly under it (a shin's length down, less than one aside), nearest to it, not already used; a foot name is preferred.
+int foot_from_end(const RigGraph& g, int thigh, int calf, const vec3& up, const std::vector<int>& used) {
+  const float shin = std::max(g.dist(thigh, calf), 1e-6f);
+  int best = -1;
+  float best_score = 1e30f;
+  for (size_t i = 0; i < g.sk.nodes.size(); ++i) {
+    int n = static_cast<int>(i);
+    if (!g.pickable[n] || std::find(used.begin(), used.end(), n) != used.end()) continue;
+    if (g.sk.is_ancestor(n, calf) || g.sk.is_ancestor(calf, n)) continue;
+    if (g.names[n].part != BonePart::foot && g.names[n].part != BonePart::unknown) continue;
+    vec3 d = g.pos(n) - g.pos(calf);
+    float drop = -glm::dot(d, up);
+    float side = glm::length(flatten(d, up));
+    if (drop < 0.5f * shin || drop > 1.6f * shin || side > 0.8f * shin) continue;
+    float score = side + (g.names[n].part == BonePart::foot ? 0.0f : 0.2f * shin);
+    if (score < best_score) best_score = score, best = n;
+  }
+  return best;
+}
+
+}  // namespace embody::detail
