@@ -44,12 +44,14 @@ target_link_libraries(embody_server_session
 add_library(embody_server_net STATIC
   net/listener.cpp
   net/connection_limiter.cpp
-  net/http_session.cpp
+  net/http_session_plain.cpp
+  net/http_session_tls.cpp
   net/http_routes.cpp
   net/static_files.cpp
   net/tls_context.cpp
   net/origin_check.cpp
-  net/ws_connection.cpp
+  net/ws_connection_plain.cpp
+  net/ws_connection_tls.cpp
 )
 target_link_libraries(embody_server_net
   PUBLIC embody_server_session Boost::headers OpenSSL::SSL OpenSSL::Crypto

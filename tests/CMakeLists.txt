@@ -19,6 +19,8 @@ add_subdirectory(protocol)
 add_subdirectory(server)
 add_subdirectory(browser)
 add_subdirectory(fuzz)
-# The load benchmark (tests/load/run.sh) and its floor; the simulator it drives, tests/sim, is
-# added from the top level (it is built without the tests too).
-add_subdirectory(load)
+# The load benchmark (tests/load/run.sh) and its floor, a benchmark too (no test runs them); the
+# simulator it drives, tests/sim, is added from the top level (it is built without the tests too).
+if(EMBODY_BENCHMARKS)
+  add_subdirectory(load)
+endif()

@@ -235,8 +235,15 @@ INSTANTIATE_TEST_SUITE_P(
                                  opts([](test::RigOptions& o) { o.size = 0.6f; o.bone_roll = o.z_up = o.centimetres = true; o.seed = 9; })}),
     [](const ::testing::TestParamInfo<Convention>& i) { return std::string(i.param.name); });
 
-// A million random inputs: unit quaternions out, bone lengths kept, nothing non-finite.
-TEST(IkProperty, MillionRandomInputs) {
+// A million random inputs (a fifth of that in sanitizer builds, which run ~10x slower and whose
+// memory and UB checks see every code path in the first inputs already): unit quaternions out,
+// bone lengths kept, nothing non-finite.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr int kRandomInputs = 200000;
+#else
+constexpr int kRandomInputs = 1000000;
+#endif
+TEST(IkProperty, ManyRandomInputs) {
   std::vector<test::TestRig> rigs;
   rigs.push_back(test::make_test_rig({}));
   rigs.push_back(test::make_test_rig(opts([](test::RigOptions& o) { o.bone_roll = o.mirrored = true; o.seed = 4; })));
@@ -246,7 +253,7 @@ TEST(IkProperty, MillionRandomInputs) {
   std::mt19937 rng(12345);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   auto rq = [&] { return glm::normalize(quat(u(rng), u(rng), u(rng), u(rng)) + quat(1e-6f, 0, 0, 0)); };
-  const int kInputs = 1000000;
+  const int kInputs = kRandomInputs;
   int checked_bones = 0;
   float worst = 0.0f;
   for (size_t ri = 0; ri < iks.size(); ++ri) {

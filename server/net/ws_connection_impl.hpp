@@ -1,3 +1,8 @@
+// WsConnection's member definitions, included by exactly the two files that instantiate it
+// (ws_connection_plain.cpp, ws_connection_tls.cpp): one stream type per translation unit, so the
+// two heaviest instantiations of the build compile side by side instead of one after the other.
+#pragma once
+
 #include "net/ws_connection.hpp"
 
 #include <spdlog/spdlog.h>
@@ -215,8 +220,5 @@ void WsConnection<Stream>::finish() {
   text_queue_.clear();
   session_->on_transport_closed();
 }
-
-template class WsConnection<PlainStream>;
-template class WsConnection<TlsStream>;
 
 }  // namespace embody::server

@@ -1,3 +1,8 @@
+// HttpSession's member definitions, included by exactly the two files that instantiate it
+// (http_session_plain.cpp, http_session_tls.cpp): one stream type per translation unit, so the two
+// heaviest instantiations of the build compile side by side instead of one after the other.
+#pragma once
+
 #include "net/http_session.hpp"
 
 #include <boost/beast/websocket.hpp>
@@ -97,8 +102,5 @@ void HttpSession<Stream>::do_close() {
     stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
   }
 }
-
-template class HttpSession<PlainStream>;
-template class HttpSession<TlsStream>;
 
 }  // namespace embody::server
