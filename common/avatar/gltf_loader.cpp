@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <string_view>
 
 #include <embody/avatar/vrm_bone_map.hpp>
@@ -16,6 +17,7 @@ namespace embody {
 namespace {
 
 namespace fs = std::filesystem;
+using nlohmann::json;
 
 [[noreturn]] void fail(const std::string& file, const std::string& what) {
   throw AvatarLoadError(file + ": " + what);
@@ -32,7 +34,8 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
   return true;
 }
 
-// A checked window onto one accessor's elements. `data == nullptr` means all zeros (no bufferView).
+// A checked window onto one accessor's elements. `data == nullptr`: nothing to read, either all
+// zeros (no bufferView) or compressed (Draco, or a view on a data-less meshopt fallback buffer).
 struct AccessorView {
   const uint8_t* data = nullptr;
   size_t count = 0;
@@ -80,7 +83,10 @@ struct AccessorView {
 
 class ModelReader {
  public:
-  ModelReader(const tinygltf::Model& model, const std::string& file) : model_(model), file_(file) {}
+  // `dataless`: buffers that hold no data (meshopt fallbacks) -> the byteLength they declare.
+  ModelReader(const tinygltf::Model& model, const std::string& file,
+              const std::map<int, size_t>& dataless)
+      : model_(model), file_(file), dataless_(dataless) {}
 
   // Validates accessors[index] against its bufferView and buffer; throws naming the exact place.
   AccessorView view(int index, const std::string& used_by) const {
@@ -105,23 +111,26 @@ class ModelReader {
     if (bv.buffer < 0 || bv.buffer >= static_cast<int>(model_.buffers.size()))
       fail(file_, bv_where + " names buffers[" + std::to_string(bv.buffer) + "], which does not exist");
     const auto& buffer = model_.buffers[bv.buffer];
-    if (bv.byteOffset + bv.byteLength > buffer.data.size())
+    const auto dataless = dataless_.find(bv.buffer);
+    const size_t buffer_size = dataless != dataless_.end() ? dataless->second : buffer.data.size();
+    if (bv.byteOffset + bv.byteLength > buffer_size)
       fail(file_, bv_where + " runs past the end of buffers[" + std::to_string(bv.buffer) +
                       "] (needs " + std::to_string(bv.byteOffset + bv.byteLength) + " bytes, has " +
-                      std::to_string(buffer.data.size()) + ")");
+                      std::to_string(buffer_size) + ")");
     v.stride = bv.byteStride ? bv.byteStride : element_size;
     if (v.stride < element_size) fail(file_, bv_where + " has a byteStride smaller than its elements");
     const size_t needed = acc.count == 0 ? 0 : acc.byteOffset + v.stride * (acc.count - 1) + element_size;
     if (needed > bv.byteLength)
       fail(file_, where + " runs past the end of " + bv_where + " (needs " + std::to_string(needed) +
                       " bytes, has " + std::to_string(bv.byteLength) + ")");
-    v.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
+    if (dataless == dataless_.end()) v.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
     return v;
   }
 
  private:
   const tinygltf::Model& model_;
   const std::string& file_;
+  const std::map<int, size_t>& dataless_;
 };
 
 void check_finite(const std::vector<double>& values, const std::string& file, const std::string& where) {
@@ -212,6 +221,10 @@ void read_skins(const tinygltf::Model& model, const std::string& file, const Mod
       auto v = reader.view(src.inverseBindMatrices, where + ".inverseBindMatrices");
       if (v.components != 16 || v.count < src.joints.size())
         fail(file, where + ".inverseBindMatrices is not one MAT4 per joint");
+      for (size_t j = 0; v.data && j < src.joints.size(); ++j) {
+        mat4& m = skin.inverse_binds.emplace_back(1.0f);
+        for (int c = 0; c < 16; ++c) m[c / 4][c % 4] = v.component(j, c);
+      }
     }
     sk.skins.push_back(std::move(skin));
   }
@@ -219,8 +232,8 @@ void read_skins(const tinygltf::Model& model, const std::string& file, const Mod
 
 // For a skinned primitive the vertices are in bind space; place them with the skin's top joint
 // (its rest world times its inverse bind matrix), which is exact when the rest pose is the bind pose.
-mat4 skinned_mesh_placement(const tinygltf::Model& model, const ModelReader& reader, const Skeleton& sk, int skin_index) {
-  const auto& skin = model.skins[skin_index];
+mat4 skinned_mesh_placement(const Skeleton& sk, int skin_index) {
+  const auto& skin = sk.skins[skin_index];
   if (skin.joints.empty()) return mat4(1.0f);
   // An unweighted joint's inverse bind matrix moves no vertex, and some exporters leave it
   // inconsistent: prefer the top joint that carries weight.
@@ -233,12 +246,7 @@ mat4 skinned_mesh_placement(const tinygltf::Model& model, const ModelReader& rea
   size_t top = 0;
   for (size_t j = 1; j < skin.joints.size(); ++j)
     if (better(j, top)) top = j;
-  mat4 ibm(1.0f);
-  if (skin.inverseBindMatrices >= 0) {
-    auto v = reader.view(skin.inverseBindMatrices, "skins[" + std::to_string(skin_index) + "].inverseBindMatrices");
-    if (v.data)
-      for (int c = 0; c < 16; ++c) ibm[c / 4][c % 4] = v.component(top, c);
-  }
+  const mat4 ibm = skin.inverse_binds.empty() ? mat4(1.0f) : skin.inverse_binds[top];
   return sk.nodes[skin.joints[top]].rest_world * ibm;
 }
 
@@ -307,7 +315,7 @@ void read_bounds(const tinygltf::Model& model, const std::string& file, const Mo
                  const std::vector<int>& meshes, Skeleton& sk) {
   for (int i : meshes) {
     const auto& node = sk.nodes[i];
-    const mat4 placement = node.skin >= 0 ? skinned_mesh_placement(model, reader, sk, node.skin) : node.rest_world;
+    const mat4 placement = node.skin >= 0 ? skinned_mesh_placement(sk, node.skin) : node.rest_world;
     const auto& mesh = model.meshes[node.mesh];
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
       const auto& prim = mesh.primitives[p];
@@ -345,45 +353,311 @@ void check_glb_header(std::span<const uint8_t> bytes, const std::string& file) {
     fail(file, "truncated GLB: the header says " + std::to_string(length) + " bytes, the file has " + std::to_string(bytes.size()));
 }
 
+// The parts of a file that tinygltf reads: the JSON text and, for a GLB, the BIN chunk's payload
+// (empty when there is none). A GLB too damaged to split gives an empty `text`; tinygltf then
+// says what is wrong with it.
+struct GltfParts {
+  std::string_view text;
+  std::span<const uint8_t> bin;
+};
+
+GltfParts split_gltf(std::span<const uint8_t> bytes, bool binary) {
+  const auto* text = reinterpret_cast<const char*>(bytes.data());
+  if (!binary) return {std::string_view(text, bytes.size()), {}};
+  GltfParts parts;
+  if (bytes.size() < 20) return parts;
+  uint32_t length, json_length, bin_length;
+  std::memcpy(&length, bytes.data() + 8, 4);  // check_glb_header: length <= bytes.size()
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  if (std::memcmp(bytes.data() + 16, "JSON", 4) != 0 || 20ull + json_length > length) return parts;
+  parts.text = std::string_view(text + 20, json_length);
+  const size_t bin_header = 20 + json_length;
+  if (bin_header + 8 > length) return parts;
+  std::memcpy(&bin_length, bytes.data() + bin_header, 4);
+  if (std::memcmp(bytes.data() + bin_header + 4, "BIN", 4) == 0 &&
+      bin_header + 8 + bin_length <= length)
+    parts.bin = bytes.subspan(bin_header + 8, bin_length);
+  return parts;
+}
+
+// What the loader changed in the JSON before tinygltf read it, and what the reading must know.
+struct Prepared {
+  std::vector<uint8_t> bytes;      // the file with its JSON patched; empty: load it as it is
+  std::map<int, size_t> dataless;  // meshopt fallback buffers -> the byteLength they declare
+  std::vector<std::string> warnings;
+};
+
+// One byte as a data: URI, which tinygltf loads without complaint in place of a part that has no
+// data or is broken but is never read.
+constexpr const char* kStandInByte = "data:application/octet-stream;base64,AA==";
+
+json* array_member(json& j, const char* key) {
+  auto it = j.find(key);
+  return it != j.end() && it->is_array() ? &*it : nullptr;
+}
+
+// o[key] as a non-negative integer, or `absent` when it is missing or not one (tinygltf then
+// refuses or ignores it as it would anyway).
+long long index_member(const json& o, const char* key, long long absent) {
+  auto it = o.is_object() ? o.find(key) : o.end();
+  return it != o.end() && it->is_number_unsigned()
+             ? static_cast<long long>(it->get<unsigned long long>())
+             : absent;
+}
+
 // tinygltf 2.7 refuses a primitive whose index accessor has no bufferView, which is how
 // KHR_draco_mesh_compression stores its indices. The server needs no indices, so drop them from
 // Draco primitives and keep everything else (accessor min/max still give the bounds).
-std::vector<uint8_t> without_draco_indices(std::span<const uint8_t> bytes, bool binary) {
-  static constexpr std::string_view draco = "KHR_draco_mesh_compression";
-  size_t json_offset = 0, json_length = bytes.size();
-  if (binary) {
-    if (bytes.size() < 20) return {};
-    uint32_t chunk_length;
-    std::memcpy(&chunk_length, bytes.data() + 12, 4);
-    if (std::memcmp(bytes.data() + 16, "JSON", 4) != 0 || 20ull + chunk_length > bytes.size()) return {};
-    json_offset = 20;
-    json_length = chunk_length;
-  }
-  std::string_view text(reinterpret_cast<const char*>(bytes.data()) + json_offset, json_length);
-  if (text.find(draco) == std::string_view::npos) return {};
-  auto j = nlohmann::json::parse(text, nullptr, false);
-  if (!j.is_object() || !j.contains("meshes") || !j["meshes"].is_array()) return {};
-  for (auto& mesh : j["meshes"]) {
-    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
-    for (auto& prim : mesh["primitives"])
+bool drop_draco_indices(json& j) {
+  json* meshes = array_member(j, "meshes");
+  if (!meshes) return false;
+  bool changed = false;
+  for (auto& mesh : *meshes) {
+    json* prims = mesh.is_object() ? array_member(mesh, "primitives") : nullptr;
+    if (!prims) continue;
+    for (auto& prim : *prims)
       if (prim.is_object() && prim.contains("extensions") && prim["extensions"].is_object() &&
-          prim["extensions"].contains(draco))
-        prim.erase("indices");
+          prim["extensions"].contains("KHR_draco_mesh_compression"))
+        changed |= prim.erase("indices") > 0;
   }
-  std::string out_json = j.dump();
-  if (!binary) return std::vector<uint8_t>(out_json.begin(), out_json.end());
-  while (out_json.size() % 4) out_json.push_back(' ');
+  return changed;
+}
+
+// A meshopt fallback buffer without a uri has no data anywhere: its bytes exist only once the
+// compressed views are decoded, which the server never does. tinygltf would hand it the GLB's BIN
+// chunk (and read the compressed streams as vertices) or refuse it in a .gltf; give it a stand-in
+// byte instead and keep its declared size, so views on it are bounds-checked but never read.
+bool stub_meshopt_fallbacks(json& j, std::map<int, size_t>& dataless) {
+  json* buffers = array_member(j, "buffers");
+  if (!buffers) return false;
+  bool changed = false;
+  for (size_t i = 0; i < buffers->size(); ++i) {
+    json& b = (*buffers)[i];
+    const long long length = index_member(b, "byteLength", -1);
+    if (!b.is_object() || b.contains("uri") || length < 0 || !b.contains("extensions") ||
+        !b["extensions"].is_object())
+      continue;  // a buffer tinygltf loads (or refuses) as it is
+    bool fallback = false;
+    for (const char* name : {"EXT_meshopt_compression", "KHR_meshopt_compression"}) {
+      auto ext = b["extensions"].find(name);
+      fallback |= ext != b["extensions"].end() && ext->is_object() && ext->contains("fallback") &&
+                  (*ext)["fallback"] == true;
+    }
+    if (!fallback) continue;
+    dataless[static_cast<int>(i)] = static_cast<size_t>(length);
+    b = json{{"byteLength", 1}, {"uri", kStandInByte}};
+    changed = true;
+  }
+  return changed;
+}
+
+// three.js and Blender take buffer 0 of a GLB as the whole BIN chunk, whatever its byteLength says.
+// tinygltf refuses a byteLength over the chunk's size, so declare the chunk's size; a view past the
+// chunk is still refused when the skeleton reads it, naming the view.
+bool fit_glb_buffer(json& j, size_t chunk, std::vector<std::string>& warnings) {
+  json* buffers = array_member(j, "buffers");
+  if (!buffers || buffers->empty() || chunk == 0) return false;
+  json& b = (*buffers)[0];
+  const long long length = index_member(b, "byteLength", -1);
+  if (!b.is_object() || b.contains("uri") || length < 0 || static_cast<size_t>(length) <= chunk)
+    return false;
+  warnings.push_back("buffers[0].byteLength is " + std::to_string(length) +
+                     " but the BIN chunk holds " + std::to_string(chunk) +
+                     " bytes: buffer 0 is the whole chunk");
+  b["byteLength"] = chunk;
+  return true;
+}
+
+// How many bytes each buffer holds once loaded: the BIN chunk for a GLB's buffer 0 without uri,
+// byteLength for the rest (0 when it has none).
+std::vector<size_t> buffer_sizes(const json& j, size_t chunk, bool binary) {
+  std::vector<size_t> sizes;
+  auto it = j.find("buffers");
+  if (it == j.end() || !it->is_array()) return sizes;
+  for (const auto& b : *it) {
+    const bool chunk_buffer = binary && sizes.empty() && b.is_object() && !b.contains("uri");
+    sizes.push_back(chunk_buffer ? chunk : static_cast<size_t>(index_member(b, "byteLength", 0)));
+  }
+  return sizes;
+}
+
+// Why images[i] would make tinygltf refuse the file or read outside its buffer; "" when it would
+// not.
+std::string image_problem(const json& image, const std::string& where, const json& j,
+                          const std::vector<size_t>& sizes) {
+  if (!image.is_object()) return where + " is not an object";
+  const bool has_view = image.contains("bufferView"), has_uri = image.contains("uri");
+  if (has_view && has_uri) return where + " has both a uri and a bufferView";
+  if (!has_view && !has_uri) return where + " has neither a uri nor a bufferView";
+  if (has_uri) {
+    if (!image["uri"].is_string()) return where + ".uri is not a string";
+    const std::string uri = image["uri"];
+    std::vector<unsigned char> data;
+    std::string mime;
+    if (!tinygltf::IsDataURI(uri))
+      return "";  // a file; tinygltf only warns when it is missing or empty
+    return tinygltf::DecodeDataURI(&data, mime, uri, 0, false)
+               ? ""
+               : where + ".uri is a data: URI that does not decode";
+  }
+  if (!image["bufferView"].is_number_integer()) return where + ".bufferView is not an index";
+  const long long v = image["bufferView"].get<long long>();
+  const auto views = j.find("bufferViews");
+  const size_t n = views != j.end() && views->is_array() ? views->size() : 0;
+  if (v < 0 || v >= static_cast<long long>(n))
+    return where + ".bufferView names bufferViews[" + std::to_string(v) + "], which does not exist";
+  const json& view = (*views)[static_cast<size_t>(v)];
+  const std::string view_where = where + ".bufferView: bufferViews[" + std::to_string(v) + "]";
+  const long long buffer = index_member(view, "buffer", -1);
+  if (buffer < 0 || buffer >= static_cast<long long>(sizes.size()))
+    return view_where + " names a buffer that does not exist";
+  // Negative: a number past the range of long long, so past the end of any buffer too.
+  const long long offset = index_member(view, "byteOffset", 0),
+                  length = index_member(view, "byteLength", 0);
+  const size_t size = sizes[buffer];
+  if (offset < 0 || length < 0 || static_cast<size_t>(offset) > size ||
+      static_cast<size_t>(length) > size - offset)
+    return view_where + " runs past the end of buffers[" + std::to_string(buffer) + "]";
+  return "";
+}
+
+// The server never decodes images: one that tinygltf would refuse becomes a stand-in and a warning
+// instead of refusing a file whose skeleton is intact.
+bool stub_broken_images(json& j, const std::vector<size_t>& sizes,
+                        std::vector<std::string>& warnings) {
+  json* images = array_member(j, "images");
+  if (!images) return false;
+  bool changed = false;
+  for (size_t i = 0; i < images->size(); ++i) {
+    const std::string problem =
+        image_problem((*images)[i], "images[" + std::to_string(i) + "]", j, sizes);
+    if (problem.empty()) continue;
+    warnings.push_back(problem + ": the image is ignored");
+    (*images)[i] = json{{"uri", kStandInByte}};
+    changed = true;
+  }
+  return changed;
+}
+
+// `bytes` (a GLB) with its JSON chunk replaced by `text`; the BIN chunk and anything after it as
+// they were.
+std::vector<uint8_t> with_json_chunk(std::span<const uint8_t> bytes, const GltfParts& parts,
+                                     std::string text) {
+  while (text.size() % 4) text.push_back(' ');
   std::vector<uint8_t> out;
-  const size_t rest = 20 + json_length;  // the BIN chunk (and anything after it) as it was
-  const uint32_t total = static_cast<uint32_t>(20 + out_json.size() + (bytes.size() - rest));
-  const uint32_t new_length = static_cast<uint32_t>(out_json.size());
+  const size_t rest = 20 + parts.text.size();
+  const uint32_t total = static_cast<uint32_t>(20 + text.size() + (bytes.size() - rest));
+  const uint32_t new_length = static_cast<uint32_t>(text.size());
   out.insert(out.end(), bytes.begin(), bytes.begin() + 8);
   out.insert(out.end(), reinterpret_cast<const uint8_t*>(&total), reinterpret_cast<const uint8_t*>(&total) + 4);
   out.insert(out.end(), reinterpret_cast<const uint8_t*>(&new_length), reinterpret_cast<const uint8_t*>(&new_length) + 4);
   out.insert(out.end(), bytes.begin() + 16, bytes.begin() + 20);
-  out.insert(out.end(), out_json.begin(), out_json.end());
+  out.insert(out.end(), text.begin(), text.end());
   out.insert(out.end(), bytes.begin() + rest, bytes.end());
   return out;
+}
+
+// Patches the JSON where tinygltf would refuse what three.js and Blender load; see each step.
+// Loading the file as it is (no patch) is always safe: tinygltf then refuses what it refuses.
+Prepared prepare(std::span<const uint8_t> bytes, const GltfParts& parts, bool binary) {
+  Prepared out;
+  if (parts.text.empty()) return out;
+  json j = json::parse(parts.text, nullptr, false);
+  if (!j.is_object()) return out;  // tinygltf says what is wrong with it
+  // 1. Draco primitives: no indices.
+  bool changed = drop_draco_indices(j);
+  // 2. meshopt fallback buffers: a stand-in, never the BIN chunk.
+  changed |= stub_meshopt_fallbacks(j, out.dataless);
+  // 3. A GLB's buffer 0 is its whole BIN chunk (the rest: use_whole_bin_chunk).
+  if (binary) changed |= fit_glb_buffer(j, parts.bin.size(), out.warnings);
+  // 4. Images tinygltf would refuse: stand-ins.
+  changed |= stub_broken_images(j, buffer_sizes(j, parts.bin.size(), binary), out.warnings);
+  if (!changed) return out;
+  std::string text = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  out.bytes = binary ? with_json_chunk(bytes, parts, std::move(text))
+                     : std::vector<uint8_t>(text.begin(), text.end());
+  return out;
+}
+
+// tinygltf copies byteLength bytes of the BIN chunk into buffer 0, but three.js and Blender slice
+// views from the whole chunk, and some exporters append to it without updating byteLength: add the
+// rest of the chunk, and warn when a view reaches past byteLength.
+void use_whole_bin_chunk(tinygltf::Model& model, std::span<const uint8_t> chunk,
+                         std::vector<std::string>& warnings) {
+  if (model.buffers.empty() || !model.buffers[0].uri.empty()) return;
+  auto& data = model.buffers[0].data;
+  const size_t declared = data.size();
+  if (chunk.size() <= declared) return;
+  data.insert(data.end(), chunk.begin() + declared, chunk.end());
+  for (size_t i = 0; i < model.bufferViews.size(); ++i) {
+    const auto& bv = model.bufferViews[i];
+    if (bv.buffer != 0 || bv.byteOffset + bv.byteLength <= declared) continue;
+    warnings.push_back(
+        "buffers[0].byteLength is " + std::to_string(declared) + " but bufferViews[" +
+        std::to_string(i) + "] ends at byte " + std::to_string(bv.byteOffset + bv.byteLength) +
+        " of the " + std::to_string(chunk.size()) + "-byte BIN chunk: buffer 0 is the whole chunk");
+    return;
+  }
+}
+
+// "<where> names <what>s[<index>], which does not exist" when index is neither -1 (absent) nor in
+// range.
+void check_reference(int index, size_t count, const std::string& where, const char* what,
+                     std::vector<std::string>& warnings) {
+  if (index < -1 || index >= static_cast<int>(count))
+    warnings.push_back(where + " names " + what + "[" + std::to_string(index) +
+                       "], which does not exist");
+}
+
+// Broken references in what recognition never reads (materials, textures, morph targets) warn:
+// the file loads as a viewer would show it, without that texture or morph.
+void warn_unread_references(const tinygltf::Model& model, const ModelReader& reader,
+                            const std::string& file, std::vector<std::string>& warnings) {
+  for (size_t t = 0; t < model.textures.size(); ++t) {
+    const std::string where = "textures[" + std::to_string(t) + "]";
+    check_reference(model.textures[t].source, model.images.size(), where + ".source", "images",
+                    warnings);
+    check_reference(model.textures[t].sampler, model.samplers.size(), where + ".sampler",
+                    "samplers", warnings);
+  }
+  for (size_t m = 0; m < model.materials.size(); ++m) {
+    const auto& mat = model.materials[m];
+    const std::string where = "materials[" + std::to_string(m) + "].";
+    const std::pair<const char*, int> refs[] = {
+        {"pbrMetallicRoughness.baseColorTexture", mat.pbrMetallicRoughness.baseColorTexture.index},
+        {"pbrMetallicRoughness.metallicRoughnessTexture",
+         mat.pbrMetallicRoughness.metallicRoughnessTexture.index},
+        {"normalTexture", mat.normalTexture.index},
+        {"occlusionTexture", mat.occlusionTexture.index},
+        {"emissiveTexture", mat.emissiveTexture.index}};
+    for (const auto& [name, index] : refs)
+      check_reference(index, model.textures.size(), where + name, "textures", warnings);
+  }
+  for (size_t m = 0; m < model.meshes.size(); ++m)
+    for (size_t p = 0; p < model.meshes[m].primitives.size(); ++p) {
+      const auto& prim = model.meshes[m].primitives[p];
+      const std::string where = primitive_name(static_cast<int>(m), p);
+      check_reference(prim.material, model.materials.size(), where + ".material", "materials",
+                      warnings);
+      // One warning per primitive: a broken accessor count breaks every target alike.
+      std::string first;
+      size_t broken = 0;
+      for (size_t t = 0; t < prim.targets.size(); ++t)
+        for (const auto& [attribute, accessor] : prim.targets[t]) {
+          try {
+            reader.view(accessor, where + ".targets[" + std::to_string(t) + "]." + attribute);
+          } catch (const AvatarLoadError& e) {
+            if (broken++ == 0) first = e.what();
+          }
+        }
+      if (broken == 0) continue;
+      first.erase(0, file.size() + 2);  // "<file>: ", which the reader puts first
+      warnings.push_back(
+          first +
+          (broken > 1 ? " (and " + std::to_string(broken - 1) + " more morph target accessors)"
+                      : "") +
+          ": the morph targets are ignored");
+    }
 }
 
 // tinygltf's messages, with the kind of damage said first where tinygltf does not say it.
@@ -395,6 +669,23 @@ std::string explain_parse_error(const std::string& err) {
   return err;
 }
 
+// Runs tinygltf on the prepared file; its warnings go to `warnings`. Throws its error.
+tinygltf::Model parse_model(std::span<const uint8_t> input, bool binary, const std::string& name,
+                            const std::string& base_dir, std::vector<std::string>& warnings) {
+  tinygltf::TinyGLTF gltf;
+  gltf.SetImageLoader(skip_image, nullptr);
+  tinygltf::Model model;
+  std::string err, warn;
+  const bool ok = binary ? gltf.LoadBinaryFromMemory(&model, &err, &warn, input.data(),
+                                                     static_cast<unsigned>(input.size()), base_dir)
+                         : gltf.LoadASCIIFromString(&model, &err, &warn,
+                                                    reinterpret_cast<const char*>(input.data()),
+                                                    static_cast<unsigned>(input.size()), base_dir);
+  if (!ok) fail(name, explain_parse_error(trim(err)));
+  if (!warn.empty()) warnings.push_back(trim(warn));
+  return model;
+}
+
 }  // namespace
 
 Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::string& name,
@@ -402,35 +693,39 @@ Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::st
   if (options.max_bytes && bytes.size() > options.max_bytes)
     fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the limit of " + std::to_string(options.max_bytes));
   if (bytes.empty()) fail(name, "empty file");
-  tinygltf::TinyGLTF gltf;
-  gltf.SetImageLoader(skip_image, nullptr);
-  tinygltf::Model model;
-  std::string err, warn;
   const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
-  if (binary) check_glb_header(bytes, name);
-  const std::vector<uint8_t> patched = without_draco_indices(bytes, binary);
-  const std::span<const uint8_t> input = patched.empty() ? bytes : std::span<const uint8_t>(patched);
-  bool ok;
   if (binary) {
-    ok = gltf.LoadBinaryFromMemory(&model, &err, &warn, input.data(), static_cast<unsigned>(input.size()), base_dir);
+    check_glb_header(bytes, name);
   } else {
     size_t first = 0;
     while (first < bytes.size() && std::isspace(bytes[first])) ++first;
-    if (first == bytes.size() || bytes[first] != '{') fail(name, "not a glTF file (neither GLB magic nor a JSON object)");
-    ok = gltf.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(input.data()),
-                                  static_cast<unsigned>(input.size()), base_dir);
+    if (first == bytes.size() || bytes[first] != '{')
+      fail(name, "not a glTF file (neither GLB magic nor a JSON object)");
   }
-  if (!ok) fail(name, explain_parse_error(trim(err)));
+  const GltfParts parts = split_gltf(bytes, binary);
+  Prepared prepared;
+  try {
+    prepared = prepare(bytes, parts, binary);
+  } catch (const json::exception&) {
+    prepared = {};  // JSON shaped in a way the patches did not foresee: tinygltf reads it as it is
+  }
   Skeleton sk;
   sk.source = name;
   sk.size_bytes = bytes.size();
-  if (!warn.empty()) sk.warnings.push_back(trim(warn));
-  ModelReader reader(model, name);
+  tinygltf::Model model =
+      parse_model(prepared.bytes.empty() ? bytes : std::span<const uint8_t>(prepared.bytes), binary,
+                  name, base_dir, sk.warnings);
+  sk.warnings.insert(sk.warnings.end(), prepared.warnings.begin(), prepared.warnings.end());
+  for (const auto& [buffer, size] : prepared.dataless)
+    model.buffers[buffer].data.clear();  // the stand-in byte
+  if (binary) use_whole_bin_chunk(model, parts.bin, sk.warnings);
+  ModelReader reader(model, name, prepared.dataless);
   read_nodes(model, name, sk);
   read_skins(model, name, reader, sk);
   const auto meshes = mesh_nodes(model, name, sk);
   if (options.read_weights) read_weights(model, name, reader, meshes, sk);
   read_bounds(model, name, reader, meshes, sk);
+  warn_unread_references(model, reader, name, sk.warnings);
   sk.vrm = read_vrm_humanoid(model, static_cast<int>(sk.nodes.size()), name);
   if (sk.bounds.valid) {
     sk.height = sk.bounds.size().y;

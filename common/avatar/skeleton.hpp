@@ -32,6 +32,8 @@ struct SkeletonNode {
 struct SkeletonSkin {
   std::string name;
   std::vector<int> joints;      // glTF node indices
+  std::vector<mat4> inverse_binds;  // one per joint as the file gives them; empty: none given,
+                                    // or in a meshopt-compressed bufferView (never decoded)
   int skeleton = -1;            // the skin's declared skeleton root, -1 absent
 };
 

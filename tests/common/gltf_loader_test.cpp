@@ -250,6 +250,291 @@ TEST_F(DamagedFileTest, OverSizeLimit) {
   }
 }
 
+// Files built in memory, each written the way a real tool writes it: a three-joint rig
+// (Armature > Hips > Spine > Head) skinning one four-vertex mesh that hangs beside the Armature.
+using nlohmann::json;
+
+constexpr int kFloat = 5126, kUnsignedByte = 5121, kUnsignedShort = 5123;
+
+template <class T>
+void append(std::vector<uint8_t>& bin, std::initializer_list<T> values) {
+  for (T v : values) {
+    const auto* p = reinterpret_cast<const uint8_t*>(&v);
+    bin.insert(bin.end(), p, p + sizeof v);
+  }
+}
+
+// A GLB as exporters write it: the JSON chunk padded with spaces, the BIN chunk with zeros.
+std::vector<uint8_t> make_glb(const json& j, std::vector<uint8_t> bin) {
+  std::string text = j.dump();
+  while (text.size() % 4) text.push_back(' ');
+  while (bin.size() % 4) bin.push_back(0);
+  std::vector<uint8_t> out;
+  auto u32 = [&](uint32_t v) { append<uint32_t>(out, {v}); };
+  out.insert(out.end(), {'g', 'l', 'T', 'F'});
+  u32(2);
+  u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + bin.size()));
+  u32(static_cast<uint32_t>(text.size()));
+  out.insert(out.end(), {'J', 'S', 'O', 'N'});
+  out.insert(out.end(), text.begin(), text.end());
+  u32(static_cast<uint32_t>(bin.size()));
+  out.insert(out.end(), {'B', 'I', 'N', 0});
+  out.insert(out.end(), bin.begin(), bin.end());
+  return out;
+}
+
+// The rig's JSON without buffers, bufferViews and accessors; the tests lay those out. Accessors:
+// 0 inverse bind matrices, 1 POSITION, 2 JOINTS_0, 3 WEIGHTS_0.
+json rig_json() {
+  return json::parse(R"({
+    "asset": {"version": "2.0"},
+    "scene": 0, "scenes": [{"nodes": [0, 4]}],
+    "nodes": [
+      {"name": "Armature", "children": [1]},
+      {"name": "Hips", "translation": [0, 1, 0], "children": [2]},
+      {"name": "Spine", "translation": [0, 0.5, 0], "children": [3]},
+      {"name": "Head", "translation": [0, 0.5, 0]},
+      {"name": "Body", "mesh": 0, "skin": 0}],
+    "skins": [{"joints": [1, 2, 3], "inverseBindMatrices": 0}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 1, "JOINTS_0": 2, "WEIGHTS_0": 3}}]}]
+  })");
+}
+
+// The inverse of each joint's rest world (a translation to y = 1, 1.5, 2), column-major.
+std::vector<uint8_t> rig_inverse_binds() {
+  std::vector<uint8_t> bin;
+  for (float y : {1.0f, 1.5f, 2.0f})
+    append<float>(bin, {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, -y, 0, 1});
+  return bin;
+}
+
+json rig_accessors(int ibm_view, int pos_view, int joints_view, int weights_view) {
+  return json::array(
+      {{{"bufferView", ibm_view}, {"componentType", kFloat}, {"count", 3}, {"type", "MAT4"}},
+       {{"bufferView", pos_view},
+        {"componentType", kFloat},
+        {"count", 4},
+        {"type", "VEC3"},
+        {"min", {-0.3, 0.9, -0.1}},
+        {"max", {0.3, 1.8, 0.1}}},
+       {{"bufferView", joints_view},
+        {"componentType", kUnsignedByte},
+        {"count", 4},
+        {"type", "VEC4"}},
+       {{"bufferView", weights_view}, {"componentType", kFloat}, {"count", 4}, {"type", "VEC4"}}});
+}
+
+// POSITION (48 bytes), JOINTS_0 (16), WEIGHTS_0 (64): Hips and Spine carry weight, Head none.
+std::vector<uint8_t> rig_positions() {
+  std::vector<uint8_t> bin;
+  append<float>(bin, {-0.3f, 0.9f, -0.1f, 0.3f, 0.9f, 0.1f, 0.0f, 1.6f, 0.0f, 0.0f, 1.8f, 0.1f});
+  return bin;
+}
+std::vector<uint8_t> rig_joints() { return {0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0}; }
+std::vector<uint8_t> rig_weights() {
+  std::vector<uint8_t> bin;
+  append<float>(bin, {1, 0, 0, 0, 1, 0, 0, 0, 0.5f, 0.5f, 0, 0, 1, 0, 0, 0});
+  return bin;
+}
+
+void expect_rig_skin(const Skeleton& sk) {
+  ASSERT_EQ(sk.skins.size(), 1u);
+  EXPECT_EQ(sk.skins[0].joints, (std::vector<int>{1, 2, 3}));
+  ASSERT_EQ(sk.skins[0].inverse_binds.size(), 3u);
+  EXPECT_FLOAT_EQ(sk.skins[0].inverse_binds[0][3][1], -1.0f);
+  EXPECT_FLOAT_EQ(sk.skins[0].inverse_binds[1][3][1], -1.5f);
+  EXPECT_FLOAT_EQ(sk.skins[0].inverse_binds[2][3][1], -2.0f);
+  EXPECT_FLOAT_EQ(sk.skins[0].inverse_binds[2][1][1], 1.0f);
+  // Bind pose == rest pose, so the mesh sits where its POSITION min/max say.
+  EXPECT_NEAR(sk.bounds.min.y, 0.9f, 1e-5f);
+  EXPECT_NEAR(sk.height, 0.9f, 1e-5f);
+}
+
+bool has_warning(const Skeleton& sk, const std::string& part) {
+  for (const auto& w : sk.warnings)
+    if (w.find(part) != std::string::npos) return true;
+  return false;
+}
+
+// Some exporters append to the BIN chunk (here the weights and the inverse bind matrices) without
+// updating buffers[0].byteLength; three.js and Blender take buffer 0 as the whole chunk.
+json appended_bin_json() {
+  json j = rig_json();
+  j["buffers"] = {{{"byteLength", 64}}};  // POSITION and JOINTS_0 only
+  j["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
+                      {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 16}},
+                      {{"buffer", 0}, {"byteOffset", 64}, {"byteLength", 64}},
+                      {{"buffer", 0}, {"byteOffset", 128}, {"byteLength", 192}}};
+  j["accessors"] = rig_accessors(3, 0, 1, 2);
+  return j;
+}
+
+std::vector<uint8_t> appended_bin() {
+  std::vector<uint8_t> bin = rig_positions();
+  for (const auto& part : {rig_joints(), rig_weights(), rig_inverse_binds()})
+    bin.insert(bin.end(), part.begin(), part.end());
+  return bin;
+}
+
+TEST(GltfLoaderTest, GlbBufferIsTheWholeBinChunk) {
+  Skeleton sk =
+      load_skeleton_from_memory(make_glb(appended_bin_json(), appended_bin()), "appended.glb", "");
+  expect_rig_skin(sk);
+  EXPECT_EQ(sk.nodes[1].weighted, 1);  // read from the weights past byteLength
+  EXPECT_EQ(sk.nodes[2].weighted, 1);
+  EXPECT_EQ(sk.nodes[3].weighted, 0);
+  EXPECT_TRUE(has_warning(sk, "buffers[0].byteLength is 64"))
+      << testing::PrintToString(sk.warnings);
+}
+
+TEST(GltfLoaderTest, GlbBufferLongerThanItsChunkIsTheChunk) {
+  // The other way round: a byteLength over the chunk, which tinygltf refuses outright; what the
+  // skeleton reads lies inside the chunk.
+  json j = appended_bin_json();
+  j["buffers"][0]["byteLength"] = 1000;
+  Skeleton sk = load_skeleton_from_memory(make_glb(j, appended_bin()), "long.glb", "");
+  expect_rig_skin(sk);
+  EXPECT_TRUE(has_warning(sk, "buffers[0].byteLength is 1000 but the BIN chunk holds 320 bytes"))
+      << testing::PrintToString(sk.warnings);
+}
+
+TEST(GltfLoaderTest, GlbViewPastTheBinChunkIsRefused) {
+  json j = appended_bin_json();
+  j["bufferViews"][3]["byteLength"] = 256;  // the chunk ends 64 bytes earlier
+  EXPECT_EQ(
+      load_error(make_glb(j, appended_bin())),
+      "damaged.glb: bufferViews[3] runs past the end of buffers[0] (needs 384 bytes, has 320)");
+}
+
+// What gltfpack -c writes: buffer 0 the BIN chunk (compressed streams, uncompressed inverse bind
+// matrices), buffer 1 the data-less fallback that compressed bufferViews name, the extension
+// required.
+json meshopt_json() {
+  json j = rig_json();
+  j["asset"]["generator"] = "gltfpack 0.21";
+  j["extensionsUsed"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+  j["extensionsRequired"] = {"EXT_meshopt_compression", "KHR_mesh_quantization"};
+  j["buffers"] = {
+      {{"byteLength", 256}},
+      {{"byteLength", 92}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}};
+  auto compressed = [](int offset, int length, int stride, int source_offset, int source_length,
+                       const char* mode) {
+    json ext = {
+        {"buffer", 0},          {"byteOffset", source_offset}, {"byteLength", source_length},
+        {"byteStride", stride}, {"count", length / stride},    {"mode", mode}};
+    return json{{"buffer", 1},
+                {"byteOffset", offset},
+                {"byteLength", length},
+                {"extensions", {{"EXT_meshopt_compression", ext}}}};
+  };
+  j["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 192}},
+                      compressed(0, 48, 12, 192, 28, "ATTRIBUTES"),
+                      compressed(48, 16, 4, 220, 12, "ATTRIBUTES"),
+                      compressed(64, 16, 4, 232, 12, "ATTRIBUTES"),
+                      compressed(80, 12, 2, 244, 10, "TRIANGLES")};
+  j["bufferViews"][1]["byteStride"] = 12;
+  j["bufferViews"][2]["byteStride"] = 4;
+  j["bufferViews"][3]["byteStride"] = 4;
+  j["accessors"] = rig_accessors(0, 1, 2, 3);
+  j["accessors"][3]["componentType"] = kUnsignedByte;  // gltfpack stores weights as unorm8
+  j["accessors"][3]["normalized"] = true;
+  j["accessors"].push_back(
+      {{"bufferView", 4}, {"componentType", kUnsignedShort}, {"count", 6}, {"type", "SCALAR"}});
+  j["meshes"][0]["primitives"][0]["indices"] = 4;
+  return j;
+}
+
+// The BIN chunk: inverse bind matrices, then stand-ins for the compressed streams.
+std::vector<uint8_t> meshopt_bin() {
+  std::vector<uint8_t> bin = rig_inverse_binds();
+  for (int i = 0; i < 64; ++i) bin.push_back(static_cast<uint8_t>(0xa0 + i));
+  return bin;
+}
+
+TEST(GltfLoaderTest, MeshoptCompressedGlbLoads) {
+  Skeleton sk =
+      load_skeleton_from_memory(make_glb(meshopt_json(), meshopt_bin()), "packed.glb", "");
+  expect_rig_skin(sk);
+  // The vertex streams are never decoded: no weights read, none taken from the chunk.
+  for (int joint : {1, 2, 3}) EXPECT_EQ(sk.nodes[joint].weighted, -1) << joint;
+}
+
+TEST(GltfLoaderTest, MeshoptViewPastItsFallbackIsRefused) {
+  // A fallback larger than the BIN chunk, as in most gltfpack output (the streams compress), with
+  // a compressed view that does not fit it: its declared size still bounds the views.
+  json j = meshopt_json();
+  j["buffers"][1]["byteLength"] = 400;
+  j["bufferViews"][2]["byteOffset"] = 396;
+  EXPECT_EQ(
+      load_error(make_glb(j, meshopt_bin())),
+      "damaged.glb: bufferViews[2] runs past the end of buffers[1] (needs 412 bytes, has 400)");
+}
+
+// A rig whose images, textures, materials and morph targets (none of which recognition reads)
+// are broken the ways damaged downloads and careless exporters break them.
+json broken_extras_json() {
+  json j = rig_json();
+  j["buffers"] = {{{"byteLength", 320}}};
+  j["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 192}},
+                      {{"buffer", 0}, {"byteOffset", 192}, {"byteLength", 48}},
+                      {{"buffer", 0}, {"byteOffset", 240}, {"byteLength", 16}},
+                      {{"buffer", 0}, {"byteOffset", 256}, {"byteLength", 64}}};
+  j["accessors"] = rig_accessors(0, 1, 2, 3);
+  j["images"] = {{{"bufferView", 42}, {"mimeType", "image/png"}},
+                 {{"uri", "data:image/png;base64,"}},
+                 {{"bufferView", 0}, {"uri", "skin.png"}}};
+  j["textures"] = {{{"source", 0}}, {{"source", 7}}};
+  j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 5}}}}}}};
+  auto& prim = j["meshes"][0]["primitives"][0];
+  prim["material"] = 3;
+  prim["targets"] = {{{"POSITION", 99}}};
+  return j;
+}
+
+std::vector<uint8_t> broken_extras_bin() {
+  std::vector<uint8_t> bin = rig_inverse_binds();
+  for (const auto& part : {rig_positions(), rig_joints(), rig_weights()})
+    bin.insert(bin.end(), part.begin(), part.end());
+  return bin;
+}
+
+TEST(GltfLoaderTest, BrokenPartsRecognitionNeverReadsAreWarnings) {
+  Skeleton sk = load_skeleton_from_memory(make_glb(broken_extras_json(), broken_extras_bin()),
+                                          "broken.glb", "");
+  expect_rig_skin(sk);
+  EXPECT_EQ(sk.nodes[3].weighted, 0);
+  const std::string all = testing::PrintToString(sk.warnings);
+  EXPECT_TRUE(has_warning(sk, "images[0].bufferView names bufferViews[42], which does not exist"))
+      << all;
+  EXPECT_TRUE(has_warning(sk, "images[1].uri is a data: URI that does not decode")) << all;
+  EXPECT_TRUE(has_warning(sk, "images[2] has both a uri and a bufferView")) << all;
+  EXPECT_TRUE(has_warning(sk, "textures[1].source names images[7], which does not exist")) << all;
+  EXPECT_TRUE(has_warning(
+      sk,
+      "materials[0].pbrMetallicRoughness.baseColorTexture names textures[5], which does not exist"))
+      << all;
+  EXPECT_TRUE(
+      has_warning(sk, "meshes[0].primitives[0].material names materials[3], which does not exist"))
+      << all;
+  EXPECT_TRUE(has_warning(
+      sk, "meshes[0].primitives[0].targets[0].POSITION names accessors[99], which does not exist"))
+      << all;
+}
+
+TEST(GltfLoaderTest, BrokenSkeletonBesideBrokenImagesIsRefused) {
+  // The lenience for images must not hide what the skeleton needs.
+  json j = broken_extras_json();
+  j["skins"][0]["inverseBindMatrices"] = 9;
+  EXPECT_EQ(load_error(make_glb(j, broken_extras_bin())),
+            "damaged.glb: skins[0].inverseBindMatrices names accessors[9], which does not exist (4 "
+            "accessors)");
+  j = broken_extras_json();
+  j["accessors"][2]["count"] = 40;
+  EXPECT_EQ(
+      load_error(make_glb(j, broken_extras_bin())),
+      "damaged.glb: accessors[2] runs past the end of bufferViews[2] (needs 160 bytes, has 16)");
+}
+
 TEST(LoaderTest, NoSuchFile) {
   try {
     load_skeleton("/nonexistent/x.glb");
