@@ -98,9 +98,11 @@ std::optional<PelvisSplit> best_pelvis_split(const RigGraph& g) {
 }
 
 // 2b. Hips is the split itself, or its parent when the legs hang from the first spine bone (3ds
-//     Max Biped): a parent named pelvis, or one the thighs sit nearer to.
+//     Max Biped): a parent named pelvis, or one the thighs sit nearer to; the spine's first bone
+//     when the legs hang beside it from a floor-level root.
 int hips_at_split(const RigGraph& g, const PelvisSplit& split) {
   const int n = split.node;
+  if (split.hips_beside) return split.spine;
   if (g.names[n].part == BonePart::hips) return n;
   int p = g.sk.nodes[n].parent;
   if (p < 0 || !g.member[p] || !g.pickable[p] || g.kids[p].size() != 1) return n;
@@ -126,7 +128,8 @@ std::optional<ChestSplit> best_chest_split(const RigGraph& g, int spine_root, co
 bool guess_spine_and_chest(const RigGraph& g, const PelvisSplit& split, int hips, int chest, HumanoidMap& m,
                            int& neck_at_chest) {
   std::vector<int> spine_path = pickable_only(g, g.path(split.spine, chest));
-  if (hips != split.node) spine_path.insert(spine_path.begin(), split.node);
+  if (hips == split.spine && !spine_path.empty()) spine_path.erase(spine_path.begin());
+  else if (hips != split.node) spine_path.insert(spine_path.begin(), split.node);
   if (spine_path.empty()) return false;
   neck_at_chest = -1;
   if (g.names[chest].part == BonePart::neck && spine_path.size() >= 2 && spine_path.back() == chest) {

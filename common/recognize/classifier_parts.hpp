@@ -67,6 +67,7 @@ struct PelvisSplit {
   int legs[2] = {-1, -1};
   vec3 up{0, 1, 0};    // the up it was found with
   bool grounded = false;  // both legs reach the lowest point of the body
+  bool hips_beside = false;  // the legs hang beside `spine` (from a floor root): that bone is the hips
   float down = 0.0f;      // how straight down the legs point along `up` (1: straight)
   float score = 0.0f;  // the shortest of the three branches
 };

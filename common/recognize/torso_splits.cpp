@@ -74,13 +74,18 @@ std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::opt
     body_high = std::max(body_high, height_of(g, static_cast<int>(d), along));
   }
   p.up = along;
-  const float here = height_of(g, n, along);
+  // Legs hang from where they start: beside the spine's first bone when both thighs sit far nearer
+  // it than `n` (a floor-level root carrying the pelvis and, as its siblings, the thighs).
+  p.hips_beside = true;
+  for (int i = 0; i < 2; ++i) p.hips_beside = p.hips_beside && g.dist(legs[i], p.spine) < 0.5f * g.dist(legs[i], n);
+  const int hang = p.hips_beside ? p.spine : n;
+  const float here = height_of(g, hang, along);
   float spine_top = height_of(g, p.spine, along);
   for (int d : g.sk.descendants(p.spine))
     if (!g.cut[d]) spine_top = std::max(spine_top, height_of(g, d, along));
   for (int i = 0; i < 2; ++i) {
     p.legs[i] = legs[i];
-    vec3 leg_dir = glm::normalize(g.pos(g.main_chain(legs[i]).back()) - g.pos(n) + vec3(1e-12f));
+    vec3 leg_dir = glm::normalize(g.pos(g.main_chain(legs[i]).back()) - g.pos(hang) + vec3(1e-12f));
     // (End points outside the rig count: a leg bone's tail node marks where it ends.)
     float leg_low = height_of(g, legs[i], along);
     for (int d : g.sk.descendants(legs[i]))

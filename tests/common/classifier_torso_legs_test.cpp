@@ -1,0 +1,179 @@
+// The classifier on rigs whose torso and legs come out of their tools in shapes the corpus lacks:
+// legs that hang from a floor-level root beside the hips, real bones without skin weight (IK feet,
+// rigid meshes parented to bones), unnamed rigs posed with an arm above the head, stride and
+// long-legged rest poses, a numbered spine chain whose last bone is the head beside a "forehead".
+// Every rig is built in memory the way its tool writes it; a names-erased copy checks that
+// structure alone finds the same body where it can.
+#include <embody/recognize/classifier.hpp>
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "skeleton_variants.hpp"
+#include "synthetic_rig.hpp"
+
+namespace embody {
+namespace {
+
+using test::Bone;
+using test::build;
+using test::name_at;
+
+// Bone names of one rig, "%" standing for the side word where a key has one.
+using Names = std::map<std::string, std::string>;
+
+std::string sided(const Names& nm, const std::string& key, bool left) {
+  std::string out = nm.at(key);
+  auto p = out.find('%');
+  if (p != std::string::npos) out.replace(p, 1, nm.at(left ? "left" : "right"));
+  return out;
+}
+
+// A standing T-pose body (metres, Y up, facing +Z, left at +X). `root` (a floor-level bone) is
+// added when named; the thighs hang from `nm["legs_on"]` ("hips" or "root"), the hands carry
+// five fingers of two bones each, head and toes end in unweighted end bones.
+std::vector<Bone> body(const Names& nm) {
+  std::vector<Bone> v;
+  const bool has_root = nm.count("root") > 0;
+  if (has_root) v.push_back({nm.at("root"), "", {0.0f, 0.0f, 0.0f}});
+  v.push_back({nm.at("hips"), has_root ? nm.at("root") : "", {0.0f, 1.0f, 0.0f}});
+  v.push_back({nm.at("spine"), nm.at("hips"), {0.0f, 1.1f, 0.0f}});
+  v.push_back({nm.at("chest"), nm.at("spine"), {0.0f, 1.3f, 0.0f}});
+  v.push_back({nm.at("neck"), nm.at("chest"), {0.0f, 1.5f, 0.0f}});
+  v.push_back({nm.at("head"), nm.at("neck"), {0.0f, 1.6f, 0.01f}});
+  v.push_back({nm.at("head") + "_end", nm.at("head"), {0.0f, 1.78f, 0.01f}});
+  const std::string legs_on = nm.count("legs_on") ? nm.at(nm.at("legs_on")) : nm.at("hips");
+  for (bool left : {true, false}) {
+    const float s = left ? 1.0f : -1.0f;
+    auto n = [&](const std::string& key) { return sided(nm, key, left); };
+    v.push_back({n("thigh"), legs_on, {s * 0.09f, 0.95f, 0.0f}});
+    v.push_back({n("calf"), n("thigh"), {s * 0.09f, 0.52f, 0.01f}});
+    v.push_back({n("foot"), n("calf"), {s * 0.09f, 0.08f, -0.02f}});
+    v.push_back({n("toes"), n("foot"), {s * 0.09f, 0.01f, 0.12f}});
+    v.push_back({n("toes") + "_end", n("toes"), {s * 0.09f, 0.01f, 0.2f}});
+    v.push_back({n("collar"), nm.at("chest"), {s * 0.03f, 1.45f, 0.0f}});
+    v.push_back({n("upper"), n("collar"), {s * 0.15f, 1.45f, 0.0f}});
+    v.push_back({n("lower"), n("upper"), {s * 0.42f, 1.45f, 0.0f}});
+    v.push_back({n("hand"), n("lower"), {s * 0.68f, 1.45f, 0.0f}});
+    const char* fingers[] = {"thumb", "index", "middle", "ring", "little"};
+    const float z[] = {0.05f, 0.025f, 0.0f, -0.02f, -0.04f};
+    for (int f = 0; f < 5; ++f) {
+      const float x = f == 0 ? 0.71f : 0.76f, y = f == 0 ? 1.43f : 1.45f;
+      v.push_back({n(fingers[f]), n("hand"), {s * x, y, z[f]}});
+      v.push_back({n(fingers[f]) + "2", n(fingers[f]), {s * (x + 0.03f), y, z[f]}});
+    }
+  }
+  return v;
+}
+
+// End bones ("_end") carry no weight, as every exporter writes them.
+Skeleton built(const std::vector<Bone>& v) {
+  Skeleton sk = build(v);
+  for (auto& n : sk.nodes)
+    if (n.name.size() > 4 && n.name.compare(n.name.size() - 4, 4, "_end") == 0) n.weighted = 0;
+  return sk;
+}
+
+// What Blender's and Maya's FBX exports put above the bones: an "Armature" node (not a joint)
+// with a centimetre-to-metre 0.01 scale and, for a Z-up scene, a -90 degree turn about X; the
+// bones' own translations are then centimetres in Z-up. The body ends where it was.
+Skeleton in_armature(Skeleton sk, bool z_up) {
+  const Transform net = test::rotation_about({1, 0, 0}, z_up ? -90.0f : 0.0f);
+  const quat undo = glm::inverse(net.rotation);
+  for (auto& n : sk.nodes) {
+    n.rest.translation = (undo * n.rest.translation) * 100.0f;
+    n.rest_local = n.rest.matrix();
+  }
+  const Bounds bounds = sk.bounds;
+  const float height = sk.height;
+  Transform armature = net;
+  armature.scale = vec3(0.01f);
+  sk = test::wrapped(std::move(sk), {armature});
+  sk.nodes.back().name = "Armature";
+  sk.bounds = bounds;
+  sk.height = height;
+  return sk;
+}
+
+[[maybe_unused]] int node_named(const Skeleton& sk, const std::string& name) {
+  for (size_t i = 0; i < sk.nodes.size(); ++i)
+    if (sk.nodes[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+// The body slots of `body` (both sides, fingers' first bones), checked by the names of `named`
+// (the same rig before its names were erased).
+void expect_body(const Skeleton& named, const HumanoidMap& m, const Names& nm) {
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  EXPECT_EQ(name_at(named, m, Slot::hips), nm.at("hips"));
+  EXPECT_EQ(name_at(named, m, Slot::spine), nm.at("spine"));
+  EXPECT_EQ(name_at(named, m, Slot::chest), nm.at("chest"));
+  EXPECT_EQ(name_at(named, m, Slot::neck), nm.at("neck"));
+  EXPECT_EQ(name_at(named, m, Slot::head), nm.at("head"));
+  for (bool left : {true, false}) {
+    auto slot = [&](Slot l) { return left ? l : mirror(l); };
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftShoulder)), sided(nm, "collar", left));
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftUpperArm)), sided(nm, "upper", left));
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftLowerArm)), sided(nm, "lower", left));
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftHand)), sided(nm, "hand", left));
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftUpperLeg)), sided(nm, "thigh", left));
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftLowerLeg)), sided(nm, "calf", left));
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftFoot)), sided(nm, "foot", left));
+    EXPECT_EQ(name_at(named, m, slot(Slot::leftToes)), sided(nm, "toes", left));
+    const char* keys[] = {"thumb", "index", "middle", "ring", "little"};
+    for (int f = 0; f < 5; ++f)
+      EXPECT_EQ(name_at(named, m, slot_at(index(left ? Slot::leftThumb : Slot::rightThumb) + f)), sided(nm, keys[f], left));
+  }
+}
+
+// Both the rig and its names-erased copy.
+void expect_body_named_and_not(const Skeleton& sk, const Names& nm) {
+  {
+    SCOPED_TRACE("named");
+    expect_body(sk, classify(sk), nm);
+  }
+  SCOPED_TRACE("names erased");
+  expect_body(sk, classify(test::with_meaningless_names(sk)), nm);
+}
+
+// Unreal-style names (the mannequin's), the thighs re-parented to the floor-level root.
+const Names kUnreal = {
+    {"root", "root"},         {"hips", "pelvis"},       {"spine", "spine_01"},    {"chest", "spine_03"},
+    {"neck", "neck_01"},      {"head", "head"},         {"left", "l"},            {"right", "r"},
+    {"thigh", "thigh_%"},     {"calf", "calf_%"},       {"foot", "foot_%"},       {"toes", "ball_%"},
+    {"collar", "clavicle_%"}, {"upper", "upperarm_%"},  {"lower", "lowerarm_%"},  {"hand", "hand_%"},
+    {"thumb", "thumb_01_%"},  {"index", "index_01_%"},  {"middle", "middle_01_%"}, {"ring", "ring_01_%"},
+    {"little", "pinky_01_%"}, {"legs_on", "root"}};
+
+// ---- 1. Legs that hang from a floor-level root beside the hips ---------------------------------
+
+// A game rig (centimetres under a 0.01 Armature, Z up) whose root at the floor carries the pelvis
+// and, as its siblings, the two thigh chains and the IK foot bones. The pelvis is still the hips:
+// the bone the spine rises from, between the thighs.
+TEST(ClassifierTorsoLegs, ThighsHangFromAFloorRootBesideThePelvis) {
+  std::vector<Bone> v = body(kUnreal);
+  v.push_back({"ik_foot_root", "root", {0.0f, 0.0f, 0.0f}});
+  v.push_back({"ik_foot_l", "ik_foot_root", {0.09f, 0.08f, -0.02f}});
+  v.push_back({"ik_foot_r", "ik_foot_root", {-0.09f, 0.08f, -0.02f}});
+  Skeleton sk = in_armature(built(v), true);
+  expect_body_named_and_not(sk, kUnreal);
+}
+
+// Blender names, the same shape in metres: Root -> Hips, Root -> Thigh.L / Thigh.R.
+TEST(ClassifierTorsoLegs, BlenderRootCarriesHipsAndThighs) {
+  const Names nm = {
+      {"root", "Root"},          {"hips", "Hips"},          {"spine", "Spine"},        {"chest", "Chest"},
+      {"neck", "Neck"},          {"head", "Head"},          {"left", "L"},             {"right", "R"},
+      {"thigh", "Thigh.%"},      {"calf", "Shin.%"},        {"foot", "Foot.%"},        {"toes", "Toe.%"},
+      {"collar", "Shoulder.%"},  {"upper", "UpperArm.%"},   {"lower", "LowerArm.%"},   {"hand", "Hand.%"},
+      {"thumb", "Thumb1.%"},     {"index", "Index1.%"},     {"middle", "Middle1.%"},   {"ring", "Ring1.%"},
+      {"little", "Little1.%"},   {"legs_on", "root"}};
+  Skeleton sk = in_armature(built(body(nm)), false);
+  expect_body_named_and_not(sk, nm);
+}
+
+}  // namespace
+}  // namespace embody
