@@ -142,14 +142,18 @@ Leg find_leg(const RigGraph& g, int root, const vec3& up) {
 }
 
 // A foot parented elsewhere (IK rigs put it under the root): the pickable bone below the knee and
-// roughly under it (a shin's length down, less than one aside), nearest to it, not already used; a foot name is preferred.
+// roughly under it (a shin's length down, less than one aside), nearest to it, not already used; a
+// foot name is preferred. A foot-named leaf there is a bone even without skin weight (low-poly
+// bodies weight the foot to the shin): an end marker would not sit a shin's length below the knee.
 int foot_from_end(const RigGraph& g, int thigh, int calf, const vec3& up, const std::vector<int>& used) {
   const float shin = std::max(g.dist(thigh, calf), 1e-6f);
   int best = -1;
   float best_score = 1e30f;
   for (size_t i = 0; i < g.sk.nodes.size(); ++i) {
     int n = static_cast<int>(i);
-    if (!g.pickable[n] || std::find(used.begin(), used.end(), n) != used.end()) continue;
+    const bool foot_leaf = g.member[n] && !g.cut[n] && g.names[n].role == BoneRole::body &&
+                           g.names[n].part == BonePart::foot && g.is_leaf(n);
+    if ((!g.pickable[n] && !foot_leaf) || std::find(used.begin(), used.end(), n) != used.end()) continue;
     if (g.sk.is_ancestor(n, calf) || g.sk.is_ancestor(calf, n)) continue;
     if (g.names[n].part != BonePart::foot && g.names[n].part != BonePart::unknown) continue;
     vec3 d = g.pos(n) - g.pos(calf);

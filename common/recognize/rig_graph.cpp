@@ -57,14 +57,16 @@ RigGraph::RigGraph(const Skeleton& skeleton) : sk(skeleton) {
     count[i] = c;
   }
 
-  // Pickable: member, a body role, not an unweighted leaf (an end marker), not a leaf that sits on
-  // its parent (a weighted duplicate helper such as Hips_00_0).
+  // Pickable: member, a body role, not an unweighted leaf (an end marker; but a leaf that carries a
+  // mesh node is a bone moving a rigid part: robots, armour), not a leaf that sits on its parent
+  // (a weighted duplicate helper such as Hips_00_0).
   pickable.assign(n, 0);
   for (size_t i = 0; i < n; ++i) {
     if (!member[i] || cut[i] || names[i].role != BoneRole::body) continue;
     const auto& node = sk.nodes[i];
     bool leaf = kids[i].empty();
-    if (leaf && node.is_joint && node.weighted == 0) continue;
+    bool carries_mesh = std::any_of(node.children.begin(), node.children.end(), [&](int c) { return sk.nodes[c].mesh >= 0; });
+    if (leaf && node.is_joint && node.weighted == 0 && !carries_mesh) continue;
     // (A BVH joint at its parent's place keeps its length in an End Site child: not a duplicate.)
     if (leaf && node.children.empty() && node.parent >= 0 &&
         glm::length(pos(static_cast<int>(i)) - pos(node.parent)) < 1e-4f * scale)

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <map>
 #include <string>
 #include <vector>
@@ -98,10 +99,34 @@ Skeleton in_armature(Skeleton sk, bool z_up) {
   return sk;
 }
 
-[[maybe_unused]] int node_named(const Skeleton& sk, const std::string& name) {
+int node_named(const Skeleton& sk, const std::string& name) {
   for (size_t i = 0; i < sk.nodes.size(); ++i)
     if (sk.nodes[i].name == name) return static_cast<int>(i);
   return -1;
+}
+
+// A robot or an armoured figure: rigid meshes parented to the bones (each bone carries one mesh
+// node, "Cube.###" as Blender names them), so no vertex is weighted to any joint; glTF keeps the
+// skin's joint list, and no end bones.
+Skeleton with_rigid_meshes(const std::vector<Bone>& v) {
+  std::vector<Bone> bones;
+  for (const auto& b : v)
+    if (b.name.size() < 4 || b.name.compare(b.name.size() - 4, 4, "_end") != 0) bones.push_back(b);
+  Skeleton sk = build(bones);
+  const size_t joints = sk.nodes.size();
+  for (size_t i = 0; i < joints; ++i) {
+    sk.nodes[i].weighted = 0;
+    SkeletonNode mesh;
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "Cube.%03zu", i);
+    mesh.name = buf;
+    mesh.mesh = static_cast<int>(i);
+    mesh.parent = static_cast<int>(i);
+    sk.nodes[i].children.push_back(static_cast<int>(sk.nodes.size()));
+    sk.nodes.push_back(mesh);
+  }
+  sk.update_world();
+  return sk;
 }
 
 // The body slots of `body` (both sides, fingers' first bones), checked by the names of `named`
@@ -173,6 +198,45 @@ TEST(ClassifierTorsoLegs, BlenderRootCarriesHipsAndThighs) {
       {"little", "Little1.%"},   {"legs_on", "root"}};
   Skeleton sk = in_armature(built(body(nm)), false);
   expect_body_named_and_not(sk, nm);
+}
+
+// ---- 2. Real bones that carry no skin weight ---------------------------------------------------
+
+const Names kBlenderRobot = {
+    {"hips", "Hips"},         {"spine", "Abdomen"},      {"chest", "Torso"},       {"neck", "Neck"},
+    {"head", "Head"},         {"left", "L"},             {"right", "R"},           {"thigh", "UpperLeg.%"},
+    {"calf", "LowerLeg.%"},   {"foot", "Foot.%"},        {"toes", "Toe.%"},        {"collar", "Shoulder.%"},
+    {"upper", "UpperArm.%"},  {"lower", "LowerArm.%"},   {"hand", "Palm.%"},       {"thumb", "Thumb1.%"},
+    {"index", "Index1.%"},    {"middle", "Middle1.%"},   {"ring", "Ring1.%"},      {"little", "Little1.%"}};
+
+// Every bone unweighted, a rigid mesh as the child of each: the leaves (head, toes, finger tips)
+// are bones, not end markers.
+TEST(ClassifierTorsoLegs, RigidMeshesParentedToUnweightedBones) {
+  Skeleton sk = with_rigid_meshes(body(kBlenderRobot));
+  expect_body_named_and_not(sk, kBlenderRobot);
+}
+
+// An IK game rig whose deform feet are re-parented to the floor-level root (to follow the foot
+// controls) and carry no weight (low-poly bodies weight the foot to the shin): the shin ends at
+// the ankle, the foot is a foot-named leaf under the root. Only its name tells it from an IK
+// target, so there is no names-erased copy.
+TEST(ClassifierTorsoLegs, UnweightedFootReparentedToTheRoot) {
+  Names nm = kUnreal;
+  nm["legs_on"] = "hips";
+  std::vector<Bone> v = body(nm);
+  for (auto& b : v)
+    if (b.name == "foot_l" || b.name == "foot_r") b.parent = "root";
+  std::vector<Bone> no_toes;
+  for (const auto& b : v)
+    if (b.name.rfind("ball_", 0) != 0) no_toes.push_back(b);
+  Skeleton sk = in_armature(built(no_toes), true);
+  for (const char* foot : {"foot_l", "foot_r"}) sk.nodes[node_named(sk, foot)].weighted = 0;
+  HumanoidMap m = classify(sk);
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  EXPECT_EQ(name_at(sk, m, Slot::hips), "pelvis");
+  EXPECT_EQ(name_at(sk, m, Slot::leftLowerLeg), "calf_l");
+  EXPECT_EQ(name_at(sk, m, Slot::leftFoot), "foot_l");
+  EXPECT_EQ(name_at(sk, m, Slot::rightFoot), "foot_r");
 }
 
 }  // namespace
