@@ -2,6 +2,7 @@
 // arms above it), and the head on the way up from the chest.
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <embody/recognize/classifier_parts.hpp>
 
@@ -113,19 +114,36 @@ bool better_split(const PelvisSplit& a, const PelvisSplit& b) {
   return a.score > b.score * 1.0001f;
 }
 
+namespace {
+
+// Whether, with `head` taken for the head branch at `n`, the two longest other branches are a
+// pair of arms of similar length. An arm raised above the head (an animation frame kept as the
+// rest pose) rises higher than the head, but taking it for the head leaves the other arm and the
+// short neck as the "pair". (The head branch itself may be long: chibi heads outreach the arms.)
+bool leaves_an_arm_pair(const RigGraph& g, int n, int head) {
+  std::vector<float> others;
+  for (int k : g.kids_by_reach(n))
+    if (k != head) others.push_back(g.branch_reach(n, k));
+  return others.size() >= 2 && others[1] >= 0.7f * others[0];
+}
+
+}  // namespace
+
 // Whether `n` is where the arms and the head part: the head is the branch that rises highest (a
-// neck/head name wins), the arms the two longest others (arm names with sides win, and named
-// arms outscore a longer unnamed pair such as hair or a cape).
+// neck/head name wins) among those that leave a pair of arms (all of them when none does), the
+// arms the two longest others (arm names with sides win, and named arms outscore a longer unnamed
+// pair such as hair or a cape).
 std::optional<ChestSplit> chest_split(const RigGraph& g, int n, const vec3& up) {
   if (g.kids[n].size() < 3) return std::nullopt;
   ChestSplit c;
   c.node = n;
-  float best = -1e30f;
+  std::tuple<bool, bool, float> best{false, false, -1e30f};  // named, leaves arms, rises highest
   for (int k : g.kids[n]) {
     float top = height_of(g, k, up);
     for (int d : g.subtree(k)) top = std::max(top, height_of(g, d, up));
-    if (named_in_branch(g, k, {BonePart::neck, BonePart::head}, 2) > 0) top += 1e6f;
-    if (top > best) best = top, c.head = k;
+    std::tuple<bool, bool, float> key{named_in_branch(g, k, {BonePart::neck, BonePart::head}, 2) > 0,
+                                      leaves_an_arm_pair(g, n, k), top};
+    if (c.head < 0 || key > best) best = key, c.head = k;
   }
   auto named_arm = [&](int k) { return named_in_branch(g, k, kArmWords, 2) > 0 && g.names[k].side != NameSide::none; };
   std::vector<int> arms;

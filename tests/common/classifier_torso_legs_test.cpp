@@ -239,5 +239,35 @@ TEST(ClassifierTorsoLegs, UnweightedFootReparentedToTheRoot) {
   EXPECT_EQ(name_at(sk, m, Slot::rightFoot), "foot_r");
 }
 
+// ---- 3. No names, the rest pose an animation frame with an arm above the head -----------------
+
+// The left arm of `v` raised above the head, elbow bent (a waving frame saved as the rest pose,
+// as Sketchfab downloads of animated scenes come); the fingers turn with the hand.
+void raise_left_arm(std::vector<Bone>& v, const Names& nm) {
+  const vec3 hand(0.24f, 1.97f, 0.04f);
+  std::map<std::string, vec3> to = {{sided(nm, "upper", true), {0.15f, 1.45f, 0.0f}},
+                                    {sided(nm, "lower", true), {0.22f, 1.71f, 0.02f}},
+                                    {sided(nm, "hand", true), hand}};
+  for (const char* f : {"thumb", "index", "middle", "ring", "little"})
+    for (const std::string& name : {sided(nm, f, true), sided(nm, f, true) + "2"}) to[name] = vec3(0.0f);
+  for (auto& b : v) {
+    auto it = to.find(b.name);
+    if (it == to.end()) continue;
+    if (it->second != vec3(0.0f)) {
+      b.world = it->second;
+      continue;
+    }
+    const vec3 off = b.world - vec3(0.68f, 1.45f, 0.0f);  // from the T-pose hand: +X turned to +Y
+    b.world = hand + vec3(0.1f * off.x - (off.y), off.x, off.z);
+  }
+}
+
+TEST(ClassifierTorsoLegs, UnnamedArmRaisedAboveTheHead) {
+  std::vector<Bone> v = body(kUnreal);
+  raise_left_arm(v, kUnreal);
+  Skeleton sk = in_armature(built(v), true);
+  expect_body_named_and_not(sk, kUnreal);
+}
+
 }  // namespace
 }  // namespace embody
