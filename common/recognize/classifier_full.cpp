@@ -55,16 +55,19 @@ HumanoidMap settle(const RigGraph& g, HumanoidMap m, bool arms_named, bool legs_
   m.up = f.up;
   m.forward = f.forward;
 
-  // A body stands on its legs: feet below the pelvis, hands clear of the ground.
+  // A body stands on its legs: feet below the pelvis, hands clear of the ground. The two legs
+  // are judged together: a stride kicks one foot far behind, but the pair still hangs down.
   const int hips = m.node(Slot::hips);
-  float foot_level = 0.0f, leg_length = 0.0f;
+  float foot_level = 0.0f, leg_length = 0.0f, mean_down = 0.0f;
   for (auto [t, ft] : {std::pair{Slot::leftUpperLeg, Slot::leftFoot}, std::pair{Slot::rightUpperLeg, Slot::rightFoot}}) {
     vec3 d = g.pos(m.node(ft)) - g.pos(hips);
-    if (glm::length(d) < 1e-6f || glm::dot(glm::normalize(d), f.up) > -0.6f)
-      return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)");
+    float down = glm::length(d) < 1e-6f ? 0.0f : glm::dot(glm::normalize(d), f.up);
+    mean_down += 0.5f * down;
+    if (down > -0.25f) return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)");
     foot_level += 0.5f * height_of(g, m.node(ft), f.up);
     leg_length += 0.5f * (height_of(g, m.node(t), f.up) - height_of(g, m.node(ft), f.up));
   }
+  if (mean_down > -0.6f) return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)");
   for (Slot h : {Slot::leftHand, Slot::rightHand})
     if (height_of(g, m.node(h), f.up) - foot_level < 0.25f * leg_length)
       return refuse(m, "the arms reach the ground like legs (a four-legged body)");

@@ -23,6 +23,24 @@ std::optional<vec3> up_at_split(const RigGraph& g, int n, int spine, const std::
   return along;
 }
 
+// How a leg hangs from `hang` along `along`: its end's direction and its lowest point (end points
+// outside the rig count: a leg bone's tail node marks where it ends).
+struct LegDrop {
+  float along = 0.0f;  // dot of the direction hang -> the main chain's end with `along`
+  float low = 0.0f;
+  bool grounded = false;  // set by the caller, who knows the body's extent
+};
+
+LegDrop leg_drop(const RigGraph& g, int hang, int leg, const vec3& along) {
+  LegDrop d;
+  vec3 dir = glm::normalize(g.pos(g.main_chain(leg).back()) - g.pos(hang) + vec3(1e-12f));
+  d.along = glm::dot(dir, along);
+  d.low = height_of(g, leg, along);
+  for (int n : g.sk.descendants(leg))
+    if (!g.cut[n]) d.low = std::min(d.low, height_of(g, n, along));
+  return d;
+}
+
 }  // namespace
 
 // Whether `n` is where a spine and two legs part: it carries most of the body (a hand whose
@@ -84,24 +102,28 @@ std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::opt
   float spine_top = height_of(g, p.spine, along);
   for (int d : g.sk.descendants(p.spine))
     if (!g.cut[d]) spine_top = std::max(spine_top, height_of(g, d, along));
+  LegDrop drop[2];
   for (int i = 0; i < 2; ++i) {
     p.legs[i] = legs[i];
-    vec3 leg_dir = glm::normalize(g.pos(g.main_chain(legs[i]).back()) - g.pos(hang) + vec3(1e-12f));
-    // (End points outside the rig count: a leg bone's tail node marks where it ends.)
-    float leg_low = height_of(g, legs[i], along);
-    for (int d : g.sk.descendants(legs[i]))
-      if (!g.cut[d]) leg_low = std::min(leg_low, height_of(g, d, along));
-    // A leg in a stride leans away from straight down, but its foot still touches the ground.
-    bool down = glm::dot(leg_dir, along) < -0.3f;
-    bool grounded = leg_low - body_low <= 0.05f * (body_high - body_low);
-    // The spine rises at least a third as far as the legs drop (a chest with hanging arms has
-    // only a short neck and head above it).
-    bool rises = spine_top - here >= 0.35f * (here - leg_low);
-    bool drops = here - leg_low >= 0.08f * (body_high - body_low);
-    if ((!down && !grounded) || !rises || !drops) return std::nullopt;
-    p.grounded = i == 0 ? grounded : p.grounded && grounded;
-    p.down -= 0.5f * glm::dot(leg_dir, along);
+    drop[i] = leg_drop(g, hang, legs[i], along);
+    drop[i].grounded = drop[i].low - body_low <= 0.05f * (body_high - body_low);
   }
+  const bool both_grounded = drop[0].grounded && drop[1].grounded;
+  for (int i = 0; i < 2; ++i) {
+    // A leg in a stride leans away from straight down, but its foot still touches the ground; a
+    // foot kicked far behind does neither, while the other leg stands and the pair hangs down.
+    const LegDrop& other = drop[1 - i];
+    bool down = drop[i].along < -0.3f;
+    bool pair_down = other.along < -0.3f && other.grounded && drop[i].along + other.along < -0.6f;
+    // The spine rises at least a third as far as the legs drop (a chest with hanging arms has
+    // only a short neck and head above it); a fifth when both legs stand on the ground (hanging
+    // arms do not reach it; stylised long legs under a short torso do).
+    bool rises = spine_top - here >= (both_grounded ? 0.2f : 0.35f) * (here - drop[i].low);
+    bool drops = here - drop[i].low >= 0.08f * (body_high - body_low);
+    if ((!down && !drop[i].grounded && !pair_down) || !rises || !drops) return std::nullopt;
+    p.down -= 0.5f * drop[i].along;
+  }
+  p.grounded = both_grounded;
   p.score = std::min({g.branch_reach(n, p.spine), g.branch_reach(n, p.legs[0]), g.branch_reach(n, p.legs[1])});
   return p;
 }

@@ -269,5 +269,32 @@ TEST(ClassifierTorsoLegs, UnnamedArmRaisedAboveTheHead) {
   expect_body_named_and_not(sk, kUnreal);
 }
 
+// ---- 4. Stride rest poses, long legs under a short torso ---------------------------------------
+
+// A running frame kept as the rest pose: the left foot planted ahead, the right kicked far
+// behind (the knee bent back, the foot halfway up), as motion-capture exports often start.
+TEST(ClassifierTorsoLegs, StrideWithOneFootKickedFarBehind) {
+  std::vector<Bone> v = body(kBlenderRobot);
+  const std::map<std::string, vec3> stride = {
+      {"LowerLeg.L", {0.09f, 0.53f, 0.2f}},   {"Foot.L", {0.09f, 0.08f, 0.12f}},
+      {"Toe.L", {0.09f, 0.01f, 0.25f}},       {"Toe.L_end", {0.09f, 0.01f, 0.33f}},
+      {"LowerLeg.R", {-0.09f, 0.6f, -0.35f}}, {"Foot.R", {-0.09f, 0.45f, -0.75f}},
+      {"Toe.R", {-0.09f, 0.4f, -0.85f}},      {"Toe.R_end", {-0.09f, 0.38f, -0.92f}}};
+  for (auto& b : v)
+    if (auto it = stride.find(b.name); it != stride.end()) b.world = it->second;
+  Skeleton sk = built(v);
+  expect_body_named_and_not(sk, kBlenderRobot);
+}
+
+// Stylised long legs under a short torso (fashion-illustration proportions): the hips at three
+// quarters of the height, the spine and head rising less than half as far as the legs drop.
+TEST(ClassifierTorsoLegs, LongLegsUnderAShortTorso) {
+  std::vector<Bone> v = body(kUnreal);
+  for (auto& b : v)
+    b.world.y = b.world.y <= 1.0f ? b.world.y * 1.35f : 1.35f + (b.world.y - 1.0f) * 0.55f;
+  Skeleton sk = in_armature(built(v), true);
+  expect_body_named_and_not(sk, kUnreal);
+}
+
 }  // namespace
 }  // namespace embody
