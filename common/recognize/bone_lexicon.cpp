@@ -452,8 +452,14 @@ BonePart part_of_words(const std::vector<std::string>& words, const std::string&
         part_word = i;
         return fw.part;
       }
+  // Short part words only where a word starts: "forehead" and "Forehead_L" are face bones, not
+  // the head; a role glued after the part still reads ("handslot", "headtop"); the longer
+  // patterns match anywhere ("upperarm", "toebase").
+  auto starts_a_word = [&](std::string_view p) {
+    return std::any_of(words.begin(), words.end(), [&](const std::string& w) { return w.compare(0, p.size(), p) == 0; });
+  };
   for (const auto& cw : kCompound)
-    if (joined.find(cw.word) != std::string::npos) return cw.part;
+    if (cw.word.size() <= 4 ? starts_a_word(cw.word) : joined.find(cw.word) != std::string::npos) return cw.part;
   for (const auto& w : words) {
     if (is_ascii_word(w)) continue;
     for (const auto& jw : kJapanese)

@@ -6,6 +6,8 @@
 // structure alone finds the same body where it can.
 #include <embody/recognize/classifier.hpp>
 
+#include <embody/recognize/bone_lexicon.hpp>
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -294,6 +296,41 @@ TEST(ClassifierTorsoLegs, LongLegsUnderAShortTorso) {
     b.world.y = b.world.y <= 1.0f ? b.world.y * 1.35f : 1.35f + (b.world.y - 1.0f) * 0.55f;
   Skeleton sk = in_armature(built(v), true);
   expect_body_named_and_not(sk, kUnreal);
+}
+
+// ---- 5. A numbered spine chain whose last bone is the head, beside a "forehead" ---------------
+
+// Blender's default names along the spine (Bone, Bone.001, ...: the head is just the last), the
+// limbs named, face bones on the head as Blender face rigs write them: the "Forehead" bones sit
+// highest, but a forehead is not the head.
+TEST(ClassifierTorsoLegs, NumberedSpineHeadBesideForeheadBones) {
+  Names nm = kBlenderRobot;
+  nm["hips"] = "Bone";
+  nm["spine"] = "Bone.001";
+  nm["chest"] = "Bone.002";
+  nm["neck"] = "Bone.003";
+  nm["head"] = "Bone.004";
+  std::vector<Bone> v;
+  for (const auto& b : body(nm))
+    if (b.name != "Bone.004_end") v.push_back(b);
+  v.push_back({"Forehead", "Bone.004", {0.0f, 1.74f, 0.09f}});
+  v.push_back({"Forehead_L", "Bone.004", {0.04f, 1.73f, 0.08f}});
+  v.push_back({"Forehead_R", "Bone.004", {-0.04f, 1.73f, 0.08f}});
+  v.push_back({"Jaw", "Bone.004", {0.0f, 1.58f, 0.06f}});
+  Skeleton sk = built(v);
+  HumanoidMap m = classify(sk);
+  expect_body(sk, m, nm);
+}
+
+// Short part words read only where a word starts; the compounds the corpus uses still match.
+TEST(ClassifierTorsoLegs, ShortPartWordsStartAWord) {
+  EXPECT_NE(analyze_bone_name("Forehead").part, BonePart::head);
+  EXPECT_NE(analyze_bone_name("Forehead_L").part, BonePart::head);
+  EXPECT_EQ(analyze_bone_name("mixamorig:HeadTop_End").part, BonePart::head);
+  EXPECT_EQ(analyze_bone_name("head_Armature").part, BonePart::head);
+  EXPECT_EQ(analyze_bone_name("upper_arm.l_Armature").part, BonePart::upper_arm);
+  EXPECT_EQ(analyze_bone_name("mixamorig:LeftUpLeg").part, BonePart::thigh);
+  EXPECT_EQ(analyze_bone_name("LeftToeBase").part, BonePart::toes);
 }
 
 }  // namespace
