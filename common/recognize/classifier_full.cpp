@@ -55,16 +55,19 @@ HumanoidMap settle(const RigGraph& g, HumanoidMap m, bool arms_named, bool legs_
   m.up = f.up;
   m.forward = f.forward;
 
-  // A body stands on its legs: feet below the pelvis, hands clear of the ground.
+  // A body stands on its legs: feet below the pelvis, hands clear of the ground. The two legs
+  // are judged together: a stride kicks one foot far behind, but the pair still hangs down.
   const int hips = m.node(Slot::hips);
-  float foot_level = 0.0f, leg_length = 0.0f;
+  float foot_level = 0.0f, leg_length = 0.0f, mean_down = 0.0f;
   for (auto [t, ft] : {std::pair{Slot::leftUpperLeg, Slot::leftFoot}, std::pair{Slot::rightUpperLeg, Slot::rightFoot}}) {
     vec3 d = g.pos(m.node(ft)) - g.pos(hips);
-    if (glm::length(d) < 1e-6f || glm::dot(glm::normalize(d), f.up) > -0.6f)
-      return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)");
+    float down = glm::length(d) < 1e-6f ? 0.0f : glm::dot(glm::normalize(d), f.up);
+    mean_down += 0.5f * down;
+    if (down > -0.25f) return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)");
     foot_level += 0.5f * height_of(g, m.node(ft), f.up);
     leg_length += 0.5f * (height_of(g, m.node(t), f.up) - height_of(g, m.node(ft), f.up));
   }
+  if (mean_down > -0.6f) return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)");
   for (Slot h : {Slot::leftHand, Slot::rightHand})
     if (height_of(g, m.node(h), f.up) - foot_level < 0.25f * leg_length)
       return refuse(m, "the arms reach the ground like legs (a four-legged body)");
@@ -98,9 +101,11 @@ std::optional<PelvisSplit> best_pelvis_split(const RigGraph& g) {
 }
 
 // 2b. Hips is the split itself, or its parent when the legs hang from the first spine bone (3ds
-//     Max Biped): a parent named pelvis, or one the thighs sit nearer to.
+//     Max Biped): a parent named pelvis, or one the thighs sit nearer to; the spine's first bone
+//     when the legs hang beside it from a floor-level root.
 int hips_at_split(const RigGraph& g, const PelvisSplit& split) {
   const int n = split.node;
+  if (split.hips_beside) return split.spine;
   if (g.names[n].part == BonePart::hips) return n;
   int p = g.sk.nodes[n].parent;
   if (p < 0 || !g.member[p] || !g.pickable[p] || g.kids[p].size() != 1) return n;
@@ -126,7 +131,8 @@ std::optional<ChestSplit> best_chest_split(const RigGraph& g, int spine_root, co
 bool guess_spine_and_chest(const RigGraph& g, const PelvisSplit& split, int hips, int chest, HumanoidMap& m,
                            int& neck_at_chest) {
   std::vector<int> spine_path = pickable_only(g, g.path(split.spine, chest));
-  if (hips != split.node) spine_path.insert(spine_path.begin(), split.node);
+  if (hips == split.spine && !spine_path.empty()) spine_path.erase(spine_path.begin());
+  else if (hips != split.node) spine_path.insert(spine_path.begin(), split.node);
   if (spine_path.empty()) return false;
   neck_at_chest = -1;
   if (g.names[chest].part == BonePart::neck && spine_path.size() >= 2 && spine_path.back() == chest) {

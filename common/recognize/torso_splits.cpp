@@ -2,6 +2,7 @@
 // arms above it), and the head on the way up from the chest.
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <embody/recognize/classifier_parts.hpp>
 
@@ -20,6 +21,24 @@ std::optional<vec3> up_at_split(const RigGraph& g, int n, int spine, const std::
     }
   if (glm::length(along) < 0.5f) return std::nullopt;
   return along;
+}
+
+// How a leg hangs from `hang` along `along`: its end's direction and its lowest point (end points
+// outside the rig count: a leg bone's tail node marks where it ends).
+struct LegDrop {
+  float along = 0.0f;  // dot of the direction hang -> the main chain's end with `along`
+  float low = 0.0f;
+  bool grounded = false;  // set by the caller, who knows the body's extent
+};
+
+LegDrop leg_drop(const RigGraph& g, int hang, int leg, const vec3& along) {
+  LegDrop d;
+  vec3 dir = glm::normalize(g.pos(g.main_chain(leg).back()) - g.pos(hang) + vec3(1e-12f));
+  d.along = glm::dot(dir, along);
+  d.low = height_of(g, leg, along);
+  for (int n : g.sk.descendants(leg))
+    if (!g.cut[n]) d.low = std::min(d.low, height_of(g, n, along));
+  return d;
 }
 
 }  // namespace
@@ -74,28 +93,37 @@ std::optional<PelvisSplit> pelvis_split(const RigGraph& g, int n, const std::opt
     body_high = std::max(body_high, height_of(g, static_cast<int>(d), along));
   }
   p.up = along;
-  const float here = height_of(g, n, along);
+  // Legs hang from where they start: beside the spine's first bone when both thighs sit far nearer
+  // it than `n` (a floor-level root carrying the pelvis and, as its siblings, the thighs).
+  p.hips_beside = true;
+  for (int i = 0; i < 2; ++i) p.hips_beside = p.hips_beside && g.dist(legs[i], p.spine) < 0.5f * g.dist(legs[i], n);
+  const int hang = p.hips_beside ? p.spine : n;
+  const float here = height_of(g, hang, along);
   float spine_top = height_of(g, p.spine, along);
   for (int d : g.sk.descendants(p.spine))
     if (!g.cut[d]) spine_top = std::max(spine_top, height_of(g, d, along));
+  LegDrop drop[2];
   for (int i = 0; i < 2; ++i) {
     p.legs[i] = legs[i];
-    vec3 leg_dir = glm::normalize(g.pos(g.main_chain(legs[i]).back()) - g.pos(n) + vec3(1e-12f));
-    // (End points outside the rig count: a leg bone's tail node marks where it ends.)
-    float leg_low = height_of(g, legs[i], along);
-    for (int d : g.sk.descendants(legs[i]))
-      if (!g.cut[d]) leg_low = std::min(leg_low, height_of(g, d, along));
-    // A leg in a stride leans away from straight down, but its foot still touches the ground.
-    bool down = glm::dot(leg_dir, along) < -0.3f;
-    bool grounded = leg_low - body_low <= 0.05f * (body_high - body_low);
-    // The spine rises at least a third as far as the legs drop (a chest with hanging arms has
-    // only a short neck and head above it).
-    bool rises = spine_top - here >= 0.35f * (here - leg_low);
-    bool drops = here - leg_low >= 0.08f * (body_high - body_low);
-    if ((!down && !grounded) || !rises || !drops) return std::nullopt;
-    p.grounded = i == 0 ? grounded : p.grounded && grounded;
-    p.down -= 0.5f * glm::dot(leg_dir, along);
+    drop[i] = leg_drop(g, hang, legs[i], along);
+    drop[i].grounded = drop[i].low - body_low <= 0.05f * (body_high - body_low);
   }
+  const bool both_grounded = drop[0].grounded && drop[1].grounded;
+  for (int i = 0; i < 2; ++i) {
+    // A leg in a stride leans away from straight down, but its foot still touches the ground; a
+    // foot kicked far behind does neither, while the other leg stands and the pair hangs down.
+    const LegDrop& other = drop[1 - i];
+    bool down = drop[i].along < -0.3f;
+    bool pair_down = other.along < -0.3f && other.grounded && drop[i].along + other.along < -0.6f;
+    // The spine rises at least a third as far as the legs drop (a chest with hanging arms has
+    // only a short neck and head above it); a fifth when both legs stand on the ground (hanging
+    // arms do not reach it; stylised long legs under a short torso do).
+    bool rises = spine_top - here >= (both_grounded ? 0.2f : 0.35f) * (here - drop[i].low);
+    bool drops = here - drop[i].low >= 0.08f * (body_high - body_low);
+    if ((!down && !drop[i].grounded && !pair_down) || !rises || !drops) return std::nullopt;
+    p.down -= 0.5f * drop[i].along;
+  }
+  p.grounded = both_grounded;
   p.score = std::min({g.branch_reach(n, p.spine), g.branch_reach(n, p.legs[0]), g.branch_reach(n, p.legs[1])});
   return p;
 }
@@ -108,19 +136,36 @@ bool better_split(const PelvisSplit& a, const PelvisSplit& b) {
   return a.score > b.score * 1.0001f;
 }
 
+namespace {
+
+// Whether, with `head` taken for the head branch at `n`, the two longest other branches are a
+// pair of arms of similar length. An arm raised above the head (an animation frame kept as the
+// rest pose) rises higher than the head, but taking it for the head leaves the other arm and the
+// short neck as the "pair". (The head branch itself may be long: chibi heads outreach the arms.)
+bool leaves_an_arm_pair(const RigGraph& g, int n, int head) {
+  std::vector<float> others;
+  for (int k : g.kids_by_reach(n))
+    if (k != head) others.push_back(g.branch_reach(n, k));
+  return others.size() >= 2 && others[1] >= 0.7f * others[0];
+}
+
+}  // namespace
+
 // Whether `n` is where the arms and the head part: the head is the branch that rises highest (a
-// neck/head name wins), the arms the two longest others (arm names with sides win, and named
-// arms outscore a longer unnamed pair such as hair or a cape).
+// neck/head name wins) among those that leave a pair of arms (all of them when none does), the
+// arms the two longest others (arm names with sides win, and named arms outscore a longer unnamed
+// pair such as hair or a cape).
 std::optional<ChestSplit> chest_split(const RigGraph& g, int n, const vec3& up) {
   if (g.kids[n].size() < 3) return std::nullopt;
   ChestSplit c;
   c.node = n;
-  float best = -1e30f;
+  std::tuple<bool, bool, float> best{false, false, -1e30f};  // named, leaves arms, rises highest
   for (int k : g.kids[n]) {
     float top = height_of(g, k, up);
     for (int d : g.subtree(k)) top = std::max(top, height_of(g, d, up));
-    if (named_in_branch(g, k, {BonePart::neck, BonePart::head}, 2) > 0) top += 1e6f;
-    if (top > best) best = top, c.head = k;
+    std::tuple<bool, bool, float> key{named_in_branch(g, k, {BonePart::neck, BonePart::head}, 2) > 0,
+                                      leaves_an_arm_pair(g, n, k), top};
+    if (c.head < 0 || key > best) best = key, c.head = k;
   }
   auto named_arm = [&](int k) { return named_in_branch(g, k, kArmWords, 2) > 0 && g.names[k].side != NameSide::none; };
   std::vector<int> arms;
