@@ -25,6 +25,8 @@ embody_library(embody_recognize recognize ${CMAKE_CURRENT_SOURCE_DIR}/recognize 
   recognize/torso_splits.cpp
   recognize/limbs.cpp
   recognize/fingers.cpp
+  recognize/evidence.cpp
+  recognize/explain.cpp
   recognize/slots_from_vrm.cpp
 )
 target_link_libraries(embody_recognize PUBLIC embody_avatar)

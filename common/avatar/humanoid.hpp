@@ -52,6 +52,31 @@ static_assert(side_slot(Slot::leftShoulder, 1) == Slot::rightShoulder && side_sl
 static_assert(side_slot(Slot::leftUpperLeg, 1) == Slot::rightUpperLeg && side_slot(Slot::leftToes, 1) == Slot::rightToes);
 static_assert(side_slot(Slot::leftThumb, 1) == Slot::rightThumb && side_slot(Slot::leftLittle, 1) == Slot::rightLittle);
 
+// One cue's say on which way the body faces, hence which side is its left (body_geometry.cpp).
+struct FacingVote {
+  std::string cue;       // "toes", "face", "knees", "elbows", "thumbs", "mesh" or "names"
+  float weight = 0.0f;   // the cue's weight times how clearly it shows (1 and more: a strong cue)
+  bool agrees = true;    // it points the way the body was found to face
+};
+
+// How sure the anatomical sides are: the facing cues' votes, and per limb group how clearly the
+// left limb lies on the left of that facing.
+struct SideEvidence {
+  float confidence = 0.0f;       // 0..1 for the facing (0: no cue, +Z of the file was assumed)
+  float arms = 0.0f, legs = 0.0f;  // 0..1 per limb group
+  std::string facing_from;       // the strongest cue that agrees ("default" when none)
+  bool low_confidence = false;   // a strong cue disagreed (a warning names it)
+  std::vector<FacingVote> votes;
+};
+
+// Why a slot holds its bone: what chose it ("name: ...", "chain: ...", "geometry: ...") and what
+// disagreed. Cheap strings, written once per classification.
+struct SlotEvidence {
+  float confidence = 0.0f;  // 0..1; 0 for an empty slot
+  std::vector<std::string> chose;
+  std::vector<std::string> disagreed;
+};
+
 // What the classifier found, once per avatar file.
 struct HumanoidMap {
   bool humanoid = false;
@@ -64,6 +89,9 @@ struct HumanoidMap {
   std::string pose;                          // "T", "A" or "other" (rest-pose arms and legs)
   size_t size_bytes = 0;                     // the file's size (over 10 MB warns: add_file_warnings, common/recognize/classifier.cpp)
   std::vector<std::string> warnings;
+  std::array<SlotEvidence, kSlotCount> evidence;  // per slot, in slot order
+  SideEvidence sides;
+  std::vector<std::string> not_found;  // what was looked for and where (missing optional slots, a refusal)
 
   HumanoidMap() { nodes.fill(-1); }
   int node(Slot s) const { return nodes[index(s)]; }

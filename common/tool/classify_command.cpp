@@ -1,4 +1,4 @@
-// `embody-avatar classify [--strategy seed|full] [--json] FILE...`: which bone is which slot.
+// `embody-avatar classify [--strategy seed|full] [--json | --explain] FILE...`: which bone is which slot.
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -6,18 +6,29 @@
 #include <embody/eval/seed_classifier.hpp>
 #include "commands.hpp"
 #include <embody/avatar/gltf_loader.hpp>
+#include <embody/recognize/explain.hpp>
 
 namespace embody::tool {
 namespace {
 
 nlohmann::json vec_json(const vec3& v) { return {v.x, v.y, v.z}; }
 
+// The facing votes and side confidences (HumanoidMap::sides).
+nlohmann::json sides_json(const SideEvidence& s) {
+  nlohmann::json votes = nlohmann::json::array();
+  for (const auto& v : s.votes) votes.push_back({{"cue", v.cue}, {"weight", v.weight}, {"agrees", v.agrees}});
+  return {{"confidence", s.confidence}, {"arms", s.arms}, {"legs", s.legs}, {"facing_from", s.facing_from},
+          {"low_confidence", s.low_confidence}, {"votes", votes}};
+}
+
 nlohmann::json map_json(const std::string& file, const Skeleton& sk, const HumanoidMap& m) {
   nlohmann::json bones = nlohmann::json::object();
   for (size_t i = 0; i < kSlotCount; ++i) {
     int n = m.nodes[i];
     if (n < 0) continue;
-    bones[std::string(slot_name(slot_at(i)))] = {{"name", sk.nodes[n].name}, {"node", n}};
+    const SlotEvidence& e = m.evidence[i];
+    bones[std::string(slot_name(slot_at(i)))] = {{"name", sk.nodes[n].name}, {"node", n}, {"confidence", e.confidence},
+                                                 {"chose", e.chose}, {"disagreed", e.disagreed}};
   }
   return {{"file", file},
           {"humanoid", m.humanoid},
@@ -29,6 +40,8 @@ nlohmann::json map_json(const std::string& file, const Skeleton& sk, const Human
           {"names_mirrored", m.names_mirrored},
           {"pose", m.pose},
           {"size_bytes", sk.size_bytes},
+          {"sides", sides_json(m.sides)},
+          {"not_found", m.not_found},
           {"warnings", m.warnings}};
 }
 
@@ -53,13 +66,15 @@ void print_table(const std::string& file, const Skeleton& sk, const HumanoidMap&
 }  // namespace
 
 int classify_command(const Args& args) {
-  bool json = false;
+  bool json = false, explain = false;
   Strategy strategy = Strategy::full;
   std::vector<std::string> files;
   for (size_t i = 0; i < args.size(); ++i) {
     const auto& a = args[i];
     if (a == "--json") {
       json = true;
+    } else if (a == "--explain") {
+      explain = true;
     } else if (a == "--strategy" || a.rfind("--strategy=", 0) == 0) {
       std::string v = a == "--strategy" ? (i + 1 < args.size() ? args[++i] : "") : a.substr(11);
       if (v == "seed") strategy = Strategy::seed;
@@ -75,8 +90,8 @@ int classify_command(const Args& args) {
       files.push_back(a);
     }
   }
-  if (files.empty()) {
-    std::fputs("usage: embody-avatar classify [--strategy seed|full] [--json] FILE...\n", stderr);
+  if (files.empty() || (json && explain)) {
+    std::fputs("usage: embody-avatar classify [--strategy seed|full] [--json | --explain] FILE...\n", stderr);
     return 2;
   }
   int status = 0;
@@ -86,6 +101,7 @@ int classify_command(const Args& args) {
       Skeleton sk = load_skeleton(f);
       HumanoidMap m = classify(sk, strategy);
       if (json) all.push_back(map_json(f, sk, m));
+      else if (explain) std::fputs(explain_classification(f, sk, m).c_str(), stdout);
       else print_table(f, sk, m);
     } catch (const AvatarLoadError& e) {
       status = 1;
