@@ -12,8 +12,9 @@ void usage() {
       "usage: embody-avatar COMMAND [options] FILE...\n"
       "commands:\n"
       "  inspect [--json] FILE...   node tree with joint flags, rest world positions, height\n"
-      "  classify [--strategy seed|full] [--json] FILE...\n"
-      "                             humanoid slots, facing, up, pose, warnings (exit 1: a file failed)\n"
+      "  classify [--strategy seed|full] [--json | --explain] FILE...\n"
+      "                             humanoid slots, facing, up, pose, warnings (exit 1: a file failed);\n"
+      "                             --explain: the cues that chose each slot and the facing votes\n"
       "  ik-eval --bvh FILE [--avatar FILE] [--solver full|baseline] [--json] [--dump FILE] [--units M]\n"
       "                             IK from head + wrists of a mocap clip vs the clip (MPJPE, jitter, ...)\n",
       stderr);
