@@ -106,9 +106,9 @@ Cue face_cue(const RigGraph& g, const HumanoidMap& m, const vec3& up) {
   return {"face", v, 3.0f * clamp01(glm::length(v) / (0.02f * g.scale))};
 }
 
-// The knee of one leg: on the path from the hips to the foot, the highest joint between 30% and
-// 85% of the hip's height above the foot that bends (more than 1% of its neighbours' span);
-// without one, the joint there that bends most. A three-segment (digitigrade) leg's hock bends
+// The knee of one leg: on the path from the hips to the foot, below the leg's first bone (a hip
+// socket is no knee), the highest joint between 30% and 85% of the hip's height above the foot
+// that bends (more than 1% of its neighbours' span); without one, the joint there that bends most. A three-segment (digitigrade) leg's hock bends
 // backward lower down: the knee above it is the one that bends forward. Returns the bend across
 // `lateral` and its size relative to the span.
 std::pair<vec3, float> knee_bend(const RigGraph& g, const HumanoidMap& m, bool left, const vec3& up, const vec3& lateral) {
@@ -128,7 +128,7 @@ std::pair<vec3, float> knee_bend(const RigGraph& g, const HumanoidMap& m, bool l
   const float top = glm::dot(p.front(), up), low = glm::dot(p.back(), up);
   vec3 best(0.0f);
   float best_rel = 0.0f;
-  for (size_t i = 1; i + 1 < p.size(); ++i) {
+  for (size_t i = 2; i + 1 < p.size(); ++i) {  // p[1], the leg's first bone, is no knee
     float frac = (glm::dot(p[i], up) - low) / std::max(top - low, 1e-6f);
     if (frac < 0.3f || frac > 0.85f) continue;
     vec3 bend = across(flatten(off_line(p[i], p[i - 1], p[i + 1]), up), lateral);
