@@ -143,6 +143,8 @@ const WordSet kAccessory = {"hair", "ponytail", "pony", "braid", "bang", "bangs"
 const WordSet kFace = {"eye", "eyes", "eyeball", "eyelid", "lid", "brow", "eyebrow", "jaw", "chin", "tongue",
                          "lip", "lips", "teeth", "tooth", "mouth", "nose", "cheek", "face", "facial", "mustache",
                          "beard", "pupil", "iris", "\xe7\x9b\xae" /* 目 */, "\xe7\x9c\xbc" /* 眼 */};
+// Palm bones of a finger: the finger a name also gives is the part ("metacarpal_middle").
+const WordSet kMetacarpal = {"metacarpal", "metacarpals", "metacarpus", "meta", "carpal", "carpals"};
 const WordSet kGeneric = {"bone", "joint", "node", "object", "mesh", "group", "b", "j", "jnt", "null", "empty",
                             "transform", "armature", "dummy", "bn"};
 
@@ -164,7 +166,7 @@ constexpr PartWord kFingerWords[] = {
     {"menique", BonePart::little}, {"minimo", BonePart::little},  {"mindinho", BonePart::little},
     {"klein", BonePart::little},  {"auriculaire", BonePart::little}, {"finger", BonePart::finger},
     {"fingers", BonePart::finger}, {"dedo", BonePart::finger},    {"digit", BonePart::finger},
-    {"fing", BonePart::finger},   {"fngr", BonePart::finger},     {"metacarpal", BonePart::finger},
+    {"fing", BonePart::finger},   {"fngr", BonePart::finger},
     {"\xe8\xa6\xaa\xe6\x8c\x87", BonePart::thumb},                    // 親指
     {"\xe4\xba\xba\xe6\x8c\x87", BonePart::index},                    // 人指
     {"\xe4\xba\xba\xe5\xb7\xae\xe6\x8c\x87", BonePart::index},        // 人差指
@@ -260,7 +262,7 @@ const WordSet kGluable = {"hand", "arm", "leg", "foot", "thigh", "shin", "calf",
 enum WordCategory : uint32_t {
   cLeft = 1u << 0, cRight = 1u << 1, cPrefixes = 1u << 2, cNoise = 1u << 3, cEnd = 1u << 4, cTwist = 1u << 5,
   cHelper = 1u << 6, cControl = 1u << 7, cSocket = 1u << 8, cAccessory = 1u << 9, cFace = 1u << 10,
-  cGeneric = 1u << 11, cGluable = 1u << 12,
+  cGeneric = 1u << 11, cGluable = 1u << 12, cMetacarpal = 1u << 13,
 };
 
 uint32_t categories(std::string_view w) {
@@ -270,7 +272,7 @@ uint32_t categories(std::string_view w) {
         {&kLeft, cLeft},       {&kRight, cRight},     {&kPrefixes, cPrefixes}, {&kNoise, cNoise},
         {&kEnd, cEnd},         {&kTwist, cTwist},     {&kHelper, cHelper},     {&kControl, cControl},
         {&kSocket, cSocket},   {&kAccessory, cAccessory}, {&kFace, cFace},     {&kGeneric, cGeneric},
-        {&kGluable, cGluable}};
+        {&kGluable, cGluable}, {&kMetacarpal, cMetacarpal}};
     for (auto [list, bit] : lists)
       for (std::string_view word : *list) m[word] |= bit;
     return m;
@@ -443,7 +445,8 @@ void cjk_role(const std::vector<std::string>& words, BoneRole& role) {
 }
 
 // 4. The part: finger words whole (`part_word` is then that word's index), then compounds in the
-//    joined words, then Japanese words.
+//    joined words, then Japanese words; a metacarpal that names no finger is a finger of unknown
+//    kind (its place in the hand says which).
 BonePart part_of_words(const std::vector<std::string>& words, const std::string& joined, size_t& part_word) {
   part_word = std::string::npos;
   for (size_t i = 0; i < words.size(); ++i)
@@ -459,6 +462,11 @@ BonePart part_of_words(const std::vector<std::string>& words, const std::string&
     for (const auto& jw : kJapanese)
       if (w.find(jw.word) != std::string::npos) return jw.part;
   }
+  for (size_t i = 0; i < words.size(); ++i)
+    if (in(words[i], cMetacarpal)) {
+      part_word = i;
+      return BonePart::finger;
+    }
   return BonePart::unknown;
 }
 
@@ -503,8 +511,10 @@ BoneName analyze_bone_name(std::string_view raw) {
   if (out.role == BoneRole::twist && (out.part == BonePart::neck || out.part == BonePart::spine)) out.role = BoneRole::body;
   if (out.part == BonePart::hips && out.side != NameSide::none) out.part = BonePart::hip_bone;
 
-  // 5. The number.
+  // 5. The number; whether it is a metacarpal.
   out.number = number_after(meaningful.words, part_word);
+  out.metacarpal = std::any_of(meaningful.words.begin(), meaningful.words.end(),
+                               [](const std::string& w) { return in(w, cMetacarpal); });
 
   // 6. Names that say nothing: only generic words, numbers and ids (and no side).
   out.says_nothing = !informative(meaningful.words, raw) && out.side == NameSide::none;

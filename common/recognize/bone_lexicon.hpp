@@ -52,6 +52,7 @@ struct BoneName {
   BoneRole role = BoneRole::body;
   int number = -1;                 // the first number after the part word (Spine1 -> 1, Finger0 -> 0)
   bool says_nothing = false;       // empty, numbered ("Bone.012"), a UUID: no information at all
+  bool metacarpal = false;         // a palm bone of a finger ("Index_Metacarpal_L", "ring_meta", "lCarpal1")
 };
 
 // Never throws; any byte string is accepted (invalid UTF-8 is dropped byte by byte).

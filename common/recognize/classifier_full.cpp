@@ -83,6 +83,10 @@ std::optional<HumanoidMap> vrm_map_that_stands(const RigGraph& g, const Skeleton
   if (!missing_required(*vrm).empty()) return std::nullopt;
   HumanoidMap v = settle(g, *vrm, true, true);
   if (!v.humanoid) return std::nullopt;
+  // Finger bones are optional in VRM and exporters leave them out (all of a hand's, or the
+  // thumbs): found by structure under the map's own hands, the map's finger slots kept.
+  find_fingers(g, v.node(Slot::leftHand), true, v);
+  find_fingers(g, v.node(Slot::rightHand), false, v);
   return v;
 }
 

@@ -20,6 +20,21 @@ bool names_finger_kind(const RigGraph& g, int n) {
   return g.names[n].part >= BonePart::thumb && g.names[n].part <= BonePart::little;
 }
 
+// A palm bone that carries several fingers (DAZ lCarpal1 with the index and middle, Rigify
+// palm.01 with the index and thumb): no finger names it and two or more of its kids start chains.
+// Its kids are the chains' roots in its place.
+std::vector<int> spread_palms(const RigGraph& g, const std::vector<int>& roots) {
+  std::vector<int> out;
+  for (int r : roots) {
+    std::vector<int> ks = pickable_kids(g, r);
+    bool palm = !names_finger_kind(g, r) && ks.size() >= 2 &&
+                std::all_of(ks.begin(), ks.end(), [&](int k) { return !pickable_kids(g, k).empty(); });
+    if (palm) out.insert(out.end(), ks.begin(), ks.end());
+    else out.push_back(r);
+  }
+  return out;
+}
+
 // Where the fingers fan out: the hand, a generic palm bone below it ("FingerBase"), or the
 // forearm when the hand is one of several palm bones hanging from it. The chains' roots there.
 std::vector<int> finger_roots(const RigGraph& g, int hand) {
@@ -30,7 +45,7 @@ std::vector<int> finger_roots(const RigGraph& g, int hand) {
     int parent = g.sk.nodes[hand].parent;
     if (parent >= 0 && g.member[parent] && pickable_kids(g, parent).size() >= 3) roots = pickable_kids(g, parent);
   }
-  return roots;
+  return spread_palms(g, roots);
 }
 
 // The kind of a chain (0 thumb .. 4 little, -1 unnamed) and the bone that carries it: a generic
@@ -50,6 +65,37 @@ int finger_kind(const RigGraph& g, int& n) {
 
 
 using FingerSlots = std::array<int, 5>;  // thumb, index, middle, ring, little: the first bone, -1
+
+// Whether a held slot's bone lies on the chain from `root` (the root or one of its bones below).
+bool holds_chain(const RigGraph& g, const FingerSlots& held, int root) {
+  for (int h : held)
+    if (h >= 0 && (h == root || g.sk.is_ancestor(root, h))) return true;
+  return false;
+}
+
+// Whether the first bone of a finger chain is its metacarpal: a name says so, or, when no name
+// calls it a finger, the shape of a hand: it starts at the wrist (nearer to the hand than its own
+// length), is longer than the bone after it, and three phalanges follow (UE5's index_metacarpal_l,
+// a Rigify palm.01 with its names erased).
+bool is_metacarpal(const RigGraph& g, int hand, int n) {
+  if (g.names[n].metacarpal) return true;
+  if (g.names[n].part >= BonePart::thumb && g.names[n].part <= BonePart::finger) return false;
+  std::vector<int> c = pickable_only(g, g.main_chain(n));
+  std::vector<int> ks = pickable_kids(g, n);
+  if (c.size() < 4 || ks.size() != 1 || c[1] != ks[0]) return false;
+  float first = g.dist(c[0], c[1]);
+  return first > g.dist(hand, n) && first > g.dist(c[1], c[2]);
+}
+
+// LABELING.md: a finger's slot is its proximal bone, the metacarpal's kid; only the thumb keeps
+// its metacarpal.
+void past_metacarpals(const RigGraph& g, int hand, const FingerSlots& held, FingerSlots& slot) {
+  for (int i = 1; i < 5; ++i) {
+    if (slot[i] < 0 || slot[i] == held[i] || !is_metacarpal(g, hand, slot[i])) continue;
+    std::vector<int> ks = pickable_kids(g, slot[i]);
+    if (ks.size() == 1) slot[i] = ks[0];
+  }
+}
 
 // The thumb when no name says thumb: the chain farthest from the other chains (roots and tips);
 // a Biped-style number 0 is the thumb too. It leaves `rest`.
@@ -114,12 +160,17 @@ void fill_free_fingers(const std::vector<int>& rest, FingerSlots& slot) {
 
 // Finger chains of one hand, assigned to thumb..little: names first (thumb, index, ...), then a
 // Biped-style number (Finger0..4), then geometry (the thumb stands apart, the others in a row).
+// Slots `m` already holds (a VRM map's) stay, and their chains are not assigned again.
 void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
   const std::vector<int> roots = finger_roots(g, hand);
   if (roots.size() < 2) return;
-  FingerSlots slot{-1, -1, -1, -1, -1};
+  const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
+  FingerSlots held{-1, -1, -1, -1, -1};
+  for (int i = 0; i < 5; ++i) held[i] = m.nodes[index(base) + i];
+  FingerSlots slot = held;
   std::vector<int> rest;  // chains no name assigns
   for (int r : roots) {
+    if (holds_chain(g, held, r)) continue;
     int first = r;
     int k = finger_kind(g, first);
     if (k >= 0 && slot[k] < 0) slot[k] = first;
@@ -130,7 +181,7 @@ void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
     order_fingers(g, hand, slot, rest);
     fill_free_fingers(rest, slot);
   }
-  const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
+  past_metacarpals(g, hand, held, slot);
   for (int i = 0; i < 5; ++i) m.nodes[index(base) + i] = slot[i];
 }
 

@@ -3,6 +3,7 @@ add_executable(common_tests
   classifier_test.cpp
   classifier_variants_test.cpp
   classifier_rigs_test.cpp
+  classifier_hands_test.cpp
   gltf_loader_test.cpp
   default_avatars_test.cpp
   bvh_test.cpp
