@@ -163,8 +163,14 @@ void fill_free_fingers(const std::vector<int>& rest, FingerSlots& slot) {
 // Slots `m` already holds (a VRM map's) stay, and their chains are not assigned again.
 void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
   const std::vector<int> roots = finger_roots(g, hand);
-  if (roots.size() < 2) return;
   const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
+  if (roots.size() == 1) {  // one chain: a finger only when its name says which (a mitten is none)
+    int first = roots[0];
+    int k = finger_kind(g, first);
+    if (k >= 0 && m.nodes[index(base) + k] < 0) m.nodes[index(base) + k] = first;
+    return;
+  }
+  if (roots.empty()) return;
   FingerSlots held{-1, -1, -1, -1, -1};
   for (int i = 0; i < 5; ++i) held[i] = m.nodes[index(base) + i];
   FingerSlots slot = held;

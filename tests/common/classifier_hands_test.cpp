@@ -293,5 +293,31 @@ TEST(ClassifierHands, Vrm1MapWithoutTheLeftFingers) {
   expect_fingers(sk, m, vroid_fingers("L"), vroid_fingers("R"));
 }
 
+// ---- 3. hands with few fingers -----------------------------------------------------------------
+
+// A low-poly Mixamo-style rig (Auto-Rigger with a reduced finger count): mitten hands with only the
+// index rigged, "mixamorig:LeftHandIndex1".."4", the 4th an unweighted end bone. The chain's name
+// says which finger it is; it takes that slot and nothing else.
+const BodyNames kMixamo = {"Armature", "mixamorig:Hips", "mixamorig:Spine", "mixamorig:Spine1",
+                           "mixamorig:Spine2", "mixamorig:Neck", "mixamorig:Head", "mixamorig:HeadTop_End",
+                           "Left", "Right", "mixamorig:%Shoulder", "mixamorig:%Arm", "mixamorig:%ForeArm",
+                           "mixamorig:%Hand", "mixamorig:%UpLeg", "mixamorig:%Leg", "mixamorig:%Foot",
+                           "mixamorig:%ToeBase", "mixamorig:%Toe_End"};
+
+void index_only_hand(std::vector<Bone>& v, float s, const std::string& side, const std::string& hand) {
+  std::string k = "mixamorig:" + side + "HandIndex";
+  phalanges(v, s, 1, {k + "1", k + "2", k + "3", k + "4"}, hand);
+}
+
+TEST(ClassifierHands, LoneNamedFingerTakesItsSlot) {
+  Skeleton sk = test::build(body(kMixamo, index_only_hand));
+  sk.nodes[0].is_joint = false;
+  for (auto& n : sk.nodes)
+    if (n.name.find("End") != std::string::npos || n.name.find("Index4") != std::string::npos) n.weighted = 0;
+  HumanoidMap m = classify(sk);
+  expect_fingers(sk, m, {"-", "mixamorig:LeftHandIndex1", "-", "-", "-"}, {"-", "mixamorig:RightHandIndex1", "-", "-", "-"});
+  EXPECT_EQ(name_at(sk, m, Slot::leftHand), "mixamorig:LeftHand");
+}
+
 }  // namespace
 }  // namespace embody
