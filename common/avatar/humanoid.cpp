@@ -23,11 +23,13 @@ std::optional<Slot> slot_from_name(std::string_view name) {
   return std::nullopt;
 }
 
+// The hands are optional: low-poly rigs end the arm at the forearm (the hand is modelled into its
+// mesh); the IK then drives the forearm's tail (common/ik/rig.cpp).
 bool is_required(Slot s) {
   switch (s) {
     case Slot::hips: case Slot::spine: case Slot::head:
-    case Slot::leftUpperArm: case Slot::leftLowerArm: case Slot::leftHand:
-    case Slot::rightUpperArm: case Slot::rightLowerArm: case Slot::rightHand:
+    case Slot::leftUpperArm: case Slot::leftLowerArm:
+    case Slot::rightUpperArm: case Slot::rightLowerArm:
     case Slot::leftUpperLeg: case Slot::leftLowerLeg: case Slot::leftFoot:
     case Slot::rightUpperLeg: case Slot::rightLowerLeg: case Slot::rightFoot:
       return true;

@@ -277,7 +277,15 @@ HumanoidMap classify_seed(const Skeleton& sk) {
   seed.m.strategy = "seed";
   if (!sk.nodes.empty()) seed.run();
   HumanoidMap m = seed.m;
-  if (std::string missing = missing_required(m); !missing.empty()) {
+  // The seed baseline keeps the rule it was written with: a hand on each arm (the `full` strategy
+  // lets an arm end at its forearm, is_required).
+  std::string missing;
+  for (size_t i = 0; i < kSlotCount; ++i) {
+    Slot s = slot_at(i);
+    if ((is_required(s) || s == Slot::leftHand || s == Slot::rightHand) && !m.has(s))
+      missing += (missing.empty() ? "" : ", ") + std::string(slot_name(s));
+  }
+  if (!missing.empty()) {
     m.humanoid = false;
     m.reason = "not recognised by the seed rules: no " + missing;
     m.nodes.fill(-1);

@@ -39,7 +39,8 @@ bool take_slot_nodes(const Skeleton& skeleton, const HumanoidMap& map, IkRig& ri
     rig.slots.node[i] = n;
   }
   for (size_t i = 0; i < kBodySlotCount; ++i) {
-    if (is_required(slot_at(i)) && rig.slots.node[i] < 0) {
+    const bool hand = slot_at(i) == Slot::leftHand || slot_at(i) == Slot::rightHand;  // not driven without yet
+    if ((is_required(slot_at(i)) || hand) && rig.slots.node[i] < 0) {
       rig.failure = std::string("required slot ") + std::string(slot_name(slot_at(i))) + " is missing";
       return false;
     }

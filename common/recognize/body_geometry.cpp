@@ -136,9 +136,11 @@ std::string rest_pose(const RigGraph& g, const BodyFrame& f, const HumanoidMap& 
   bool t = true, a = true;
   for (auto [u, l, h] : {std::tuple{Slot::leftUpperArm, Slot::leftLowerArm, Slot::leftHand},
                          std::tuple{Slot::rightUpperArm, Slot::rightLowerArm, Slot::rightHand}}) {
-    if (m.node(u) < 0 || m.node(l) < 0 || m.node(h) < 0) return "other";
+    if (m.node(u) < 0 || m.node(l) < 0) return "other";
     vec3 upper = g.pos(m.node(l)) - g.pos(m.node(u));
-    vec3 lower = g.pos(m.node(h)) - g.pos(m.node(l));
+    // Without a hand bone the forearm ends at its end tip; with none, the upper arm says the pose.
+    int wrist = m.node(h) >= 0 ? m.node(h) : g.main_chain(m.node(l)).back();
+    vec3 lower = wrist != m.node(l) ? g.pos(wrist) - g.pos(m.node(l)) : upper;
     float elevation = 90.0f - degrees_between(upper, f.up);
     bool straight = degrees_between(upper, lower) < 30.0f;
     t = t && straight && elevation > -20.0f && elevation < 25.0f;

@@ -65,8 +65,9 @@ HumanoidMap settle(const RigGraph& g, HumanoidMap m, bool arms_named, bool legs_
     foot_level += 0.5f * height_of(g, m.node(ft), f.up);
     leg_length += 0.5f * (height_of(g, m.node(t), f.up) - height_of(g, m.node(ft), f.up));
   }
-  for (Slot h : {Slot::leftHand, Slot::rightHand})
-    if (height_of(g, m.node(h), f.up) - foot_level < 0.25f * leg_length)
+  for (Slot h : {Slot::leftHand, Slot::rightHand})  // an arm without a hand bone ends at its forearm
+    if (height_of(g, m.node(m.has(h) ? h : side_slot(Slot::leftLowerArm, h == Slot::rightHand)), f.up) - foot_level <
+        0.25f * leg_length)
       return refuse(m, "the arms reach the ground like legs (a four-legged body)");
   m.pose = rest_pose(g, f, m);
   m.humanoid = true;
@@ -207,9 +208,11 @@ bool guess_legs(const RigGraph& g, const PelvisSplit& split, HumanoidMap& m) {
 // 11. Optional slots that were not found warn; the body stands without them.
 void warn_missing_optional(HumanoidMap& m) {
   std::string absent;
-  for (Slot s : {Slot::chest, Slot::neck, Slot::leftShoulder, Slot::rightShoulder, Slot::leftToes, Slot::rightToes})
+  for (Slot s : {Slot::chest, Slot::neck, Slot::leftShoulder, Slot::rightShoulder, Slot::leftHand, Slot::rightHand,
+                 Slot::leftToes, Slot::rightToes})
     if (!m.has(s)) absent += (absent.empty() ? "" : ", ") + std::string(slot_name(s));
   for (Slot thumb : {Slot::leftThumb, Slot::rightThumb}) {
+    if (!m.has(thumb == Slot::leftThumb ? Slot::leftHand : Slot::rightHand)) continue;  // said above
     bool any = false;
     for (size_t f = 0; f < 5; ++f) any = any || m.nodes[index(thumb) + f] >= 0;
     if (!any) absent += (absent.empty() ? "" : ", ") + std::string(thumb == Slot::leftThumb ? "left" : "right") + " fingers";

@@ -162,6 +162,7 @@ void fill_free_fingers(const std::vector<int>& rest, FingerSlots& slot) {
 // Biped-style number (Finger0..4), then geometry (the thumb stands apart, the others in a row).
 // Slots `m` already holds (a VRM map's) stay, and their chains are not assigned again.
 void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
+  if (hand < 0) return;  // an arm that ends at the forearm
   const std::vector<int> roots = finger_roots(g, hand);
   const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
   if (roots.size() == 1) {  // one chain: a finger only when its name says which (a mitten is none)

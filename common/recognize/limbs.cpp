@@ -26,6 +26,23 @@ bool arm_like(const RigGraph& g, const std::vector<int>& c, int k) {
   return a > 1e-6f && b >= 0.55f * a && b <= 2.2f * a && std::max(a, b) >= 0.6f * longest;
 }
 
+// Whether the chain's last bone is the forearm, the arm without a hand bone (low-poly rigs whose
+// hands are modelled into the forearm's mesh): upper arm and forearm are the long pair of about
+// equal length, a hand is short next to them. With an end tip after the last bone its length is
+// known: the last two bones make a longer such pair than the two before them. Without one, only
+// when the bones before it are no upper arm and forearm (a clavicle less than half the upper arm).
+// A last bone that carries fingers is a hand.
+bool ends_at_forearm(const RigGraph& g, const std::vector<int>& c) {
+  const int n = static_cast<int>(c.size());
+  if (n < 2 || g.kids[c.back()].size() >= 2) return false;
+  const float before = n >= 3 ? g.dist(c[n - 3], c[n - 2]) : 0.0f, last_but_one = g.dist(c[n - 2], c[n - 1]);
+  const float last = g.reach[c.back()];
+  // Two bones and nothing after them: a clavicle and an upper arm (an arm cut off) as well.
+  if (last <= 1e-6f) return n >= 3 && !arm_like(g, c, n - 1) && last_but_one > 2.0f * before;
+  bool pair = last >= 0.55f * last_but_one && last <= 1.8f * last_but_one;
+  return pair && std::min(last_but_one, last) > std::min(before, last_but_one);
+}
+
 }  // namespace
 
 // An arm from its root below the chest: the hand is found from the end (the bone the fingers
@@ -51,11 +68,24 @@ Arm find_arm(const RigGraph& g, int root) {
   int nu = find_named(g, c, 0, {BonePart::upper_arm});
   int nl = nu >= 0 ? find_named(g, c, nu + 1, {BonePart::lower_arm}) : -1;
   int nh = nl >= 0 ? find_named(g, c, nl + 1, {BonePart::hand}) : -1;
+  const bool no_hand = hand == static_cast<int>(c.size()) - 1 && ends_at_forearm(g, c);
   if (nu >= 0 && nl >= 0 && nh >= 0 && nh <= hand + 1) {
     a.upper = c[nu], a.lower = c[nl], a.hand = c[nh];
     int ns = find_named(g, c, 0, {BonePart::shoulder}, nu);
     if (ns >= 0) a.shoulder = c[ns];
     else if (nu >= 1) a.shoulder = c[nu - 1];
+    return a;
+  }
+  // Names that end the chain at the forearm, or lengths that do: no hand bone.
+  const bool named_no_hand = nu >= 0 && nl == static_cast<int>(c.size()) - 1 && g.kids[c[nl]].size() < 2;
+  if (named_no_hand || no_hand) {
+    const int n = static_cast<int>(c.size());
+    a.upper = named_no_hand ? c[nu] : c[n - 2];
+    a.lower = c[n - 1];
+    int up = named_no_hand ? nu : n - 2;
+    int ns = find_named(g, c, 0, {BonePart::shoulder}, up);
+    if (ns >= 0) a.shoulder = c[ns];
+    else if (up >= 1) a.shoulder = c[up - 1];
     return a;
   }
   // Upper arm and forearm are the long bones of about equal length: when the bones before the

@@ -319,5 +319,85 @@ TEST(ClassifierHands, LoneNamedFingerTakesItsSlot) {
   EXPECT_EQ(name_at(sk, m, Slot::leftHand), "mixamorig:LeftHand");
 }
 
+// ---- 4. arms that end at the forearm -------------------------------------------------------------
+
+// A low-poly game character (Blender export of a blocky rig, hands modelled into the forearm's
+// mesh): clavicle -> upper arm -> forearm -> forearm_end, the end tip unweighted. No hand bone.
+const BodyNames kLowPoly = {"Armature", "hips", "spine", "spine.001", "chest", "neck", "head", "head_end",
+                            "l", "r", "clavicle.%", "upperarm.%", "lowerarm.%", "", "thigh.%", "shin.%",
+                            "foot.%", "toe.%", "toe.%_end"};
+
+void forearm_end(std::vector<Bone>& v, float s, const std::string&, const std::string& forearm) {
+  v.push_back({forearm + "_end", forearm, {s * kWrist, 1.45f, 0.0f}});
+}
+
+void nothing_after(std::vector<Bone>&, float, const std::string&, const std::string&) {}
+
+Skeleton low_poly(bool clavicle, bool end_tip) {
+  BodyNames nm = kLowPoly;
+  if (!clavicle) nm.clavicle.clear();
+  Skeleton sk = test::build(body(nm, end_tip ? HandMaker(forearm_end) : HandMaker(nothing_after)));
+  sk.nodes[0].is_joint = false;
+  for (auto& n : sk.nodes)
+    if (n.name.size() > 4 && n.name.compare(n.name.size() - 4, 4, "_end") == 0) n.weighted = 0;
+  return sk;
+}
+
+void expect_arms_without_hands(const Skeleton& names, const HumanoidMap& m, bool clavicle) {
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  EXPECT_EQ(name_at(names, m, Slot::leftShoulder), clavicle ? "clavicle.l" : "-");
+  EXPECT_EQ(name_at(names, m, Slot::leftUpperArm), "upperarm.l");
+  EXPECT_EQ(name_at(names, m, Slot::leftLowerArm), "lowerarm.l");
+  EXPECT_EQ(name_at(names, m, Slot::leftHand), "-");
+  EXPECT_EQ(name_at(names, m, Slot::rightShoulder), clavicle ? "clavicle.r" : "-");
+  EXPECT_EQ(name_at(names, m, Slot::rightUpperArm), "upperarm.r");
+  EXPECT_EQ(name_at(names, m, Slot::rightLowerArm), "lowerarm.r");
+  EXPECT_EQ(name_at(names, m, Slot::rightHand), "-");
+  bool warned = false;
+  for (const auto& w : m.warnings) warned = warned || w.find("leftHand, rightHand") != std::string::npos;
+  EXPECT_TRUE(warned) << "the missing hands are named in the warnings";
+}
+
+TEST(ClassifierHands, ForearmEndTipIsNoHand) {
+  for (bool clavicle : {true, false}) {
+    Skeleton sk = low_poly(clavicle, true);
+    SCOPED_TRACE(clavicle ? "with clavicles" : "without clavicles");
+    expect_arms_without_hands(sk, classify(sk), clavicle);
+  }
+}
+
+TEST(ClassifierHands, ForearmEndTipIsNoHandByStructure) {
+  for (bool clavicle : {true, false}) {
+    Skeleton sk = low_poly(clavicle, true);
+    SCOPED_TRACE(clavicle ? "with clavicles" : "without clavicles");
+    expect_arms_without_hands(sk, classify(test::with_meaningless_names(sk)), clavicle);
+  }
+}
+
+// Nothing at all after the forearm: its length is unknown. The names say it is the forearm; by
+// structure alone, a first bone less than half the next one is a clavicle (two bones alone could be
+// a clavicle and an upper arm: no test).
+TEST(ClassifierHands, ArmEndingAtTheForearmWithoutTip) {
+  for (bool clavicle : {true, false}) {
+    Skeleton sk = low_poly(clavicle, false);
+    SCOPED_TRACE(clavicle ? "with clavicles" : "without clavicles");
+    expect_arms_without_hands(sk, classify(sk), clavicle);
+  }
+  Skeleton sk = low_poly(true, false);
+  expect_arms_without_hands(sk, classify(test::with_meaningless_names(sk)), true);
+}
+
+// An arm cut off after the upper arm is no arm without a hand: the refusal names the arm's slots.
+TEST(ClassifierHands, MissingArmStaysRefusedByName) {
+  std::vector<Bone> v;
+  for (const auto& b : body(kLowPoly, nothing_after))
+    if (b.name != "lowerarm.r") v.push_back(b);
+  Skeleton sk = test::build(v);
+  sk.nodes[0].is_joint = false;
+  HumanoidMap m = classify(sk);
+  EXPECT_FALSE(m.humanoid);
+  EXPECT_EQ(m.reason, "not a two-armed, two-legged, one-headed body: no rightUpperArm, rightLowerArm");
+}
+
 }  // namespace
 }  // namespace embody
