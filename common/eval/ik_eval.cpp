@@ -254,7 +254,7 @@ class Evaluation {
     const float scale = avatar_out_.scale;
     for (int side = 0; side < 2; ++side) {
       const TrackedPose& target = side == 0 ? tf.left : tf.right;
-      vec3 hand = vec3(avatar_world_[ar.node(side_slot(Slot::leftHand, side))][3]);
+      vec3 hand = wrist_position(ar, avatar_world_, side);  // an avatar may lack hand bones
       vec3 shoulder = vec3(avatar_world_[ar.node(side_slot(Slot::leftUpperArm, side))][3]);
       double e = glm::length(hand - target.position) * 100.0;
       avatar_.hand.add(e);

@@ -36,4 +36,11 @@ void apply_ik_output(const Skeleton& skeleton, const IkRig& rig, const IkOutput&
   }
 }
 
+vec3 wrist_position(const IkRig& rig, const std::vector<mat4>& world, int side) {
+  const int hand = rig.slots.node[side_index(Slot::leftHand, side)];
+  if (hand >= 0) return vec3(world[hand][3]);
+  const int forearm = rig.slots.node[side_index(Slot::leftLowerArm, side)];
+  return vec3(world[forearm] * glm::vec4(rig.sides[side].wrist_in_forearm, 1.0f));
+}
+
 }  // namespace embody

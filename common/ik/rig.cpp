@@ -39,8 +39,7 @@ bool take_slot_nodes(const Skeleton& skeleton, const HumanoidMap& map, IkRig& ri
     rig.slots.node[i] = n;
   }
   for (size_t i = 0; i < kBodySlotCount; ++i) {
-    const bool hand = slot_at(i) == Slot::leftHand || slot_at(i) == Slot::rightHand;  // not driven without yet
-    if ((is_required(slot_at(i)) || hand) && rig.slots.node[i] < 0) {
+    if (is_required(slot_at(i)) && rig.slots.node[i] < 0) {
       rig.failure = std::string("required slot ") + std::string(slot_name(slot_at(i))) + " is missing";
       return false;
     }
@@ -112,6 +111,33 @@ void measure_rest_pose(const Skeleton& skeleton, const quat& align, RigSlots& sl
       slots.parent_rot[i] = align;
     }
     find_parent_slot(skeleton, n, slots, i);
+  }
+}
+
+// An arm that ends at its forearm (low-poly rigs, the hand modelled into the forearm's mesh): the
+// hand slot's rest point is the forearm's tail, the wrist the IK drives and the controller holds,
+// and its rest rotation the forearm's (the mesh's hand rides on the forearm). The tail is the
+// forearm's end tip (its farthest node below, "forearm_end"), else, with nothing or only stubs
+// (twist helpers) below it, the forearm taken 0.9 of the upper arm long along the upper arm: the
+// skeleton then says nothing of its length, 0.9 is the human ratio, and the rest arm is straight
+// in the T and A poses the classifier accepts.
+void place_missing_wrists(const Skeleton& skeleton, const quat& align, RigSlots& slots, std::array<RigSide, 2>& sides) {
+  for (int side = 0; side < 2; ++side) {
+    const size_t ha = side_index(Slot::leftHand, side), la = side_index(Slot::leftLowerArm, side);
+    if (slots.node[ha] >= 0) continue;
+    const vec3 elbow = slots.rest_pos[la], upper = elbow - slots.rest_pos[side_index(Slot::leftUpperArm, side)];
+    vec3 wrist = elbow + 0.9f * upper;
+    float far = 0.25f * glm::length(upper);
+    for (int c : skeleton.descendants(slots.node[la])) {
+      if (skeleton.nodes[c].mesh >= 0) continue;
+      const vec3 p = align * skeleton.nodes[c].world_position();
+      if (glm::length(p - elbow) > far) far = glm::length(p - elbow), wrist = p;
+    }
+    slots.rest_pos[ha] = wrist;
+    slots.rest_rot[ha] = slots.rest_rot[la];
+    slots.parent[ha] = static_cast<int>(la);
+    const mat4& forearm = skeleton.nodes[slots.node[la]].rest_world;
+    sides[side].wrist_in_forearm = vec3(glm::inverse(forearm) * glm::vec4(glm::inverse(align) * wrist, 1.0f));
   }
 }
 
@@ -264,7 +290,7 @@ vec3 fingers_direction(const HandGeometry& h, int side, int hand_node, const vec
       for (int c : h.skeleton.descendants(fn)) d = h.from_hand(c);
     add(d);
   }
-  if (count == 0)
+  if (count == 0 && hand_node >= 0)  // no hand bone: the forearm's way is the fingers'
     for (int c : h.skeleton.descendants(hand_node)) add(h.from_hand(c));
   vec3 fingers = count > 0 ? safe_normalize(sum, forearm) : forearm;
   if (glm::dot(fingers, forearm) < 0.0f) fingers = forearm;
@@ -365,6 +391,7 @@ IkRig build_ik_rig(const Skeleton& skeleton, const HumanoidMap& map) {
   rig.body.align = body_alignment(skeleton, map, rig.slots);
   // 3. The rest pose in the body frame, per slot.
   measure_rest_pose(skeleton, rig.body.align, rig.slots);
+  place_missing_wrists(skeleton, rig.body.align, rig.slots, rig.sides);
   rig.body.hips_parent_inverse = hips_parent_inverse(skeleton, rig.slots);
   // 4. Chains: bones between the present slots, limb and torso lengths.
   link_chains(rig.slots);

@@ -63,6 +63,9 @@ struct RigSide {
   bool arm_planar = false, leg_planar = false;
   float ankle_height = 0.0f;                  // rest foot joint above the floor
   vec3 stance{0.0f};                          // standing foot joint relative to the hips (xz)
+  // An arm without a hand bone (the hand slot absent): the wrist the IK drives, the forearm's
+  // tail, in the forearm node's own rest frame (model units; place_missing_wrists in rig.cpp).
+  vec3 wrist_in_forearm{0.0f};
 };
 
 // Whole-body measures.

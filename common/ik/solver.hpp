@@ -96,7 +96,8 @@ void solve(const IkRig& rig, const Calibration& calibration, const TrackingFrame
 // The headset / controller pose a tracker rigidly attached to this rig would report, given the
 // posed world pose (room space) of the head or hand node. Used by evaluation and tests.
 // `node_rotation` is the proper-rotation part of that node's world transform (placement included)
-// and `scale` the avatar's uniform scale. side: 0 left, 1 right.
+// and `scale` the avatar's uniform scale. side: 0 left, 1 right. An arm without a hand bone: the
+// forearm's tail (wrist_position, apply_output.hpp) and the forearm node's rotation.
 TrackedPose headset_from_head(const IkRig& rig, const vec3& head_position, const quat& node_rotation, float scale);
 TrackedPose controller_from_hand(const IkRig& rig, int side, const vec3& hand_position, const quat& node_rotation);
 

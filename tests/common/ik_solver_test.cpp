@@ -522,5 +522,45 @@ TEST(IkCorpus, DefaultAvatarsReachAndKeepBones) {
   check_avatar_folder(dir);
 }
 
+// An arm that ends at its forearm (no hand bone): the controller drives the forearm's tail, its end
+// tip or, without one, the forearm taken 0.9 of the upper arm long; the pose stays finite and unit.
+TEST(IkSolver, ArmWithoutHandReachesWithTheForearmsTail) {
+  for (bool tip : {true, false}) {
+    SCOPED_TRACE(tip ? "forearm end tip" : "nothing after the forearm");
+    test::RigOptions o;
+    o.no_hands = true;
+    o.no_hand_tip = !tip;
+    test::TestRig tr = test::make_test_rig(o);
+    IkRig rig(tr.skeleton, tr.map);
+    ASSERT_TRUE(rig.valid()) << rig.error();
+    const float rest_forearm = tip ? 0.26f : 0.9f * 0.28f;
+    EXPECT_NEAR(rig.forearm_length(0), rest_forearm, 0.02f);
+    Calibration cal;
+    cal.height = 1.7f;
+    IkState st;
+    IkOutput out;
+    std::vector<mat4> w;
+    const float scale = cal.height * kEyeHeightRatio / rig.eye_height();
+    const vec3 chest(0.0f, rig.eye_height() * scale * 0.8f, 0.0f);
+    const float arm = (rig.upper_arm_length(0) + rig.forearm_length(0)) * scale;
+    TrackingFrame f = standing_frame(rig, scale, 0.0f, chest + arm * vec3(0.45f, 0.1f, -0.3f), chest + arm * vec3(-0.4f, -0.2f, -0.25f));
+    for (int t = 0; t < 30; ++t) solve(rig, Solver::full, cal, f, st, 1.0f / 72.0f, out);
+    expect_unit_finite(out);
+    apply_ik_output(tr.skeleton, rig, out, w);
+    for (int side = 0; side < 2; ++side) {
+      const vec3 target = side == 0 ? f.left.position : f.right.position;
+      const vec3 shoulder = pos_of(w, rig.node(side == 0 ? Slot::leftUpperArm : Slot::rightUpperArm));
+      ASSERT_LE(glm::length(target - shoulder), 0.98f * (rig.upper_arm_length(side) + rig.forearm_length(side)) * out.scale);
+      EXPECT_LT(glm::length(wrist_position(rig, w, side) - target), 1e-3f) << "side " << side;
+      if (tip) {  // the end tip is where the wrist is
+        int end = -1;
+        for (size_t i = 0; i < tr.skeleton.nodes.size(); ++i)
+          if (tr.skeleton.nodes[i].name == (side == 0 ? "LeftForeArm_End" : "RightForeArm_End")) end = static_cast<int>(i);
+        EXPECT_LT(glm::length(pos_of(w, end) - target), 1e-3f) << "side " << side;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace embody

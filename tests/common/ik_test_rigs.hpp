@@ -23,6 +23,9 @@ struct RigOptions {
   bool z_up = false;            // armature authored Z-up, a wrapper rotates it to Y-up
   bool centimetres = false;     // armature in cm, a wrapper scales by 0.01
   bool no_shoulders = false, no_neck = false, no_toes = false, no_chest = false;
+  // Arms that end at the forearm (no hand slot, no fingers): with an end tip at the wrist, or with
+  // nothing after the forearm.
+  bool no_hands = false, no_hand_tip = false;
   float size = 1.0f;            // overall scale of the body
   unsigned seed = 1;
 };
@@ -65,6 +68,9 @@ inline TestRig make_test_rig(const RigOptions& o) {
     };
     int ua = add(n + "Arm", parent, sh, slot_at(index(Slot::leftUpperArm) + o4));
     int la = add(n + "ForeArm", ua, arm(0.28f, -0.01f), slot_at(index(Slot::leftLowerArm) + o4));
+    if (o.no_hands) {
+      if (!o.no_hand_tip) add(n + "ForeArm_End", la, arm(0.54f, 0.0f), Slot::hips, false);
+    } else {
     int ha = add(n + "Hand", la, arm(0.54f, 0.0f), slot_at(index(Slot::leftHand) + o4));
     int th = add(n + "HandThumb1", ha, arm(0.58f, 0.04f) + vec3(0, -0.01f, 0), slot_at(index(Slot::leftThumb) + 5 * side));
     add(n + "HandThumb2", th, arm(0.62f, 0.06f), Slot::hips, false);
@@ -72,6 +78,7 @@ inline TestRig make_test_rig(const RigOptions& o) {
     add(n + "HandIndex2", ix, arm(0.68f, 0.02f), Slot::hips, false);
     int md = add(n + "HandMiddle1", ha, arm(0.64f, 0.0f), slot_at(index(Slot::leftMiddle) + 5 * side));
     add(n + "HandMiddle2", md, arm(0.69f, 0.0f), Slot::hips, false);
+    }
     int ul = add(n + "UpLeg", hips, {sx * 0.1f, 0.95f, 0}, side == 0 ? Slot::leftUpperLeg : Slot::rightUpperLeg);
     int ll = add(n + "Leg", ul, {sx * 0.1f, 0.52f, 0.01f}, side == 0 ? Slot::leftLowerLeg : Slot::rightLowerLeg);
     int ft = add(n + "Foot", ll, {sx * 0.1f, 0.09f, -0.01f}, side == 0 ? Slot::leftFoot : Slot::rightFoot);
