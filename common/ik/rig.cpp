@@ -114,6 +114,33 @@ void measure_rest_pose(const Skeleton& skeleton, const quat& align, RigSlots& sl
   }
 }
 
+// An arm that ends at its forearm (low-poly rigs, the hand modelled into the forearm's mesh): the
+// hand slot's rest point is the forearm's tail, the wrist the IK drives and the controller holds,
+// and its rest rotation the forearm's (the mesh's hand rides on the forearm). The tail is the
+// forearm's end tip (its farthest node below, "forearm_end"), else, with nothing or only stubs
+// (twist helpers) below it, the forearm taken 0.9 of the upper arm long along the upper arm: the
+// skeleton then says nothing of its length, 0.9 is the human ratio, and the rest arm is straight
+// in the T and A poses the classifier accepts.
+void place_missing_wrists(const Skeleton& skeleton, const quat& align, RigSlots& slots, std::array<RigSide, 2>& sides) {
+  for (int side = 0; side < 2; ++side) {
+    const size_t ha = side_index(Slot::leftHand, side), la = side_index(Slot::leftLowerArm, side);
+    if (slots.node[ha] >= 0) continue;
+    const vec3 elbow = slots.rest_pos[la], upper = elbow - slots.rest_pos[side_index(Slot::leftUpperArm, side)];
+    vec3 wrist = elbow + 0.9f * upper;
+    float far = 0.25f * glm::length(upper);
+    for (int c : skeleton.descendants(slots.node[la])) {
+      if (skeleton.nodes[c].mesh >= 0) continue;
+      const vec3 p = align * skeleton.nodes[c].world_position();
+      if (glm::length(p - elbow) > far) far = glm::length(p - elbow), wrist = p;
+    }
+    slots.rest_pos[ha] = wrist;
+    slots.rest_rot[ha] = slots.rest_rot[la];
+    slots.parent[ha] = static_cast<int>(la);
+    const mat4& forearm = skeleton.nodes[slots.node[la]].rest_world;
+    sides[side].wrist_in_forearm = vec3(glm::inverse(forearm) * glm::vec4(glm::inverse(align) * wrist, 1.0f));
+  }
+}
+
 // The hips' translation is written in its glTF parent's space.
 mat4 hips_parent_inverse(const Skeleton& skeleton, const RigSlots& slots) {
   int hp = skeleton.nodes[slots.node[index(Slot::hips)]].parent;
@@ -263,7 +290,7 @@ vec3 fingers_direction(const HandGeometry& h, int side, int hand_node, const vec
       for (int c : h.skeleton.descendants(fn)) d = h.from_hand(c);
     add(d);
   }
-  if (count == 0)
+  if (count == 0 && hand_node >= 0)  // no hand bone: the forearm's way is the fingers'
     for (int c : h.skeleton.descendants(hand_node)) add(h.from_hand(c));
   vec3 fingers = count > 0 ? safe_normalize(sum, forearm) : forearm;
   if (glm::dot(fingers, forearm) < 0.0f) fingers = forearm;
@@ -364,6 +391,7 @@ IkRig build_ik_rig(const Skeleton& skeleton, const HumanoidMap& map) {
   rig.body.align = body_alignment(skeleton, map, rig.slots);
   // 3. The rest pose in the body frame, per slot.
   measure_rest_pose(skeleton, rig.body.align, rig.slots);
+  place_missing_wrists(skeleton, rig.body.align, rig.slots, rig.sides);
   rig.body.hips_parent_inverse = hips_parent_inverse(skeleton, rig.slots);
   // 4. Chains: bones between the present slots, limb and torso lengths.
   link_chains(rig.slots);

@@ -120,10 +120,12 @@ HumanoidMap settle(const RigGraph& g, HumanoidMap m, bool arms_named, bool legs_
   if (mean_down > -0.6f)
     return refuse(m, "legs do not hang below the pelvis (a four-legged or lying body)",
                   "legs that hang down together below the pelvis " + bone(g, hips) + ": they reach out sideways");
-  for (Slot h : {Slot::leftHand, Slot::rightHand})
-    if (height_of(g, m.node(h), f.up) - foot_level < 0.25f * leg_length)
+  for (Slot h : {Slot::leftHand, Slot::rightHand}) {  // an arm without a hand bone ends at its forearm
+    const int end = m.node(m.has(h) ? h : side_slot(Slot::leftLowerArm, h == Slot::rightHand));
+    if (height_of(g, end, f.up) - foot_level < 0.25f * leg_length)
       return refuse(m, "the arms reach the ground like legs (a four-legged body)",
-                    "hands clear of the ground: the hand " + bone(g, m.node(h)) + " is near the feet' level");
+                    "hands clear of the ground: the arm's end " + bone(g, end) + " is near the feet' level");
+  }
   m.pose = rest_pose(g, f, m);
   m.humanoid = true;
   return m;
@@ -141,6 +143,10 @@ std::optional<HumanoidMap> vrm_map_that_stands(const RigGraph& g, const Skeleton
     if (vrm->nodes[i] >= 0) chose(*vrm, slot_at(i), "name: the file's VRM humanoid map says so");
   HumanoidMap v = settle(g, *vrm, true, true);
   if (!v.humanoid) return std::nullopt;
+  // Finger bones are optional in VRM and exporters leave them out (all of a hand's, or the
+  // thumbs): found by structure under the map's own hands, the map's finger slots kept.
+  find_fingers(g, v.node(Slot::leftHand), true, v);
+  find_fingers(g, v.node(Slot::rightHand), false, v);
   weigh_evidence(g, v);
   return v;
 }
@@ -287,9 +293,11 @@ void warn_missing_optional(const RigGraph& g, HumanoidMap& m) {
         chose(m, s, "chain: a finger chain of the hand " + bone(g, m.node(side_slot(Slot::leftHand, side))));
   }
   std::string absent;
-  for (Slot s : {Slot::chest, Slot::neck, Slot::leftShoulder, Slot::rightShoulder, Slot::leftToes, Slot::rightToes})
+  for (Slot s : {Slot::chest, Slot::neck, Slot::leftShoulder, Slot::rightShoulder, Slot::leftHand, Slot::rightHand,
+                 Slot::leftToes, Slot::rightToes})
     if (!m.has(s)) absent += (absent.empty() ? "" : ", ") + std::string(slot_name(s));
   for (Slot thumb : {Slot::leftThumb, Slot::rightThumb}) {
+    if (!m.has(thumb == Slot::leftThumb ? Slot::leftHand : Slot::rightHand)) continue;  // said above
     bool any = false;
     for (size_t f = 0; f < 5; ++f) any = any || m.nodes[index(thumb) + f] >= 0;
     if (!any) absent += (absent.empty() ? "" : ", ") + std::string(thumb == Slot::leftThumb ? "left" : "right") + " fingers";
