@@ -43,6 +43,37 @@ bool ends_at_forearm(const RigGraph& g, const std::vector<int>& c) {
   return pair && std::min(last_but_one, last) > std::min(before, last_but_one);
 }
 
+// How far joint c[i] stands off the line of its neighbours, across `up` (the bend a side view
+// shows), relative to the span of the two bones.
+vec3 bend_at(const RigGraph& g, const std::vector<int>& c, int i, const vec3& up) {
+  const vec3 a = g.pos(c[i - 1]), b = g.pos(c[i + 1]), ab = b - a;
+  const float l2 = glm::dot(ab, ab);
+  if (l2 < 1e-12f) return vec3(0.0f);
+  const vec3 off = g.pos(c[i]) - (a + ab * (glm::dot(g.pos(c[i]) - a, ab) / l2));
+  return flatten(off, up) / std::sqrt(l2);
+}
+
+// The thigh of a three-segment (digitigrade) leg, a mech's or a creature biped's: thigh, shin, a
+// long metatarsus from a hock that bends the other way, then the foot at the ground. The thigh
+// is the first long bone below the hip (a short hip socket bone before it is no slot); the knee,
+// the joint after it, bends one way and the hock below it the other (a zig-zag a side view
+// shows). A plain leg reaches the ground two bones after its thigh; a straight twist bone in the
+// chain makes no bend. -1 when the leg is no such leg.
+int three_segment_thigh(const RigGraph& g, const std::vector<int>& c, int foot, const vec3& up) {
+  if (foot < 3) return -1;
+  float longest = 0.0f;
+  for (int i = 1; i <= foot; ++i) longest = std::max(longest, g.dist(c[i - 1], c[i]));
+  int t = 0;
+  while (t < foot && g.dist(c[t], c[t + 1]) < 0.35f * longest) ++t;
+  if (foot - t != 3) return -1;
+  for (int i = t + 1; i < foot; ++i)
+    if (g.dist(c[i], c[i + 1]) < 0.35f * longest) return -1;
+  const vec3 knee = bend_at(g, c, t + 1, up), hock = bend_at(g, c, t + 2, up);
+  const bool zigzag = glm::length(knee) > 0.08f && glm::length(hock) > 0.08f &&
+                      glm::dot(knee, hock) < -0.5f * glm::length(knee) * glm::length(hock);
+  return zigzag ? t : -1;
+}
+
 }  // namespace
 
 // An arm from its root below the chest: the hand is found from the end (the bone the fingers
@@ -138,6 +169,13 @@ Leg find_leg(const RigGraph& g, int root, const vec3& up) {
   while (foot >= 3 && !plausible_limb(g, c[foot - 2], c[foot - 1], c[foot]) &&
          plausible_limb(g, c[foot - 3], c[foot - 2], c[foot - 1]))
     --foot;
+  // A three-segment leg: the bones say more than names do (a zoologist's "ankle" is the hock,
+  // the metatarsus below it is no foot; LABELING.md: the foot is the bone at the ground).
+  if (int t = three_segment_thigh(g, c, foot, up); t >= 0) {
+    l.thigh = c[t], l.calf = c[t + 1], l.foot = c[foot];
+    if (foot + 1 < static_cast<int>(c.size())) l.toes = c[foot + 1];
+    return l;
+  }
   // Names: thigh ("leg" may be one), calf ("leg" may be one), foot (ankle first), toes ("foot"
   // after an ankle is the ball of the foot).
   int nt = find_named(g, c, 0, {BonePart::thigh, BonePart::leg});

@@ -322,6 +322,64 @@ TEST(ClassifierTorsoLegs, NumberedSpineHeadBesideForeheadBones) {
   expect_body(sk, m, nm);
 }
 
+// ---- 6. Three-segment (digitigrade) legs --------------------------------------------------------
+
+// A mech or creature biped's leg as Blender writes it: thigh, shin (the knee forward), then a
+// long metatarsus from a hock that bends backward ("Ankle", as zoology names that joint), the foot
+// at the ground. LABELING.md: the shin is the lower leg, the metatarsus no slot, the foot the bone
+// at the ground. `hip_bone` adds a short hip socket bone between the hips and each thigh.
+std::vector<Bone> digitigrade_body(const Names& nm, bool hip_bone) {
+  std::vector<Bone> v;
+  for (auto b : body(nm)) {
+    for (bool left : {true, false}) {
+      const float s = left ? 1.0f : -1.0f;
+      auto n = [&](const std::string& key) { return sided(nm, key, left); };
+      if (b.name == n("thigh") && hip_bone) {
+        v.push_back({n("hip"), b.parent, {s * 0.05f, 0.98f, 0.0f}});
+        b.parent = n("hip");
+      }
+      if (b.name == n("calf")) b.world = {s * 0.09f, 0.62f, 0.1f};
+      if (b.name == n("foot")) b.world = {s * 0.09f, 0.05f, -0.03f}, b.parent = n("hock");
+    }
+    v.push_back(b);
+    for (bool left : {true, false})
+      if (b.name == sided(nm, "calf", left))
+        v.push_back({sided(nm, "hock", left), b.name, {(left ? 1.0f : -1.0f) * 0.09f, 0.35f, -0.14f}});
+  }
+  return v;
+}
+
+const Names kMech = {
+    {"hips", "Pelvis"},       {"spine", "Spine"},        {"chest", "Chest"},       {"neck", "Neck"},
+    {"head", "Head"},         {"left", "L"},             {"right", "R"},           {"hip", "Hip.%"},
+    {"thigh", "Thigh.%"},     {"calf", "Shin.%"},        {"hock", "Ankle.%"},      {"foot", "Foot.%"},
+    {"toes", "Toe.%"},        {"collar", "Shoulder.%"},  {"upper", "UpperArm.%"},  {"lower", "Forearm.%"},
+    {"hand", "Hand.%"},       {"thumb", "Thumb1.%"},     {"index", "Index1.%"},    {"middle", "Middle1.%"},
+    {"ring", "Ring1.%"},      {"little", "Little1.%"}};
+
+TEST(ClassifierTorsoLegs, DigitigradeLegsThighShinHockFoot) {
+  expect_body_named_and_not(built(digitigrade_body(kMech, false)), kMech);
+}
+
+// The same leg below a short hip socket bone, without toes: the thigh is the first long bone.
+TEST(ClassifierTorsoLegs, DigitigradeLegsBelowAHipBoneWithoutToes) {
+  std::vector<Bone> v;
+  for (const auto& b : digitigrade_body(kMech, true))
+    if (b.name.rfind("Toe.", 0) != 0) v.push_back(b);
+  const Skeleton sk = built(v);
+  for (const Skeleton& s : {sk, test::with_meaningless_names(sk)}) {
+    const HumanoidMap m = classify(s);
+    ASSERT_TRUE(m.humanoid) << m.reason;
+    for (bool left : {true, false}) {
+      auto slot = [&](Slot l) { return left ? l : mirror(l); };
+      EXPECT_EQ(name_at(sk, m, slot(Slot::leftUpperLeg)), sided(kMech, "thigh", left));
+      EXPECT_EQ(name_at(sk, m, slot(Slot::leftLowerLeg)), sided(kMech, "calf", left));
+      EXPECT_EQ(name_at(sk, m, slot(Slot::leftFoot)), sided(kMech, "foot", left));
+      EXPECT_FALSE(m.has(slot(Slot::leftToes)));
+    }
+  }
+}
+
 // Short part words read only where a word starts; the compounds the corpus uses still match.
 TEST(ClassifierTorsoLegs, ShortPartWordsStartAWord) {
   EXPECT_NE(analyze_bone_name("Forehead").part, BonePart::head);
