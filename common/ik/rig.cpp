@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
+#include <optional>
 #include <utility>
 
 namespace embody {
@@ -120,8 +121,22 @@ void measure_rest_pose(const Skeleton& skeleton, const quat& align, RigSlots& sl
 // forearm's end tip (its farthest node below, "forearm_end"), else, with nothing or only stubs
 // (twist helpers) below it, the forearm taken 0.9 of the upper arm long along the upper arm: the
 // skeleton then says nothing of its length, 0.9 is the human ratio, and the rest arm is straight
-// in the T and A poses the classifier accepts.
-void place_missing_wrists(const Skeleton& skeleton, const quat& align, RigSlots& slots, std::array<RigSide, 2>& sides) {
+// in the T and A poses the classifier accepts. Fingers that hang straight from the forearm (the
+// map's finger slots below it) start where the palm ends: the wrist is their roots' mean, not the
+// farthest fingertip.
+std::optional<vec3> finger_start(const Skeleton& skeleton, const HumanoidMap& map, const quat& align, int forearm, int side) {
+  vec3 sum(0.0f);
+  int count = 0;
+  for (int f = 0; f < 5; ++f) {
+    const int n = map.nodes[side_index(Slot::leftThumb, side) + f];
+    if (n >= 0 && skeleton.is_ancestor(forearm, n)) sum += align * skeleton.nodes[n].world_position(), ++count;
+  }
+  if (count == 0) return std::nullopt;
+  return sum / float(count);
+}
+
+void place_missing_wrists(const Skeleton& skeleton, const HumanoidMap& map, const quat& align, RigSlots& slots,
+                          std::array<RigSide, 2>& sides) {
   for (int side = 0; side < 2; ++side) {
     const size_t ha = side_index(Slot::leftHand, side), la = side_index(Slot::leftLowerArm, side);
     if (slots.node[ha] >= 0) continue;
@@ -133,6 +148,7 @@ void place_missing_wrists(const Skeleton& skeleton, const quat& align, RigSlots&
       const vec3 p = align * skeleton.nodes[c].world_position();
       if (glm::length(p - elbow) > far) far = glm::length(p - elbow), wrist = p;
     }
+    if (auto start = finger_start(skeleton, map, align, slots.node[la], side)) wrist = *start;
     slots.rest_pos[ha] = wrist;
     slots.rest_rot[ha] = slots.rest_rot[la];
     slots.parent[ha] = static_cast<int>(la);
@@ -391,7 +407,7 @@ IkRig build_ik_rig(const Skeleton& skeleton, const HumanoidMap& map) {
   rig.body.align = body_alignment(skeleton, map, rig.slots);
   // 3. The rest pose in the body frame, per slot.
   measure_rest_pose(skeleton, rig.body.align, rig.slots);
-  place_missing_wrists(skeleton, rig.body.align, rig.slots, rig.sides);
+  place_missing_wrists(skeleton, map, rig.body.align, rig.slots, rig.sides);
   rig.body.hips_parent_inverse = hips_parent_inverse(skeleton, rig.slots);
   // 4. Chains: bones between the present slots, limb and torso lengths.
   link_chains(rig.slots);

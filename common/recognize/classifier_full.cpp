@@ -79,8 +79,8 @@ void record_sides(const RigGraph& g, const BodyFrame& f, HumanoidMap& m) {
 HumanoidMap settle(const RigGraph& g, HumanoidMap m, bool arms_named, bool legs_named) {
   // The thumbs are a facing cue: the fingers found on a copy (step 10 finds them for good).
   HumanoidMap with_fingers = m;
-  find_fingers(g, m.node(Slot::leftHand), true, with_fingers);
-  find_fingers(g, m.node(Slot::rightHand), false, with_fingers);
+  find_fingers(g, finger_base(g, m, true), true, with_fingers);
+  find_fingers(g, finger_base(g, m, false), false, with_fingers);
   BodyFrame f = body_frame(g, with_fingers);
   // Without a facing cue the names are all there is: keep their sides, face accordingly.
   if (!f.facing_found && (arms_named || legs_named)) {
@@ -367,8 +367,8 @@ HumanoidMap classify_full(const Skeleton& sk) {
   if (!m.humanoid) return m;
 
   // 10. Guess Fingers on each hand (optional: a missing finger warns nothing, the body stands).
-  find_fingers(g, m.node(Slot::leftHand), true, m);
-  find_fingers(g, m.node(Slot::rightHand), false, m);
+  find_fingers(g, finger_base(g, m, true), true, m);
+  find_fingers(g, finger_base(g, m, false), false, m);
 
   // 11. Optional slots that were not found warn.
   warn_missing_optional(g, m);

@@ -101,5 +101,7 @@ int foot_from_end(const RigGraph& g, int thigh, int calf, const vec3& up, const 
 
 // fingers.cpp: writes the five finger slots of one hand.
 void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m);
+// The hand, or the forearm the fingers hang from when the arm has no hand bone; -1 without either.
+int finger_base(const RigGraph& g, const HumanoidMap& m, bool left);
 
 }  // namespace embody::detail

@@ -35,15 +35,28 @@ std::vector<int> spread_palms(const RigGraph& g, const std::vector<int>& roots) 
   return out;
 }
 
+// A finger chain that hangs from the forearm beside the hand (a thumb parented to the forearm to
+// turn with it): it starts near the hand (nearer than half the forearm), is a plain chain of two
+// bones or more, and is shorter than the forearm; a twist helper beside the hand is one bone.
+bool thumb_beside_hand(const RigGraph& g, int forearm, int hand, int k) {
+  const float forearm_length = g.dist(forearm, hand);
+  std::vector<int> c = pickable_only(g, g.main_chain(k));
+  if (c.size() < 2 || g.dist(k, hand) >= 0.5f * forearm_length || g.reach[k] >= forearm_length) return false;
+  return std::all_of(c.begin(), c.end(), [&](int n) { return pickable_kids(g, n).size() <= 1; });
+}
+
 // Where the fingers fan out: the hand, a generic palm bone below it ("FingerBase"), or the
 // forearm when the hand is one of several palm bones hanging from it. The chains' roots there.
 std::vector<int> finger_roots(const RigGraph& g, int hand) {
   std::vector<int> roots = pickable_kids(g, hand);
   while (roots.size() == 1 && !names_finger_kind(g, roots[0]) && pickable_kids(g, roots[0]).size() >= 2)
     roots = pickable_kids(g, roots[0]);
+  int parent = g.sk.nodes[hand].parent;
   if (roots.size() < 2) {
-    int parent = g.sk.nodes[hand].parent;
     if (parent >= 0 && g.member[parent] && pickable_kids(g, parent).size() >= 3) roots = pickable_kids(g, parent);
+  } else if (roots.size() < 5 && parent >= 0 && g.member[parent]) {
+    for (int k : pickable_kids(g, parent))
+      if (k != hand && thumb_beside_hand(g, parent, hand, k)) roots.push_back(k);
   }
   return spread_palms(g, roots);
 }
@@ -158,11 +171,19 @@ void fill_free_fingers(const std::vector<int>& rest, FingerSlots& slot) {
 
 }  // namespace
 
+// Where a hand's fingers start from: the hand, else the forearm of an arm without a hand bone
+// when two or more chains hang from it (low-poly rigs, the palm in the forearm's mesh).
+int finger_base(const RigGraph& g, const HumanoidMap& m, bool left) {
+  if (int hand = m.node(left ? Slot::leftHand : Slot::rightHand); hand >= 0) return hand;
+  const int forearm = m.node(left ? Slot::leftLowerArm : Slot::rightLowerArm);
+  return forearm >= 0 && pickable_kids(g, forearm).size() >= 2 ? forearm : -1;
+}
+
 // Finger chains of one hand, assigned to thumb..little: names first (thumb, index, ...), then a
 // Biped-style number (Finger0..4), then geometry (the thumb stands apart, the others in a row).
 // Slots `m` already holds (a VRM map's) stay, and their chains are not assigned again.
 void find_fingers(const RigGraph& g, int hand, bool left, HumanoidMap& m) {
-  if (hand < 0) return;  // an arm that ends at the forearm
+  if (hand < 0) return;  // an arm that ends at the forearm, no fingers on it
   const std::vector<int> roots = finger_roots(g, hand);
   const Slot base = left ? Slot::leftThumb : Slot::rightThumb;
   if (roots.size() == 1) {  // one chain: a finger only when its name says which (a mitten is none)

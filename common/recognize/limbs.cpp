@@ -43,6 +43,44 @@ bool ends_at_forearm(const RigGraph& g, const std::vector<int>& c) {
   return pair && std::min(last_but_one, last) > std::min(before, last_but_one);
 }
 
+// Whether bone n carries finger chains: two or more pickable kids, each starting a plain chain
+// (a kid that fans out again is a hand, the fingers on it).
+bool carries_fingers(const RigGraph& g, int n) {
+  int chains = 0;
+  for (int k : g.kids[n]) {
+    if (!g.pickable[k]) continue;
+    for (int at = k; at >= 0;) {
+      int next = -1, count = 0;
+      for (int kk : g.kids[at])
+        if (g.pickable[kk]) next = kk, ++count;
+      if (count >= 2) return false;
+      at = next;
+    }
+    ++chains;
+  }
+  return chains >= 2;
+}
+
+// The forearm of an arm without a hand bone whose fingers hang straight from it (low-poly rigs,
+// the palm modelled into the forearm's mesh): the first bone that carries finger chains, when
+// the way from it to the fingers' common start (their roots' mean) and the bone before it make
+// the long pair of about equal length, longer than the pair before (a hand is short next to the
+// forearm). Its index in `c`, -1 when the fingers hang from a hand.
+int forearm_with_fingers(const RigGraph& g, const std::vector<int>& c) {
+  for (size_t i = 1; i < c.size(); ++i) {
+    if (!carries_fingers(g, c[i])) continue;
+    vec3 start(0.0f);
+    int roots = 0;
+    for (int k : g.kids[c[i]])
+      if (g.pickable[k]) start += g.pos(k), ++roots;
+    const float last = glm::length(start / float(roots) - g.pos(c[i]));
+    const float last_but_one = g.dist(c[i - 1], c[i]), before = i >= 2 ? g.dist(c[i - 2], c[i - 1]) : 0.0f;
+    const bool pair = last >= 0.55f * last_but_one && last <= 1.8f * last_but_one;
+    return pair && std::min(last_but_one, last) > std::min(before, last_but_one) ? static_cast<int>(i) : -1;
+  }
+  return -1;
+}
+
 // How far joint c[i] stands off the line of its neighbours, across `up` (the bend a side view
 // shows), relative to the span of the two bones.
 vec3 bend_at(const RigGraph& g, const std::vector<int>& c, int i, const vec3& up) {
@@ -99,7 +137,8 @@ Arm find_arm(const RigGraph& g, int root) {
   int nu = find_named(g, c, 0, {BonePart::upper_arm});
   int nl = nu >= 0 ? find_named(g, c, nu + 1, {BonePart::lower_arm}) : -1;
   int nh = nl >= 0 ? find_named(g, c, nl + 1, {BonePart::hand}) : -1;
-  const bool no_hand = hand == static_cast<int>(c.size()) - 1 && ends_at_forearm(g, c);
+  const int fan = forearm_with_fingers(g, c);
+  const bool no_hand = fan >= 0 || (hand == static_cast<int>(c.size()) - 1 && ends_at_forearm(g, c));
   if (nu >= 0 && nl >= 0 && nh >= 0 && nh <= hand + 1) {
     a.upper = c[nu], a.lower = c[nl], a.hand = c[nh];
     int ns = find_named(g, c, 0, {BonePart::shoulder}, nu);
@@ -107,13 +146,14 @@ Arm find_arm(const RigGraph& g, int root) {
     else if (nu >= 1) a.shoulder = c[nu - 1];
     return a;
   }
-  // Names that end the chain at the forearm, or lengths that do: no hand bone.
-  const bool named_no_hand = nu >= 0 && nl == static_cast<int>(c.size()) - 1 && g.kids[c[nl]].size() < 2;
+  // Names that end the chain at the forearm (or name the forearm the fingers hang from), or
+  // lengths that do: no hand bone.
+  const int end = fan >= 0 ? fan : static_cast<int>(c.size()) - 1;  // the forearm without a hand
+  const bool named_no_hand = nu >= 0 && nl == end && (nl == fan || g.kids[c[nl]].size() < 2);
   if (named_no_hand || no_hand) {
-    const int n = static_cast<int>(c.size());
-    a.upper = named_no_hand ? c[nu] : c[n - 2];
-    a.lower = c[n - 1];
-    int up = named_no_hand ? nu : n - 2;
+    a.upper = named_no_hand ? c[nu] : c[end - 1];
+    a.lower = c[end];
+    int up = named_no_hand ? nu : end - 1;
     int ns = find_named(g, c, 0, {BonePart::shoulder}, up);
     if (ns >= 0) a.shoulder = c[ns];
     else if (up >= 1) a.shoulder = c[up - 1];

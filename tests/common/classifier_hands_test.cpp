@@ -399,5 +399,66 @@ TEST(ClassifierHands, MissingArmStaysRefusedByName) {
   EXPECT_EQ(m.reason, "not a two-armed, two-legged, one-headed body: no rightUpperArm, rightLowerArm");
 }
 
+// ---- 5. fingers without a hand bone, a thumb beside the hand -------------------------------------
+
+// A low-poly rig (Blender, Rigify-style finger names) whose palm is modelled into the forearm's
+// mesh: five finger chains of three phalanges hang straight from the forearm, their first bones
+// from one point near its end (the knuckles), the last phalanx's tip an unweighted end bone.
+void fingers_on(std::vector<Bone>& v, float s, const std::string& side, const std::string& parent,
+                const std::vector<int>& which) {
+  const char* kinds[] = {"thumb", "f_index", "f_middle", "f_ring", "f_pinky"};
+  for (int f : which) {
+    const std::string k = std::string(kinds[f]);
+    phalanges(v, s, f, {k + ".01." + side, k + ".02." + side, k + ".03." + side, k + ".03." + side + "_end"}, parent);
+  }
+}
+
+void fingers_on_forearm(std::vector<Bone>& v, float s, const std::string& side, const std::string& forearm) {
+  fingers_on(v, s, side, forearm, {0, 1, 2, 3, 4});
+}
+
+Skeleton blender_export(const BodyNames& nm, const HandMaker& hand) {
+  Skeleton sk = test::build(body(nm, hand));
+  sk.nodes[0].is_joint = false;
+  for (auto& n : sk.nodes)
+    if (n.name.size() > 4 && n.name.compare(n.name.size() - 4, 4, "_end") == 0) n.weighted = 0;
+  return sk;
+}
+
+const std::vector<std::string> kLeftFingers = {"thumb.01.l", "f_index.01.l", "f_middle.01.l", "f_ring.01.l", "f_pinky.01.l"};
+const std::vector<std::string> kRightFingers = {"thumb.01.r", "f_index.01.r", "f_middle.01.r", "f_ring.01.r", "f_pinky.01.r"};
+
+TEST(ClassifierHands, FingersHangFromTheForearm) {
+  const Skeleton sk = blender_export(kLowPoly, fingers_on_forearm);
+  for (const Skeleton& s : {sk, test::with_meaningless_names(sk)}) {
+    SCOPED_TRACE(&s == &sk ? "named" : "names erased");
+    const HumanoidMap m = classify(s);
+    expect_arms_without_hands(sk, m, true);
+    expect_fingers(sk, m, kLeftFingers, kRightFingers);
+  }
+}
+
+// A hand bone carries four fingers, the thumb hangs from the forearm beside it (rigs whose thumb
+// was parented to the forearm to turn with it).
+void thumb_beside_hand(std::vector<Bone>& v, float s, const std::string& side, const std::string& hand) {
+  fingers_on(v, s, side, hand, {1, 2, 3, 4});
+  fingers_on(v, s, side, "lowerarm." + side, {0});
+}
+
+TEST(ClassifierHands, ThumbHangsFromTheForearmBesideTheHand) {
+  BodyNames nm = kLowPoly;
+  nm.hand = "hand.%";
+  const Skeleton sk = blender_export(nm, thumb_beside_hand);
+  for (const Skeleton& s : {sk, test::with_meaningless_names(sk)}) {
+    SCOPED_TRACE(&s == &sk ? "named" : "names erased");
+    const HumanoidMap m = classify(s);
+    ASSERT_TRUE(m.humanoid) << m.reason;
+    EXPECT_EQ(name_at(sk, m, Slot::leftLowerArm), "lowerarm.l");
+    EXPECT_EQ(name_at(sk, m, Slot::leftHand), "hand.l");
+    EXPECT_EQ(name_at(sk, m, Slot::rightHand), "hand.r");
+    expect_fingers(sk, m, kLeftFingers, kRightFingers);
+  }
+}
+
 }  // namespace
 }  // namespace embody

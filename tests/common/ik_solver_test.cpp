@@ -530,17 +530,22 @@ TEST(IkCorpus, DefaultAvatarsReachAndKeepBones) {
 }
 
 // An arm that ends at its forearm (no hand bone): the controller drives the forearm's tail, its end
-// tip or, without one, the forearm taken 0.9 of the upper arm long; the pose stays finite and unit.
+// tip or, without one, the forearm taken 0.9 of the upper arm long; with fingers hanging from the
+// forearm, their common start (the mean of their roots), not a fingertip; the pose stays finite
+// and unit.
 TEST(IkSolver, ArmWithoutHandReachesWithTheForearmsTail) {
-  for (bool tip : {true, false}) {
-    SCOPED_TRACE(tip ? "forearm end tip" : "nothing after the forearm");
+  for (int kind : {0, 1, 2}) {
+    const bool tip = kind == 0, fingers = kind == 2;
+    SCOPED_TRACE(tip ? "forearm end tip" : fingers ? "fingers on the forearm" : "nothing after the forearm");
     test::RigOptions o;
     o.no_hands = true;
     o.no_hand_tip = !tip;
+    o.fingers_on_forearm = fingers;
     test::TestRig tr = test::make_test_rig(o);
     IkRig rig(tr.skeleton, tr.map);
     ASSERT_TRUE(rig.valid()) << rig.error();
-    const float rest_forearm = tip ? 0.26f : 0.9f * 0.28f;
+    // The fingers' roots: 0.563 along the arm, 0.01 in front on the mean, the elbow 0.01 behind.
+    const float rest_forearm = tip ? 0.26f : fingers ? 0.284f : 0.9f * 0.28f;
     EXPECT_NEAR(rig.forearm_length(0), rest_forearm, 0.02f);
     Calibration cal;
     cal.height = 1.7f;

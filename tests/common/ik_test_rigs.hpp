@@ -26,6 +26,9 @@ struct RigOptions {
   // Arms that end at the forearm (no hand slot, no fingers): with an end tip at the wrist, or with
   // nothing after the forearm.
   bool no_hands = false, no_hand_tip = false;
+  // With no_hands: thumb, index and middle chains hang straight from the forearm (low-poly rigs
+  // whose palm is the forearm's mesh), their roots 0.55-0.57 along the arm, tips 0.07 further.
+  bool fingers_on_forearm = false;
   float size = 1.0f;            // overall scale of the body
   unsigned seed = 1;
 };
@@ -69,7 +72,16 @@ inline TestRig make_test_rig(const RigOptions& o) {
     int ua = add(n + "Arm", parent, sh, slot_at(index(Slot::leftUpperArm) + o4));
     int la = add(n + "ForeArm", ua, arm(0.28f, -0.01f), slot_at(index(Slot::leftLowerArm) + o4));
     if (o.no_hands) {
-      if (!o.no_hand_tip) add(n + "ForeArm_End", la, arm(0.54f, 0.0f), Slot::hips, false);
+      if (o.fingers_on_forearm) {
+        const Slot first[] = {Slot::leftThumb, Slot::leftIndex, Slot::leftMiddle};
+        const float along[] = {0.55f, 0.57f, 0.57f}, back[] = {0.03f, 0.01f, -0.01f};
+        for (int f = 0; f < 3; ++f) {
+          int r = add(n + "Finger" + std::to_string(f) + "_1", la, arm(along[f], back[f]), slot_at(index(first[f]) + 5 * side));
+          add(n + "Finger" + std::to_string(f) + "_2", r, arm(along[f] + 0.07f, back[f]), Slot::hips, false);
+        }
+      } else if (!o.no_hand_tip) {
+        add(n + "ForeArm_End", la, arm(0.54f, 0.0f), Slot::hips, false);
+      }
     } else {
     int ha = add(n + "Hand", la, arm(0.54f, 0.0f), slot_at(index(Slot::leftHand) + o4));
     int th = add(n + "HandThumb1", ha, arm(0.58f, 0.04f) + vec3(0, -0.01f, 0), slot_at(index(Slot::leftThumb) + 5 * side));
