@@ -319,6 +319,52 @@ TEST(ClassifierHands, LoneNamedFingerTakesItsSlot) {
   EXPECT_EQ(name_at(sk, m, Slot::leftHand), "mixamorig:LeftHand");
 }
 
+// A blocky Blender character with mitten hands: one chain per hand (mitten -> mitten.001 -> an
+// unweighted end tip) bends the whole mitten; no finger is rigged. The hand is still the hand (the
+// mitten is no forearm and no finger), and no finger slot is taken: a mitten says no finger.
+const BodyNames kBlenderMitten = {"Armature", "hips", "spine", "spine.001", "chest", "neck", "head", "head_end",
+                                  "l", "r", "shoulder.%", "upper_arm.%", "forearm.%", "hand.%", "thigh.%", "shin.%",
+                                  "foot.%", "toe.%", "toe.%_end"};
+
+void mitten(std::vector<Bone>& v, float s, const std::string& side, const std::string& hand) {
+  v.push_back({"mitten." + side, hand, {s * (kWrist + 0.05f), 1.45f, 0.0f}});
+  v.push_back({"mitten." + side + ".001", "mitten." + side, {s * (kWrist + 0.11f), 1.45f, 0.0f}});
+  v.push_back({"mitten." + side + ".001_end", "mitten." + side + ".001", {s * (kWrist + 0.16f), 1.45f, 0.0f}});
+}
+
+void expect_mitten_arms(const Skeleton& names, const HumanoidMap& m) {
+  ASSERT_TRUE(m.humanoid) << m.reason;
+  for (const char* side : {"l", "r"}) {
+    const bool left = side[0] == 'l';
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftHand : Slot::rightHand), std::string("hand.") + side);
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftLowerArm : Slot::rightLowerArm), std::string("forearm.") + side);
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftUpperArm : Slot::rightUpperArm), std::string("upper_arm.") + side);
+    EXPECT_EQ(name_at(names, m, left ? Slot::leftShoulder : Slot::rightShoulder), std::string("shoulder.") + side);
+  }
+  for (int f = 0; f < 5; ++f) {
+    EXPECT_FALSE(m.has(slot_at(index(Slot::leftThumb) + f))) << "left finger " << f;
+    EXPECT_FALSE(m.has(slot_at(index(Slot::rightThumb) + f))) << "right finger " << f;
+  }
+}
+
+Skeleton mitten_rig() {
+  Skeleton sk = test::build(body(kBlenderMitten, mitten));
+  sk.nodes[0].is_joint = false;
+  for (auto& n : sk.nodes)
+    if (n.name.size() > 4 && n.name.compare(n.name.size() - 4, 4, "_end") == 0) n.weighted = 0;
+  return sk;
+}
+
+TEST(ClassifierHands, MittenChainKeepsTheHand) {
+  Skeleton sk = mitten_rig();
+  expect_mitten_arms(sk, classify(sk));
+}
+
+TEST(ClassifierHands, MittenChainKeepsTheHandByStructure) {
+  Skeleton named = mitten_rig();
+  expect_mitten_arms(named, classify(test::with_meaningless_names(named)));
+}
+
 // ---- 4. arms that end at the forearm -------------------------------------------------------------
 
 // A low-poly game character (Blender export of a blocky rig, hands modelled into the forearm's
