@@ -290,7 +290,7 @@ TEST(IkProperty, ManyRandomInputs) {
       }
     }
   }
-  EXPECT_GT(checked_bones, 15000);
+  EXPECT_GE(checked_bones, kRandomInputs / 64);  // every 64th input's bone lengths
   EXPECT_LT(worst, 1e-4f);
 }
 
