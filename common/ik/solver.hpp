@@ -46,7 +46,14 @@ struct IkOutput {
   vec3 root_position{0.0f};                  // avatar placement in the room
   quat root_rotation{1.0f, 0.0f, 0.0f, 0.0f};
   float scale = 1.0f;                        // uniform avatar scale (calibration)
+  // Per side (0 left, 1 right): the factor the arm's bones are lengthened by so that the hand
+  // reaches the controller (1: none; kArmStretchMin..kArmStretchMax). apply_ik_output and the
+  // clients multiply the rest translations of the arm's lower nodes by it (PROTOCOL.md).
+  std::array<float, 2> arm_stretch{1.0f, 1.0f};
 };
+
+// Bounds of IkOutput::arm_stretch: the avatar's proportions stay believable.
+inline constexpr float kArmStretchMin = 0.85f, kArmStretchMax = 1.25f;
 
 // Per-user solver memory: fixed size, no heap. A default-constructed state (or reset()) makes
 // the next solve recalibrate and start from a standing pose under the headset.
