@@ -46,6 +46,7 @@ target_link_libraries(embody_ik PUBLIC embody_avatar)
 embody_library(embody_eval eval ${CMAKE_CURRENT_SOURCE_DIR}/eval STATIC
   eval/bvh.cpp
   eval/ik_eval.cpp
+  eval/joint_limits.cpp
   eval/seed_classifier.cpp
   eval/baseline_solver.cpp
 )

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <memory>
 
+#include <embody/eval/joint_limits.hpp>
 #include <embody/ik/apply_output.hpp>
 #include <embody/ik/rig.hpp>
 
@@ -134,8 +135,12 @@ struct ClipScores {
 
 // Errors of the retargeted solve on the avatar.
 struct AvatarScores {
-  Stat hand, reach;
-  size_t hand_frames = 0, reach_frames = 0;
+  Stat hand, reach, head;
+  size_t hand_frames = 0, reach_frames = 0, within_1cm = 0;
+  double hand_max = 0, head_max = 0;
+  double stretch_min = 1e9, stretch_max = 0;
+  size_t violations = 0;
+  double worst_bend = 0;
   double drift = 0;  // the largest relative bone length change
 };
 
@@ -149,7 +154,7 @@ class Evaluation {
     first_ = first_natural_frame(clip, cp_, joints_.all);
     floor_ = clip_floor(clip, rig, cp_, first_);
     up_shift_ = vec3(0.0f, floor_, 0.0f);
-    cal_.height = rig.eye_height() / kEyeHeightRatio;
+    cal_ = client_calibration(rig);
     scores_.per_joint.resize(clip.joints.size());
     scores_.per_joint_bias.assign(clip.joints.size(), glm::dvec3(0.0));
   }
@@ -191,12 +196,9 @@ class Evaluation {
     r.clip_jitter = jitter_of(cpe_, joints_.all, dt_);
     r.jitter_ratio = r.clip_jitter > 0 ? r.jitter / r.clip_jitter : 0.0;
     summarise_times(r);
-    if (r.avatar) {
-      r.avatar_hand_cm = avatar_.hand.mean();
-      r.avatar_hand_reachable_cm = avatar_.reach.mean();
-      r.avatar_reachable_fraction = avatar_.hand_frames ? double(avatar_.reach_frames) / avatar_.hand_frames : 0.0;
-      r.avatar_bone_drift = avatar_.drift;
-    }
+    r.calibration = cal_;
+    r.stretch_max = stretch_max_;
+    if (r.avatar) summarise_avatar(r);
   }
 
  private:
@@ -206,6 +208,7 @@ class Evaluation {
     solve(rig_, options_.solver, cal_, tf, state_, step, out_);
     auto t1 = std::chrono::steady_clock::now();
     times_.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    stretch_max_ = std::max<double>(stretch_max_, std::max(out_.arm_stretch[0], out_.arm_stretch[1]));
     apply_ik_output(skeleton_, rig_, out_, world_);
     std::vector<vec3> pos(clip_.joints.size());
     for (size_t j = 0; j < pos.size(); ++j) pos[j] = vec3(world_[j][3]) + up_shift_;
@@ -247,32 +250,86 @@ class Evaluation {
     }
   }
 
-  // The same trackers on the avatar: its hands against them, its bones against their rest length.
+  // The same trackers on the avatar (through the same calibration): its hands and eyes against
+  // them, its elbows and knees against their limits, its bones against their rest length.
   void solve_on_avatar(const IkRig& ar, const TrackingFrame& tf, float step) {
     solve(ar, options_.solver, cal_, tf, avatar_state_, step, avatar_out_);
     apply_ik_output(*options_.avatar, ar, avatar_out_, avatar_world_);
+    score_avatar_hands(ar, tf);
+    const int head = ar.node(Slot::head);
+    const TrackedPose eyes = headset_from_head(ar, vec3(avatar_world_[head][3]), decompose(avatar_world_[head]).rotation,
+                                               avatar_out_.scale);
+    const double he = glm::length(eyes.position - tf.head.position) * 100.0;
+    avatar_.head.add(he);
+    avatar_.head_max = std::max(avatar_.head_max, he);
+    score_avatar_limits(ar);
+    score_avatar_drift(ar);
+  }
+
+  // Each wrist against its controller; the share within 1 cm; the stretch the arm took.
+  void score_avatar_hands(const IkRig& ar, const TrackingFrame& tf) {
     const float scale = avatar_out_.scale;
     for (int side = 0; side < 2; ++side) {
       const TrackedPose& target = side == 0 ? tf.left : tf.right;
-      vec3 hand = wrist_position(ar, avatar_world_, side);  // an avatar may lack hand bones
+      const float stretch = avatar_out_.arm_stretch[side];
+      vec3 hand = wrist_position(ar, avatar_world_, side, stretch);  // an avatar may lack hand bones
       vec3 shoulder = vec3(avatar_world_[ar.node(side_slot(Slot::leftUpperArm, side))][3]);
       double e = glm::length(hand - target.position) * 100.0;
       avatar_.hand.add(e);
+      avatar_.hand_max = std::max(avatar_.hand_max, e);
+      if (e <= 1.0) ++avatar_.within_1cm;
       ++avatar_.hand_frames;
+      avatar_.stretch_min = std::min<double>(avatar_.stretch_min, stretch);
+      avatar_.stretch_max = std::max<double>(avatar_.stretch_max, stretch);
       const float d = glm::length(target.position - shoulder);
-      if (within_reach(d, ar.upper_arm_length(side) * scale, ar.forearm_length(side) * scale)) {
+      if (within_reach(d, ar.upper_arm_length(side) * scale * stretch, ar.forearm_length(side) * scale * stretch)) {
         avatar_.reach.add(e);
         ++avatar_.reach_frames;
       }
     }
+  }
+
+  // A frame with an elbow or knee bent the wrong way past the tolerance is one violation.
+  void score_avatar_limits(const IkRig& ar) {
+    double worst = 0.0;
+    for (int side = 0; side < 2; ++side) {
+      worst = std::min<double>(worst, elbow_bend_deg(*options_.avatar, ar, avatar_world_, side, avatar_out_.arm_stretch[side]));
+      worst = std::min<double>(worst, knee_bend_deg(*options_.avatar, ar, avatar_world_, side));
+    }
+    if (worst < -kJointLimitToleranceDeg) ++avatar_.violations;
+    avatar_.worst_bend = std::min(avatar_.worst_bend, worst);
+  }
+
+  // Bones keep their rest length (at the avatar's scale; a stretched arm's bones by its stretch).
+  void score_avatar_drift(const IkRig& ar) {
+    const float scale = avatar_out_.scale;
     for (size_t s = 1; s < kBodySlotCount; ++s) {
       int ps = ar.parent_slot(slot_at(s));
       if (!ar.has(slot_at(s)) || ps < 0) continue;
       float rest = glm::length(ar.rest_position(slot_at(s)) - ar.rest_position(slot_at(ps))) * scale;
       if (rest < 1e-6f) continue;
-      float now = glm::length(vec3(avatar_world_[ar.node(slot_at(s))][3]) - vec3(avatar_world_[ar.node(slot_at(ps))][3]));
+      const Slot sl = slot_at(s);
+      rest *= slot_length_factor(sl, avatar_out_);
+      float now = glm::length(vec3(avatar_world_[ar.node(sl)][3]) - vec3(avatar_world_[ar.node(slot_at(ps))][3]));
       avatar_.drift = std::max(avatar_.drift, std::abs(static_cast<double>(now / rest) - 1.0));
     }
+  }
+
+  void summarise_avatar(IkEvalResult& r) const {
+    r.avatar_hand_cm = avatar_.hand.mean();
+    r.avatar_hand_max_cm = avatar_.hand_max;
+    r.avatar_hand_reachable_cm = avatar_.reach.mean();
+    r.avatar_reachable_fraction = avatar_.hand_frames ? double(avatar_.reach_frames) / avatar_.hand_frames : 0.0;
+    r.avatar_hand_within_1cm = avatar_.hand_frames ? double(avatar_.within_1cm) / avatar_.hand_frames : 0.0;
+    r.avatar_head_cm = avatar_.head.mean();
+    r.avatar_head_max_cm = avatar_.head_max;
+    r.avatar_stretch_min = avatar_.stretch_min;
+    r.avatar_stretch_max = avatar_.stretch_max;
+    r.avatar_arm_fit[0] = avatar_state_.hands[0].arm_fit;
+    r.avatar_arm_fit[1] = avatar_state_.hands[1].arm_fit;
+    r.avatar_limit_violations = avatar_.violations;
+    r.avatar_worst_bend_deg = avatar_.worst_bend;
+    r.avatar_bone_drift = avatar_.drift;
   }
 
   // Mean joint velocity error, cm/s.
@@ -309,11 +366,22 @@ class Evaluation {
   std::vector<std::vector<vec3>> sp_;   // solved positions per evaluated frame
   std::vector<std::vector<vec3>> cpe_;  // the clip's, the same frames
   std::vector<double> times_;           // solve times, microseconds
+  double stretch_max_ = 1.0;
   ClipScores scores_;
   AvatarScores avatar_;
 };
 
 }  // namespace
+
+Calibration client_calibration(const IkRig& user) {
+  Calibration c;
+  c.height = user.eye_height() / kEyeHeightRatio;
+  const float shoulders = glm::length(user.rest_position(Slot::leftUpperArm) - user.rest_position(Slot::rightUpperArm));
+  float arms = 0.0f;
+  for (int side = 0; side < 2; ++side) arms += user.upper_arm_length(side) + user.forearm_length(side);
+  c.arm_span = shoulders + arms + 2.0f * kHandLengthRatio * c.height;
+  return c;
+}
 
 IkEvalResult evaluate_ik(const BvhClip& clip, const Skeleton& skeleton, const HumanoidMap& map,
                          const IkEvalOptions& options) {

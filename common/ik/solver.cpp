@@ -72,10 +72,25 @@ vec3 horizontal(vec3 v) {
   return v;
 }
 
+// The arm's length factor this tick: the calibrated fit, lengthened (up to kArmStretchMax) while
+// the target at `distance` from the shoulder joint lies beyond the fitted arm's reach, shortened
+// (down to kArmStretchMin) while it lies nearer than the folded arm reaches, so that the hand
+// stays on the controller. `upper`, `fore`: the unstretched bones. The soft reach keeps the target
+// exactly up to (1 - arm_soft) of the length: the stretch keeps it inside that.
+float arm_stretch_for(float distance, float upper, float fore, float fit) {
+  const float reach = (1.0f - kT.arm_soft) * (upper + fore);
+  const float folded = std::abs(upper - fore) * 1.01f;
+  if (!(reach > 0.0f)) return fit;
+  if (distance > reach * fit) return std::min(kArmStretchMax, distance / reach * 1.0001f);
+  if (distance < folded * fit) return std::max(kArmStretchMin, distance / folded);
+  return fit;
+}
+
 void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target, IkState::Hand& hs, float dt) {
   const size_t sh = side_index(Slot::leftShoulder, side), ua = side_index(Slot::leftUpperArm, side),
                la = side_index(Slot::leftLowerArm, side), ha = side_index(Slot::leftHand, side);
-  const float a = rig.sides[side].upper_arm * w.scale, b = rig.sides[side].forearm * w.scale;
+  const float upper = rig.sides[side].upper_arm * w.scale, fore = rig.sides[side].forearm * w.scale;
+  float a = upper * hs.arm_fit, b = fore * hs.arm_fit;
   const quat d_hand = glm::normalize(target.rotation * conj(w.yaw * rig.sides[side].hand_frame));
   const int chest = rig.slots.parent[rig.slots.node[sh] >= 0 ? sh : ua];
   const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
@@ -106,7 +121,13 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   place(rig, w, ua);
   const vec3 u = w.p[ua];
 
-  // 2. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
+  // 2. The arm's length: calibrated, stretched toward a controller beyond its reach.
+  const float stretch = arm_stretch_for(glm::length(target.position - u), upper, fore, hs.arm_fit);
+  a = upper * stretch;
+  b = fore * stretch;
+  w.arm_stretch[side] = stretch;
+
+  // 3. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
   //    space; smoothed over time.
   const vec3 f0 = rig.slots.bone_dir[la];
   const vec3 elbow_from_hand = target.position - d_hand * (w.yaw * f0) * b;
@@ -129,7 +150,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
     hs.pole = glm::dot(p, p) > 1e-8f ? glm::normalize(p) : pole;
   }
 
-  // 3. Two bones with the real lengths.
+  // 4. Two bones with the arm's lengths.
   TwoBoneResult r = solve_two_bone(u, target.position, a, b, hs.pole, out_side, kT.arm_soft);
   const vec3 hinge0 = w.yaw * rig.sides[side].elbow_hinge;
   const vec3 upper_dir = (r.mid - u) / a, lower_dir = (r.end - r.mid) / b;
@@ -141,7 +162,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   quat tw = twist_about(rel, w.yaw * f0);
   w.d[la] = glm::normalize(d_lower * nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist));
   w.p[la] = r.mid;
-  // 4. Hand: the controller's orientation through the hand's own axes.
+  // 5. Hand: the controller's orientation through the hand's own axes.
   w.d[ha] = d_hand;
   w.p[ha] = r.end;
 }
@@ -562,6 +583,15 @@ void solve_guarded(const IkRig& rig, BodySolver body_solver, const Calibration& 
     state.calibrated_height = height;
     state.scale = height * kEyeHeightRatio / rig.eye_height();
   }
+  // A new arm span refits the arms without a fresh state (the pose does not jump).
+  if (!state.initialised || calibration.arm_span != state.calibrated_arm_span) {
+    Calibration c = calibration;
+    c.height = height;
+    const std::array<float, 2> fit = arm_fit(rig, c, state.scale);
+    state.hands[0].arm_fit = fit[0];
+    state.hands[1].arm_fit = fit[1];
+    state.calibrated_arm_span = calibration.arm_span;
+  }
   state.time += dt;
   if (tracking.head.valid) state.head = tracking.head;
   if (!state.head.valid) {
@@ -582,4 +612,19 @@ void solve_guarded(const IkRig& rig, BodySolver body_solver, const Calibration& 
 }
 
 }  // namespace ik
+
+std::array<float, 2> arm_fit(const IkRig& rig, const Calibration& calibration, float scale) {
+  std::array<float, 2> fit{1.0f, 1.0f};
+  if (!(calibration.arm_span > 0.0f) || !rig.valid()) return fit;
+  const float wrists = calibration.arm_span - 2.0f * kHandLengthRatio * calibration.height;
+  const float shoulders = glm::length(rig.rest_position(Slot::leftUpperArm) - rig.rest_position(Slot::rightUpperArm)) * scale;
+  const float user_arm = 0.5f * (wrists - shoulders);
+  for (int side = 0; side < 2; ++side) {
+    const float arm = (rig.sides[side].upper_arm + rig.sides[side].forearm) * scale;
+    const float f = user_arm / arm;
+    fit[side] = std::isfinite(f) ? std::clamp(f, kArmStretchMin, kArmStretchMax) : 1.0f;
+  }
+  return fit;
+}
+
 }  // namespace embody

@@ -32,12 +32,15 @@ struct TrackingFrame {
 
 struct Calibration {
   float height = 1.7f;                       // the user's standing height, metres
-  float arm_span = 0.0f;                     // 0: unknown
+  float arm_span = 0.0f;                     // fingertip to fingertip in a T, metres; 0: unknown
 };
 
 // Eye height over standing height (adult anthropometric mean): the avatar is scaled so that its
 // eyes sit at height * kEyeHeightRatio.
 inline constexpr float kEyeHeightRatio = 0.936f;
+// Hand length (wrist to fingertip) over standing height (adult anthropometric mean): an arm span
+// less two hands is the span of the wrists, where the controllers are.
+inline constexpr float kHandLengthRatio = 0.108f;
 
 // What one solve produces: enough to fill a snapshot entry.
 struct IkOutput {
@@ -53,7 +56,7 @@ struct IkOutput {
 };
 
 // Bounds of IkOutput::arm_stretch: the avatar's proportions stay believable.
-inline constexpr float kArmStretchMin = 0.85f, kArmStretchMax = 1.25f;
+inline constexpr float kArmStretchMin = 0.7f, kArmStretchMax = 1.5f;
 
 // Per-user solver memory: fixed size, no heap. A default-constructed state (or reset()) makes
 // the next solve recalibrate and start from a standing pose under the headset.
@@ -61,6 +64,7 @@ struct IkState {
   bool initialised = false;
   float scale = 1.0f;
   float calibrated_height = 0.0f;
+  float calibrated_arm_span = -1.0f;          // the arm span the hands' arm_fit was set for
   float time = 0.0f;                          // seconds since reset
   float body_yaw = 0.0f;                      // radians about +Y; 0 faces -Z
   TrackedPose head;                           // last accepted headset pose (held when lost)
@@ -70,6 +74,7 @@ struct IkState {
     vec3 held_position{0.0f};                 // head-relative (head yaw removed, from the head)
     quat held_rotation{1, 0, 0, 0};           // head-yaw-relative
     vec3 pole{0.0f};                          // smoothed elbow direction, room space
+    float arm_fit = 1.0f;                     // the calibrated arm length factor (arm_fit())
   };
   std::array<Hand, 2> hands{};
   struct Foot {
@@ -105,6 +110,13 @@ void solve(const IkRig& rig, const Calibration& calibration, const TrackingFrame
 // `node_rotation` is the proper-rotation part of that node's world transform (placement included)
 // and `scale` the avatar's uniform scale. side: 0 left, 1 right. An arm without a hand bone: the
 // forearm's tail (wrist_position, apply_output.hpp) and the forearm node's rotation.
+// The factor per side (0 left, 1 right) that makes the avatar's arm, shoulder joint to wrist, as
+// long as the user's at `scale`: the user's wrist span (arm_span less two hands) less the avatar's
+// scaled shoulder width, halved, over the avatar's scaled arm; within kArmStretchMin..Max. 1 for an
+// unknown (0) arm span. solve() sets it at calibration; the solver stretches further, up to
+// kArmStretchMax, while a controller is beyond the arm's reach.
+std::array<float, 2> arm_fit(const IkRig& rig, const Calibration& calibration, float scale);
+
 TrackedPose headset_from_head(const IkRig& rig, const vec3& head_position, const quat& node_rotation, float scale);
 TrackedPose controller_from_hand(const IkRig& rig, int side, const vec3& hand_position, const quat& node_rotation);
 

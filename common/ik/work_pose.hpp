@@ -23,6 +23,7 @@ struct WorkPose {
   float scale = 1.0f;
   std::array<vec3, kBodySlotCount> p{};
   std::array<quat, kBodySlotCount> d{};
+  std::array<float, 2> arm_stretch{1.0f, 1.0f};  // per side, IkOutput::arm_stretch
 
   WorkPose() { d.fill(quat(1, 0, 0, 0)); }
 };

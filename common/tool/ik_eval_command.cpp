@@ -97,6 +97,7 @@ void print_json(const Options& o, const BvhClip& clip, const IkEvalResult& r) {
                       {"frame_time", clip.frame_time},
                       {"units", o.units},
                       {"floor_m", r.floor},
+                      {"calibration", {{"height", r.calibration.height}, {"arm_span", r.calibration.arm_span}}},
                       {"mpjpe_cm", r.mpjpe_cm},
                       {"mpjpe_upper_cm", r.upper_cm},
                       {"mpjpe_lower_cm", r.lower_cm},
@@ -110,7 +111,8 @@ void print_json(const Options& o, const BvhClip& clip, const IkEvalResult& r) {
                       {"clip_jitter", r.clip_jitter},
                       {"jitter_ratio", r.jitter_ratio},
                       {"solve_us_mean", r.solve_us_mean},
-                      {"solve_us_median", r.solve_us_median}};
+                      {"solve_us_median", r.solve_us_median},
+                      {"arm_stretch_max", r.stretch_max}};
   nlohmann::json per = nlohmann::json::object();
   for (const auto& [name, e] : r.per_joint_cm) per[name] = e;
   j["per_joint_cm"] = per;
@@ -127,6 +129,15 @@ void print_json(const Options& o, const BvhClip& clip, const IkEvalResult& r) {
                    {"hand_error_cm", r.avatar_hand_cm},
                    {"hand_reachable_error_cm", r.avatar_hand_reachable_cm},
                    {"hand_reachable_fraction", r.avatar_reachable_fraction},
+                   {"hand_max_cm", r.avatar_hand_max_cm},
+                   {"hand_within_1cm_fraction", r.avatar_hand_within_1cm},
+                   {"head_error_cm", r.avatar_head_cm},
+                   {"head_error_max_cm", r.avatar_head_max_cm},
+                   {"arm_fit", {r.avatar_arm_fit[0], r.avatar_arm_fit[1]}},
+                   {"arm_stretch_min", r.avatar_stretch_min},
+                   {"arm_stretch_max", r.avatar_stretch_max},
+                   {"joint_limit_violations", r.avatar_limit_violations},
+                   {"worst_wrong_bend_deg", r.avatar_worst_bend_deg},
                    {"bone_length_drift", r.avatar_bone_drift}};
   }
   std::cout << j.dump(2) << "\n";

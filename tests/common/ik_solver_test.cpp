@@ -61,14 +61,18 @@ struct Checker {
   const IkRig& rig;
   std::vector<mat4> world;
 
-  // Every present slot's bone keeps its rest length (times the scale); returns the worst ratio error.
+  // Every present slot's bone keeps its rest length (times the scale, and the arm's stretch, itself
+  // within its bounds); returns the worst ratio error.
   float bone_error(const IkOutput& out) {
     apply_ik_output(sk, rig, out, world);
     float worst = 0.0f;
+    for (float stretch : out.arm_stretch)
+      if (!(stretch >= kArmStretchMin && stretch <= kArmStretchMax)) worst = std::max(worst, 1.0f);
     for (size_t s = 1; s < kBodySlotCount; ++s) {
       int ps = rig.parent_slot(slot_at(s));
       if (!rig.has(slot_at(s)) || ps < 0) continue;
-      float rest = glm::length(rig.rest_position(slot_at(s)) - rig.rest_position(slot_at(ps))) * out.scale;
+      float rest = glm::length(rig.rest_position(slot_at(s)) - rig.rest_position(slot_at(ps))) * out.scale *
+                   slot_length_factor(slot_at(s), out);
       if (rest < 1e-5f) continue;
       float now = glm::length(pos_of(world, rig.node(slot_at(s))) - pos_of(world, rig.node(slot_at(ps))));
       worst = std::max(worst, std::abs(now / rest - 1.0f));
