@@ -10,6 +10,7 @@ embody_library(embody_avatar avatar ${CMAKE_CURRENT_SOURCE_DIR}/avatar STATIC
   avatar/gltf_loader.cpp
   avatar/vrm_bone_map.cpp
   avatar/humanoid.cpp
+  avatar/avatar_files.cpp
 )
 target_link_libraries(embody_avatar
   PUBLIC glm::glm
@@ -64,5 +65,6 @@ add_executable(embody-avatar
   tool/inspect_command.cpp
   tool/classify_command.cpp
   tool/ik_eval_command.cpp
+  tool/ik_table_command.cpp
 )
 target_link_libraries(embody-avatar PRIVATE embody_eval nlohmann_json::nlohmann_json)

@@ -11,6 +11,7 @@
 #include <embody/eval/bvh.hpp>
 #include <embody/avatar/humanoid.hpp>
 #include <embody/eval/baseline_solver.hpp>
+#include <embody/eval/joint_limits.hpp>
 #include <embody/avatar/skeleton.hpp>
 
 namespace embody {

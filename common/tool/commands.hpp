@@ -13,5 +13,6 @@ using Args = std::vector<std::string>;
 int inspect_command(const Args& args);
 int classify_command(const Args& args);
 int ik_eval_command(const Args& args);
+int ik_table_command(const Args& args);
 
 }  // namespace embody::tool

@@ -16,7 +16,9 @@ void usage() {
       "                             humanoid slots, facing, up, pose, warnings (exit 1: a file failed);\n"
       "                             --explain: the cues that chose each slot and the facing votes\n"
       "  ik-eval --bvh FILE [--avatar FILE] [--solver full|baseline] [--json] [--dump FILE] [--units M]\n"
-      "                             IK from head + wrists of a mocap clip vs the clip (MPJPE, jitter, ...)\n",
+      "                             IK from head + wrists of a mocap clip vs the clip (MPJPE, jitter, ...)\n"
+      "  ik-table --motions FILE_OR_DIR... --avatars FILE_OR_DIR... [--json]\n"
+      "                             every clip on every avatar through calibration: hands, head, stretch, limits\n",
       stderr);
 }
 
@@ -32,6 +34,7 @@ int main(int argc, char** argv) {
   if (command == "inspect") return embody::tool::inspect_command(args);
   if (command == "classify") return embody::tool::classify_command(args);
   if (command == "ik-eval") return embody::tool::ik_eval_command(args);
+  if (command == "ik-table") return embody::tool::ik_table_command(args);
   std::fprintf(stderr, "embody-avatar: unknown command '%s'\n", command.c_str());
   usage();
   return 2;

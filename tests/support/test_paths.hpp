@@ -31,19 +31,8 @@ std::vector<std::filesystem::path> avatar_files(const std::filesystem::path& dir
 
 }  // namespace embody::test
 
-#include <algorithm>
-#include <vector>
+#include <embody/avatar/avatar_files.hpp>
 
 inline std::vector<std::filesystem::path> embody::test::avatar_files(const std::filesystem::path& dir) {
-  std::vector<std::filesystem::path> out;
-  for (const auto& e : std::filesystem::directory_iterator(dir)) {
-    const auto ext = e.path().extension();
-    if (e.is_regular_file() && (ext == ".glb" || ext == ".gltf" || ext == ".vrm")) out.push_back(e.path());
-    if (e.is_directory()) {
-      for (const char* name : {"scene.gltf", "scene.glb"})
-        if (std::filesystem::exists(e.path() / name)) out.push_back(e.path() / name);
-    }
-  }
-  std::sort(out.begin(), out.end());
-  return out;
+  return embody::avatar_files(dir);
 }
