@@ -137,7 +137,7 @@ struct ClipScores {
 struct AvatarScores {
   Stat hand, reach, head;
   size_t hand_frames = 0, reach_frames = 0, within_1cm = 0;
-  double hand_max = 0, head_max = 0;
+  double hand_max = 0, reach_max = 0, head_max = 0;
   double stretch_min = 1e9, stretch_max = 0;
   size_t violations = 0;
   double worst_bend = 0;
@@ -284,6 +284,7 @@ class Evaluation {
       const float d = glm::length(target.position - shoulder);
       if (within_reach(d, ar.upper_arm_length(side) * scale * stretch, ar.forearm_length(side) * scale * stretch)) {
         avatar_.reach.add(e);
+        avatar_.reach_max = std::max(avatar_.reach_max, e);
         ++avatar_.reach_frames;
       }
     }
@@ -319,6 +320,7 @@ class Evaluation {
     r.avatar_hand_cm = avatar_.hand.mean();
     r.avatar_hand_max_cm = avatar_.hand_max;
     r.avatar_hand_reachable_cm = avatar_.reach.mean();
+    r.avatar_hand_reachable_max_cm = avatar_.reach_max;
     r.avatar_reachable_fraction = avatar_.hand_frames ? double(avatar_.reach_frames) / avatar_.hand_frames : 0.0;
     r.avatar_hand_within_1cm = avatar_.hand_frames ? double(avatar_.within_1cm) / avatar_.hand_frames : 0.0;
     r.avatar_head_cm = avatar_.head.mean();

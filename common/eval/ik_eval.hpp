@@ -46,7 +46,7 @@ struct IkEvalResult {
   // With an avatar.
   bool avatar = false;
   double avatar_hand_cm = 0, avatar_hand_reachable_cm = 0, avatar_reachable_fraction = 0;
-  double avatar_hand_max_cm = 0;
+  double avatar_hand_max_cm = 0, avatar_hand_reachable_max_cm = 0;
   double avatar_hand_within_1cm = 0;         // share of hand-frames with the wrist within 1 cm of its controller
   double avatar_head_cm = 0, avatar_head_max_cm = 0;  // the avatar's eyes from the headset
   double avatar_stretch_min = 1, avatar_stretch_max = 1;  // arm stretch used, over sides and frames

@@ -130,6 +130,7 @@ void print_json(const Options& o, const BvhClip& clip, const IkEvalResult& r) {
                    {"hand_reachable_error_cm", r.avatar_hand_reachable_cm},
                    {"hand_reachable_fraction", r.avatar_reachable_fraction},
                    {"hand_max_cm", r.avatar_hand_max_cm},
+                   {"hand_reachable_max_cm", r.avatar_hand_reachable_max_cm},
                    {"hand_within_1cm_fraction", r.avatar_hand_within_1cm},
                    {"head_error_cm", r.avatar_head_cm},
                    {"head_error_max_cm", r.avatar_head_max_cm},

@@ -115,6 +115,7 @@ nlohmann::json row_json(const Row& row) {
           {"hand_max_cm", r.avatar_hand_max_cm},
           {"hand_within_1cm_fraction", r.avatar_hand_within_1cm},
           {"hand_reachable_fraction", r.avatar_reachable_fraction},
+          {"hand_reachable_max_cm", r.avatar_hand_reachable_max_cm},
           {"head_error_max_cm", r.avatar_head_max_cm},
           {"arm_fit", {r.avatar_arm_fit[0], r.avatar_arm_fit[1]}},
           {"arm_stretch_min", r.avatar_stretch_min},
