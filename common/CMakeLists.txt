@@ -36,6 +36,7 @@ target_link_libraries(embody_recognize PUBLIC embody_avatar)
 embody_library(embody_ik ik ${CMAKE_CURRENT_SOURCE_DIR}/ik STATIC
   ik/rig.cpp
   ik/solver.cpp
+  ik/calibration_estimator.cpp
   ik/output.cpp
   ik/two_bone.cpp
   ik/tracking_validation.cpp

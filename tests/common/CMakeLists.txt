@@ -13,6 +13,7 @@ add_executable(common_tests
   ik_eval_test.cpp
   ik_arm_stretch_test.cpp
   ik_avatars_test.cpp
+  calibration_estimator_test.cpp
 )
 target_link_libraries(common_tests PRIVATE embody_common embody_test_support GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(common_tests DISCOVERY_TIMEOUT 30)
