@@ -29,6 +29,10 @@ struct Tuning {
   float lean_max = 1.4f;
   std::array<float, 4> lean_share{0.55f, 0.8f, 1.0f, 1.0f};   // hips, spine, chest, neck
   std::array<float, 4> twist_share{0.0f, 0.3f, 0.65f, 0.85f};
+  std::array<float, 4> hand_twist_share{0.2f, 0.4f, 1.0f, 1.0f};  // hips, spine, chest, neck
+  float hand_twist_gain = 0.25f;      // share of the hands' forward offset the shoulders take
+  float hand_twist_max = 0.5f;        // radians
+  float hand_twist_walk_start = 0.3f, hand_twist_walk_full = 0.7f;  // m/s: walking, the arms swing and the chest stays
   float neck_share = 0.5f;            // neck's part of the head's rotation relative to the chest
   float neutral_gaze_pitch = 0.22f;   // radians below the horizon where the neck is straight
   float clavicle_start = 0.75f;       // reach (of arm length) where clavicles start to help
@@ -413,6 +417,20 @@ void follow_heading(IkState& st, float target, float head_yaw, float dt) {
   st.body_yaw = wrap_angle(head_yaw + rel);
 }
 
+// 2c. The chest turns toward a hand that reaches further forward than the other (a punch, a
+//     one-handed reach): the shoulders take a share of the hands' forward offset. Walking, the
+//     arms swing and the chest stays: the turn fades out with the body's speed.
+float hand_twist(const IkRig& rig, const TrackingFrame& tf, const vec3& head_t, const quat& yaw, float s, float speed) {
+  if (!tf.left.valid || !tf.right.valid) return 0.0f;
+  const float still = 1.0f - smoothstep01((speed - kT.hand_twist_walk_start) / (kT.hand_twist_walk_full - kT.hand_twist_walk_start));
+  if (still <= 0.0f) return 0.0f;
+  const vec3 forward = yaw * vec3(0, 0, -1);
+  const float ahead = glm::dot(tf.left.position - head_t, forward) - glm::dot(tf.right.position - head_t, forward);
+  const float width = glm::length(rig.slots.rest_pos[index(Slot::leftUpperArm)] - rig.slots.rest_pos[index(Slot::rightUpperArm)]) * s;
+  if (!(width > 1e-6f)) return 0.0f;
+  return still * std::clamp(-std::atan2(kT.hand_twist_gain * ahead, width), -kT.hand_twist_max, kT.hand_twist_max);
+}
+
 // 3a. How far the top of the spine (neck base, else head) stands above the hips: a head that drops
 //     is shared between a crouch (hips down) and a stoop (torso leaning forward); looking down
 //     favours the stoop, and small drops (posture, soft knees) are the knees' alone.
@@ -458,16 +476,16 @@ float spine_lean(const IkRig& rig, float s, float want) {
 // 4a. The spine chain's rotations: the head's twist (relative to the body) and the lean, each
 //     bone taking its share by a normalised blend of the whole turn; a missing chest moves with
 //     the spine.
-void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float lean) {
+void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float hand_twist, float lean) {
   const vec3 right = w.yaw * vec3(1, 0, 0);
-  const quat twist_all = yaw_quat(head_rel);
   const quat lean_all = glm::angleAxis(-lean, right);
   const quat identity(1, 0, 0, 0);
   const size_t chain[4] = {index(Slot::hips), index(Slot::spine), index(Slot::chest), index(Slot::neck)};
   for (int k = 0; k < 4; ++k) {
     size_t sl = chain[k];
     if (rig.slots.node[sl] < 0) continue;
-    w.d[sl] = glm::normalize(nlerp(identity, twist_all, kT.twist_share[k]) * nlerp(identity, lean_all, kT.lean_share[k]));
+    const quat twist = yaw_quat(kT.twist_share[k] * head_rel + kT.hand_twist_share[k] * hand_twist);
+    w.d[sl] = glm::normalize(twist * nlerp(identity, lean_all, kT.lean_share[k]));
   }
   if (rig.slots.node[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
 }
@@ -534,7 +552,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
 
   // 4. Spine chain: rotations shared along it, then the hips hung below the neck so that the
   //    head lands exactly on its target.
-  bend_spine(rig, w, wrap_angle(head_yaw - yaw), lean);
+  bend_spine(rig, w, wrap_angle(head_yaw - yaw), hand_twist(rig, tf, head_t, w.yaw, s, glm::length(horizontal(st.body_velocity))), lean);
   turn_neck_and_head(rig, w, d_head);
   hang_torso_below_head(rig, w, head_t);
 

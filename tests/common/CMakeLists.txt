@@ -11,7 +11,7 @@ add_executable(common_tests
   bvh_test.cpp
   ik_solver_test.cpp
   ik_eval_test.cpp
-  ik_arm_stretch_test.cpp
+  ik_reach_test.cpp
   ik_avatars_test.cpp
   calibration_estimator_test.cpp
 )

@@ -1,10 +1,12 @@
-// Arm calibration and stretch (issue 17): the calibrated arm span fits the avatar's arms to the
-// user's, a controller beyond the arm's reach lengthens it (within kArmStretchMin..Max), the
+// How the arms reach the controllers (issue 17): the calibrated arm span fits the avatar's arms to
+// the user's, a controller beyond the arm's reach lengthens it (within kArmStretchMin..Max), the
 // posed skeleton (apply_ik_output, as every client poses it) stretches the arm below the shoulder
-// and nothing else, and elbows bent the wrong way are measured with the right sign.
+// and nothing else, the chest turns toward a hand reaching ahead of the other, and elbows bent the
+// wrong way are measured with the right sign.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <embody/eval/joint_limits.hpp>
@@ -167,6 +169,41 @@ TEST(ArmStretch, ArmWithoutHandStretchesItsForearmsTail) {
     const vec3 target = side == 0 ? f.left.position : f.right.position;
     EXPECT_LT(glm::length(wrist_position(b.rig, w, side, out.arm_stretch[side]) - target), 1e-3f) << "side " << side;
   }
+}
+
+// A punch: the left hand far ahead of the right turns the chest against the hips so that the left
+// shoulder comes forward; hands level leave it square; the same hands while walking leave it
+// square too. (No clavicles: they would bring the far shoulder forward on their own.)
+TEST(ChestTurn, TowardTheHandReachingAheadOfTheOther) {
+  test::RigOptions o;
+  o.no_shoulders = true;
+  Bench b(o);
+  ASSERT_TRUE(b.rig.valid()) << b.rig.error();
+  // The chest's turn against the hips, radians about +Y (positive: the left shoulder forward).
+  auto chest_turn = [&](float left_ahead, float walk_speed) {
+    TrackingFrame f = b.frame(0.5f, 0.5f);
+    f.left.position.z -= left_ahead;
+    IkState st;
+    IkOutput out;
+    for (int t = 0; t < 40; ++t) {
+      for (vec3* p : {&f.head.position, &f.left.position, &f.right.position}) p->z -= walk_speed / 72.0f;
+      solve(b.rig, b.cal, f, st, 1.0f / 72.0f, out);
+    }
+    std::vector<mat4> w;
+    apply_ik_output(b.tr.skeleton, b.rig, out, w);
+    auto line_yaw = [&](Slot left, Slot right) {
+      const vec3 d = pos_of(w, b.rig.node(right)) - pos_of(w, b.rig.node(left));
+      return std::atan2(d.z, d.x);  // 0 when the right side is straight to the right (+X); + when it is behind
+    };
+    return line_yaw(Slot::leftUpperArm, Slot::rightUpperArm) - line_yaw(Slot::leftUpperLeg, Slot::rightUpperLeg);
+  };
+  // The body's heading follows the hands a little and the chest takes a share of the head's turn
+  // against it, standing or walking: the hands' own turn is the difference between the two.
+  EXPECT_NEAR(chest_turn(0.0f, 0.0f), 0.0f, 0.01f);
+  EXPECT_GT(chest_turn(0.4f, 0.0f) - chest_turn(0.4f, 1.2f), 0.15f);
+  EXPECT_LT(chest_turn(-0.4f, 0.0f) - chest_turn(-0.4f, 1.2f), -0.15f);
+  std::printf("chest turn standing %.3f / %.3f, walking %.3f / %.3f\n", chest_turn(0.4f, 0.0f), chest_turn(-0.4f, 0.0f),
+              chest_turn(0.4f, 1.2f), chest_turn(-0.4f, 1.2f));
 }
 
 // The elbow's bend is positive for the natural flexion and negative the wrong way: the forearm
