@@ -4,6 +4,7 @@
 embody_library(embody_protocol protocol ${CMAKE_CURRENT_SOURCE_DIR}
   protocol_error.cpp
   quat_pack.cpp
+  hands_block.cpp
   pose_frame.cpp
   snapshot_frame.cpp
   snapshot_scan.cpp

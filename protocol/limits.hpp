@@ -17,6 +17,8 @@ struct ParseLimits {
   double min_height = 0.5;        // hello.height, calibrate.height, metres
   double max_height = 2.5;
   double max_arm_span = 3.0;  // calibrate.arm_span, metres
+  size_t max_features = 8;         // hello.features entries
+  size_t max_feature_bytes = 32;   // each one, of [a-z0-9_]
 };
 
 // Pose frames (decode_pose).

@@ -38,6 +38,7 @@ std::string to_json(const Hello& m) {
   j["avatar"] = m.avatar;
   if (m.token) j["token"] = *m.token;
   if (m.height) j["height"] = number(*m.height);
+  if (!m.features.empty()) j["features"] = m.features;
   return dump(j);
 }
 
@@ -81,6 +82,8 @@ std::string to_json(const Welcome& m) {
   json peers = json::array();
   for (const auto& p : m.peers) peers.push_back(peer(p));
   j["peers"] = std::move(peers);
+  // Only when non-empty: a welcome to a client that asked for nothing reads as before.
+  if (!m.features.empty()) j["features"] = m.features;
   return dump(j);
 }
 

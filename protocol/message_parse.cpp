@@ -1,5 +1,6 @@
 #include <embody/protocol/message_parse.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -141,6 +142,33 @@ void check_avatar(Fields& f, std::string_view key, const std::string& s, const P
     f.fail(E::bad_field, key, "has control characters");
 }
 
+bool is_feature_char(unsigned char c) {
+  return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+}
+
+// hello.features: at most max_features strings of 1..max_feature_bytes [a-z0-9_]. Unknown names
+// are kept (the server ignores them); the error names the entry ("hello.features[2]: ...").
+std::vector<std::string> parse_features(Fields& f, const ParseLimits& l) {
+  std::vector<std::string> out;
+  const json* v = f.find("features", false);
+  if (!v) return out;
+  if (!v->is_array()) return f.fail(E::bad_field, "features", "expected an array"), out;
+  if (v->size() > l.max_features)
+    return f.fail(E::bad_field, "features", "more than " + std::to_string(l.max_features) + " entries"), out;
+  for (size_t i = 0; i < v->size() && f.ok(); ++i) {
+    const json& e = (*v)[i];
+    const std::string key = "features[" + std::to_string(i) + "]";
+    if (!e.is_string()) return f.fail(E::bad_field, key, "expected a string"), out;
+    const std::string& s = e.get_ref<const std::string&>();
+    if (s.empty()) return f.fail(E::bad_field, key, "empty"), out;
+    if (s.size() > l.max_feature_bytes) return f.fail(E::bad_field, key, over(l.max_feature_bytes)), out;
+    if (!std::all_of(s.begin(), s.end(), [](unsigned char c) { return is_feature_char(c); }))
+      return f.fail(E::bad_field, key, "characters outside [a-z0-9_]"), out;
+    out.push_back(s);
+  }
+  return out;
+}
+
 Result<ClientMessage> parse_hello(Fields& f, const ParseLimits& l) {
   Hello m;
   // protocol first: a client of another version should hear that, not a complaint about a field
@@ -164,6 +192,7 @@ Result<ClientMessage> parse_hello(Fields& f, const ParseLimits& l) {
     m.token = std::move(*v);
   }
   m.height = f.number_in("height", false, l.min_height, l.max_height);
+  m.features = parse_features(f, l);
   if (!f.ok()) return f.take_error();
   return ClientMessage{std::move(m)};
 }
@@ -246,6 +275,42 @@ std::optional<PeerInfo> parse_peer(Fields& f, std::string_view key, const json* 
   return p;
 }
 
+// welcome's fields; the caller reports f's first failure.
+Welcome parse_welcome(Fields& f) {
+  Welcome m;
+  if (const json* p = f.find("protocol", true)) {
+    if (!p->is_number_integer())
+      f.fail(E::bad_field, "protocol", "expected an integer");
+    else
+      m.protocol = p->get<int>();
+  }
+  if (auto v = f.u32("id", true)) m.id = *v;
+  if (auto v = f.string("room", true)) m.room = std::move(*v);
+  if (auto v = f.u32("tick_rate", true)) m.tick_rate = *v;
+  if (const json* peers = f.find("peers", true)) {
+    if (!peers->is_array())
+      f.fail(E::bad_field, "peers", "expected an array");
+    else
+      for (size_t i = 0; i < peers->size() && f.ok(); ++i) {
+        const std::string key = "peers[" + std::to_string(i) + "]";
+        if (auto p = parse_peer(f, key, &(*peers)[i])) m.peers.push_back(std::move(*p));
+      }
+  }
+  if (const json* features = f.find("features", false)) {
+    if (!features->is_array())
+      f.fail(E::bad_field, "features", "expected an array");
+    else
+      for (size_t i = 0; i < features->size() && f.ok(); ++i) {
+        const json& e = (*features)[i];
+        if (!e.is_string())
+          f.fail(E::bad_field, "features[" + std::to_string(i) + "]", "expected a string");
+        else
+          m.features.push_back(e.get<std::string>());
+      }
+  }
+  return m;
+}
+
 }  // namespace
 
 size_t json_depth(std::string_view text, size_t limit) {
@@ -302,28 +367,7 @@ Result<ServerMessage> parse_server_message(std::string_view text, size_t max_dep
     if (!f.ok()) return f.take_error();
     return ServerMessage{std::move(m)};
   };
-  if (*type == "welcome") {
-    Welcome m;
-    if (const json* p = f.find("protocol", true)) {
-      if (!p->is_number_integer())
-        f.fail(E::bad_field, "protocol", "expected an integer");
-      else
-        m.protocol = p->get<int>();
-    }
-    if (auto v = f.u32("id", true)) m.id = *v;
-    if (auto v = f.string("room", true)) m.room = std::move(*v);
-    if (auto v = f.u32("tick_rate", true)) m.tick_rate = *v;
-    if (const json* peers = f.find("peers", true)) {
-      if (!peers->is_array())
-        f.fail(E::bad_field, "peers", "expected an array");
-      else
-        for (size_t i = 0; i < peers->size() && f.ok(); ++i) {
-          const std::string key = "peers[" + std::to_string(i) + "]";
-          if (auto p = parse_peer(f, key, &(*peers)[i])) m.peers.push_back(std::move(*p));
-        }
-    }
-    return done(std::move(m));
-  }
+  if (*type == "welcome") return done(parse_welcome(f));
   if (*type == "peer_joined") {
     PeerJoined m;
     if (auto p = parse_peer(f, "peer", f.find("peer", true))) m.peer = std::move(*p);

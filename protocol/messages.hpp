@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
 #include <vector>
 
@@ -23,6 +24,7 @@ struct Hello {
   std::string avatar;                // catalog id (/api/avatars), 0..128 bytes; "" = default
   std::optional<std::string> token;  // JWT, when the server requires one
   std::optional<double> height;      // the user's standing height, metres, 0.5..2.5
+  std::vector<std::string> features; // extensions asked for ("hands"); empty: the field is absent
   friend bool operator==(const Hello&, const Hello&) = default;
 };
 
@@ -51,6 +53,9 @@ struct Bye {
   friend bool operator==(const Bye&, const Bye&) = default;
 };
 
+// The one extension of v1 (PROTOCOL.md 4.4): finger curls in pose frames and snapshot entries.
+inline constexpr std::string_view kFeatureHands = "hands";
+
 using ClientMessage = std::variant<Hello, Join, SetAvatar, Calibrate, Ping, Bye>;
 
 // ---- server to client ----
@@ -68,6 +73,7 @@ struct Welcome {
   std::string room;
   uint32_t tick_rate = 72;      // snapshots per second
   std::vector<PeerInfo> peers;  // the others already in the room (not this session)
+  std::vector<std::string> features;  // the hello.features the server accepted; empty: absent
   friend bool operator==(const Welcome&, const Welcome&) = default;
 };
 

@@ -56,6 +56,15 @@ bool check_pose(DevicePose& t, const PoseLimits& limits, const char*& why) {
   return true;
 }
 
+// The frame's expected length from its flags (bit 3: a hands block follows), and the message of a
+// frame of another length.
+Error size_error(size_t got, bool hands) {
+  std::string m = "pose: " + std::to_string(got) + " bytes, expected ";
+  m += hands ? std::to_string(kPoseFrameWithHandsSize) + " (hands block flagged)"
+             : std::to_string(kPoseFrameSize);
+  return make_error(protocol_error::bad_frame_size, std::move(m));
+}
+
 }  // namespace
 
 void encode_pose(const PoseFrame& pose, std::span<uint8_t, kPoseFrameSize> out) {
@@ -79,14 +88,27 @@ std::array<uint8_t, kPoseFrameSize> encode_pose(const PoseFrame& pose) {
   return out;
 }
 
+void encode_pose(const PoseFrame& pose, std::span<uint8_t, kPoseFrameWithHandsSize> out) {
+  encode_pose(pose, out.first<kPoseFrameSize>());
+  le::put_u8(out.data() + 1, pose.flags | pose_hands);
+  put_hands(out.data() + kPoseFrameSize, pose.hands.value_or(HandsBlock{}));
+}
+
+std::array<uint8_t, kPoseFrameWithHandsSize> encode_pose_with_hands(const PoseFrame& pose) {
+  std::array<uint8_t, kPoseFrameWithHandsSize> out{};
+  encode_pose(pose, std::span<uint8_t, kPoseFrameWithHandsSize>(out));
+  return out;
+}
+
 Result<PoseFrame> decode_pose(std::span<const uint8_t> frame, const PoseLimits& limits) {
   // Kind before length: a frame of another kind is reported as that, whatever its size.
   if (!frame.empty() && frame[0] != static_cast<uint8_t>(FrameKind::pose))
     return make_error(protocol_error::bad_frame_kind,
                       "pose.kind: " + std::to_string(frame[0]) + ", expected 1");
-  if (frame.size() != kPoseFrameSize)
-    return make_error(protocol_error::bad_frame_size,
-                      "pose: " + std::to_string(frame.size()) + " bytes, expected 96");
+  // The length follows from flag bit 3; a frame too short to have flags is measured against 96.
+  const bool hands = frame.size() > 1 && (frame[1] & pose_hands);
+  if (frame.size() != (hands ? kPoseFrameWithHandsSize : kPoseFrameSize))
+    return size_error(frame.size(), hands);
   const uint8_t* p = frame.data();
   PoseFrame out;
   out.flags = le::get_u8(p + 1);
@@ -113,6 +135,10 @@ Result<PoseFrame> decode_pose(std::span<const uint8_t> frame, const PoseLimits& 
   }
   out.buttons = {le::get_u8(p + kButtonsOffset + 0), le::get_u8(p + kButtonsOffset + 1),
                  le::get_u8(p + kButtonsOffset + 2), le::get_u8(p + kButtonsOffset + 3)};
+  if (hands) {
+    out.hands = get_hands(p + kPoseFrameSize);
+    if (auto e = check_hands(*out.hands)) return std::move(*e);
+  }
   return out;
 }
 

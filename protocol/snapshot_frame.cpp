@@ -1,6 +1,7 @@
 #include <embody/protocol/snapshot_frame.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include <embody/protocol/byte_io.hpp>
@@ -12,6 +13,7 @@ namespace {
 
 // Entry field offsets (PROTOCOL.md "Snapshot frame", 4.2).
 namespace off = snapshot_entry_offset;
+namespace ext = snapshot_extension_offset;
 
 Error writer_error(std::string what) {
   return make_error(protocol_error::internal, "snapshot writer: " + std::move(what));
@@ -40,9 +42,31 @@ void decode_entry(const SnapshotEntryView& v, SnapshotEntry& e) {
   for (size_t k = 0; k < e.bone_count; ++k, b += 4) e.bones[k] = unpack_quat(le::get_u32(b));
   for (size_t k = e.bone_count; k < kMaxSnapshotBones; ++k) e.bones[k] = Quat{};
   e.buttons = {b[0], b[1], b[2], b[3]};
+  b += 4;
+  if (e.extended()) {
+    e.arm_stretch = {decode_arm_stretch(le::get_u16(b + ext::arm_stretch_left)),
+                     decode_arm_stretch(le::get_u16(b + ext::arm_stretch_right))};
+    e.hands = get_hands(b + ext::hands);
+  } else {
+    e.arm_stretch = {1.0f, 1.0f};
+    e.hands = HandsBlock{};
+  }
+}
+
+void put_extension(uint8_t* p, const SnapshotEntry& e) {
+  le::put_u16(p + ext::arm_stretch_left, encode_arm_stretch(e.arm_stretch[0]));
+  le::put_u16(p + ext::arm_stretch_right, encode_arm_stretch(e.arm_stretch[1]));
+  put_hands(p + ext::hands, e.hands);
 }
 
 }  // namespace
+
+uint16_t encode_arm_stretch(float factor) {
+  if (!std::isfinite(factor)) factor = 1.0f;
+  // In double, as the JS codec computes: f x 32768 is exact, so both round the same value.
+  const double v = std::round(static_cast<double>(factor) * kArmStretchUnit);
+  return static_cast<uint16_t>(std::clamp(v, 0.0, 65535.0));
+}
 
 void SnapshotWriter::reset(std::span<uint8_t> buffer) {
   buffer_ = buffer;
@@ -70,7 +94,7 @@ Result<void> SnapshotWriter::add(const SnapshotEntry& e) {
   if (!open_) return writer_error("add before begin");
   if (added_ == expected_) return writer_error("more entries than begin's count");
   if (e.bone_count > kMaxSnapshotBones) return writer_error("bone_count over 21");
-  const size_t size = snapshot_entry_size(e.bone_count);
+  const size_t size = snapshot_entry_size(e.bone_count, e.extended());
   if (buffer_.size() - used_ < size) return writer_error("buffer full");
   uint8_t* p = buffer_.data() + used_;
   le::put_u32(p + off::id, e.id);
@@ -87,6 +111,7 @@ Result<void> SnapshotWriter::add(const SnapshotEntry& e) {
   le::put_u8(b + 1, e.buttons.left_trigger);
   le::put_u8(b + 2, e.buttons.right_grip);
   le::put_u8(b + 3, e.buttons.right_trigger);
+  if (e.extended()) put_extension(b + 4, e);
   used_ += size;
   ++added_;
   return {};

@@ -54,7 +54,8 @@ class SnapshotEntryView {
   uint16_t ack_seq() const { return le::get_u16(p_ + snapshot_entry_offset::ack_seq); }
   uint8_t bone_count() const { return le::get_u8(p_ + snapshot_entry_offset::bone_count); }
   uint8_t flags() const { return le::get_u8(p_ + snapshot_entry_offset::flags); }
-  size_t size() const { return snapshot_entry_size(bone_count()); }
+  bool extended() const { return flags() & entry_extended; }
+  size_t size() const { return snapshot_entry_size(bone_count(), extended()); }
 
  private:
   const uint8_t* p_ = nullptr;
@@ -90,7 +91,8 @@ SnapshotProblem walk_snapshot(std::span<const uint8_t> frame, SnapshotHeader& he
     if (left < kSnapshotEntryFixedSize) return {SnapshotFault::entry_truncated, i, 0};
     const uint8_t bones = le::get_u8(p + at + snapshot_entry_offset::bone_count);
     if (bones > kMaxSnapshotBones) return {SnapshotFault::too_many_bones, i, bones};
-    const size_t size = snapshot_entry_size(bones);
+    const bool extended = le::get_u8(p + at + snapshot_entry_offset::flags) & entry_extended;
+    const size_t size = snapshot_entry_size(bones, extended);
     if (left < size) return {SnapshotFault::entry_truncated, i, 0};
     on_entry(SnapshotEntryView(p + at, i));
     at += size;

@@ -10,13 +10,28 @@ export const PROTOCOL_VERSION = 1;
 export const FRAME_KIND = Object.freeze({ POSE: 1, SNAPSHOT: 2 });
 
 export const POSE_FRAME_SIZE = 96;
-export const POSE_FLAGS = Object.freeze({ HEAD: 1, LEFT: 2, RIGHT: 4, KNOWN: 7 });
+export const POSE_FRAME_WITH_HANDS_SIZE = 128;  // 96 + the hands block (flag bit 3)
+// KNOWN: the flag bits a v1 frame may set (bits 4-7 are reserved). `hands` is the "hands"
+// extension's bit (PROTOCOL.md 4.4), also spelled HANDS like the others.
+export const POSE_FLAGS = Object.freeze({ HEAD: 1, LEFT: 2, RIGHT: 4, HANDS: 8, hands: 8, KNOWN: 15 });
 export const DEFAULT_POSE_LIMITS = Object.freeze({ max_radius: 50, quat_norm_tolerance: 0.01 });
 
 export const SNAPSHOT_HEADER_SIZE = 8;
 export const SNAPSHOT_ENTRY_FIXED_SIZE = 44;
 export const MAX_SNAPSHOT_BONES = 21;
-export const ENTRY_FLAGS = Object.freeze({ HEAD_TRACKED: 1, LEFT_TRACKED: 2, RIGHT_TRACKED: 4 });
+// EXTENDED / extended: the entry carries the "hands" extension (arm stretch and hands block).
+export const ENTRY_FLAGS = Object.freeze({ HEAD_TRACKED: 1, LEFT_TRACKED: 2, RIGHT_TRACKED: 4, EXTENDED: 8, extended: 8 });
+export const SNAPSHOT_EXTENSION_SIZE = 36;  // u16 arm_stretch x 2, then the hands block
+
+// The "hands" extension (PROTOCOL.md 4.4): hello.features / welcome.features name it; its block
+// is 32 bytes: hand_flags, version, then per hand (left, right) five fingers in this order, each
+// [curl_base 0..255, curl_tip 0..255, spread -127..127].
+export const FEATURES = Object.freeze({ HANDS: 'hands' });
+export const FINGERS = Object.freeze(['thumb', 'index', 'middle', 'ring', 'little']);
+export const HANDS_BLOCK_SIZE = 32;
+export const HANDS_VERSION = 1;
+export const HAND_FLAGS = Object.freeze({ LEFT_TRACKED: 1, RIGHT_TRACKED: 2, KNOWN: 3 });
+const ARM_STRETCH_UNIT = 32768;
 
 // The 21 body slots in canonical wire order (common/avatar/humanoid.hpp). A snapshot entry carries the
 // rotations of the slots its avatar has (the catalog's `bones`), in this order.
@@ -150,7 +165,43 @@ export function unpackQuat(word) {
   return c.map((v) => Math.fround(v * inv));
 }
 
-// ---- pose frame, client to server (96 bytes) ----
+// ---- the hands block (32 bytes, in pose frames and extended snapshot entries) ----
+
+// hands = {flags, left: [[curl_base, curl_tip, spread] x 5], right: [...]}, thumb..little.
+// Values are written as given (version 1); a missing finger or hand is written as zeros.
+function putHands(v, at, hands) {
+  v.setUint8(at, hands.flags ?? 0);
+  v.setUint8(at + 1, hands.version ?? HANDS_VERSION);  // version: only for tests of bad blocks
+  ['left', 'right'].forEach((side, h) => {
+    const fingers = hands[side] ?? [];
+    for (let i = 0; i < FINGERS.length; i++) {
+      const [base, tip, spread] = fingers[i] ?? [0, 0, 0];
+      const b = at + 2 + 15 * h + 3 * i;
+      v.setUint8(b, base);
+      v.setUint8(b + 1, tip);
+      v.setInt8(b + 2, spread);
+    }
+  });
+}
+
+// The block as it is: {flags, left, right} (no checks; a spread of -128 reads as -127). The
+// version byte is returned separately for the pose decoder's check.
+function getHands(v, at) {
+  const hand = (h) => FINGERS.map((_, i) => {
+    const b = at + 2 + 15 * h + 3 * i;
+    return [v.getUint8(b), v.getUint8(b + 1), Math.max(-127, v.getInt8(b + 2))];
+  });
+  return { flags: v.getUint8(at), left: hand(0), right: hand(1) };
+}
+
+// The curls of a hand without hand tracking, from its controller (as the server derives them):
+// index = trigger, middle/ring/little = grip, thumb = floor(max(grip, trigger) / 2), spread 0.
+export function curlsFromButtons(grip, trigger) {
+  const thumb = Math.max(grip, trigger) >> 1;
+  return [[thumb, thumb, 0], [trigger, trigger, 0], [grip, grip, 0], [grip, grip, 0], [grip, grip, 0]];
+}
+
+// ---- pose frame, client to server (96 bytes; 128 with a hands block) ----
 
 const POSE_NAMES = ['head', 'left', 'right'];
 const POSE_BITS = [POSE_FLAGS.HEAD, POSE_FLAGS.LEFT, POSE_FLAGS.RIGHT];
@@ -159,15 +210,23 @@ function neutralPose() {
   return { position: [0, 0, 0], rotation: [0, 0, 0, 1] };
 }
 
-// pose = {flags?, seq, client_time_ms, head, left, right, buttons}; head/left/right are
+// pose = {flags?, seq, client_time_ms, head, left, right, buttons, hands?}; head/left/right are
 // {position, rotation} or null (absent: its flag is cleared). flags, when given, is written as is
-// (tests use that to send reserved bits). Returns `out` (a fresh Uint8Array(96) by default).
-export function encodePose(pose, out = new Uint8Array(POSE_FRAME_SIZE)) {
-  if (out.length < POSE_FRAME_SIZE) throw new RangeError('encodePose: output shorter than 96 bytes');
+// (tests use that to send reserved bits), except that bit 3 is set when `hands` is present: then
+// the hands block follows and the frame is 128 bytes. Returns `out` (a fresh Uint8Array of the
+// frame's size by default).
+export function encodePose(pose, out) {
+  const size = pose.hands ? POSE_FRAME_WITH_HANDS_SIZE : POSE_FRAME_SIZE;
+  out ??= new Uint8Array(size);
+  if (out.length < size) throw new RangeError(`encodePose: output shorter than ${size} bytes`);
   const v = viewOf(out);
   let flags = 0;
   POSE_NAMES.forEach((name, i) => { if (pose[name]) flags |= POSE_BITS[i]; });
   if (pose.flags !== undefined) flags = pose.flags;
+  if (pose.hands) {
+    flags |= POSE_FLAGS.HANDS;
+    putHands(v, POSE_FRAME_SIZE, pose.hands);
+  }
   v.setUint8(0, FRAME_KIND.POSE);
   v.setUint8(1, flags);
   v.setUint16(2, pose.seq ?? 0, true);
@@ -187,13 +246,18 @@ export function encodePose(pose, out = new Uint8Array(POSE_FRAME_SIZE)) {
 }
 
 // Validates like the server does (decode_pose in pose_frame.cpp) and returns
-// {flags, seq, client_time_ms, head, left, right, buttons}. Rotations of valid poses come back
-// normalised; poses whose flag is clear come back as origin + identity.
+// {flags, seq, client_time_ms, head, left, right, buttons, hands}. Rotations of valid poses come
+// back normalised; poses whose flag is clear come back as origin + identity; hands is null
+// without a hands block.
 export function decodePose(input, limits = DEFAULT_POSE_LIMITS) {
   const bytes = bytesOf(input);
   // Kind before length, as pose_frame.cpp: a frame of another kind is reported as that.
   if (bytes.length && bytes[0] !== FRAME_KIND.POSE) fail('bad_frame_kind', `pose.kind: ${bytes[0]}, expected 1`);
-  if (bytes.length !== POSE_FRAME_SIZE) fail('bad_frame_size', `pose: ${bytes.length} bytes, expected 96`);
+  // The length follows from flag bit 3; a frame too short to have flags is measured against 96.
+  const withHands = bytes.length > 1 && (bytes[1] & POSE_FLAGS.HANDS) !== 0;
+  if (withHands && bytes.length !== POSE_FRAME_WITH_HANDS_SIZE)
+    fail('bad_frame_size', `pose: ${bytes.length} bytes, expected 128 (hands block flagged)`);
+  if (!withHands && bytes.length !== POSE_FRAME_SIZE) fail('bad_frame_size', `pose: ${bytes.length} bytes, expected 96`);
   const v = viewOf(bytes);
   const flags = bytes[1];
   if (flags & ~POSE_FLAGS.KNOWN) fail('pose_invalid', 'pose.flags: reserved bits set');
@@ -220,6 +284,13 @@ export function decodePose(input, limits = DEFAULT_POSE_LIMITS) {
     out[name] = { position: p, rotation: q.map((c) => Math.fround(c / n)) };
   });
   out.buttons = { left_grip: bytes[92], left_trigger: bytes[93], right_grip: bytes[94], right_trigger: bytes[95] };
+  out.hands = null;
+  if (withHands) {
+    const version = bytes[POSE_FRAME_SIZE + 1];
+    if (version !== HANDS_VERSION) fail('pose_invalid', `pose.hands.version: ${version}, expected 1`);
+    out.hands = getHands(v, POSE_FRAME_SIZE);
+    if (out.hands.flags & ~HAND_FLAGS.KNOWN) fail('pose_invalid', 'pose.hands.flags: reserved bits set');
+  }
   return out;
 }
 
@@ -230,20 +301,28 @@ export function seqNewer(a, b) {
 
 // ---- snapshot frame, server to client ----
 
-export function snapshotEntrySize(boneCount) {
-  return SNAPSHOT_ENTRY_FIXED_SIZE + 4 * boneCount;
+export function snapshotEntrySize(boneCount, extended = false) {
+  return SNAPSHOT_ENTRY_FIXED_SIZE + 4 * boneCount + (extended ? SNAPSHOT_EXTENSION_SIZE : 0);
+}
+
+// A factor on the wire (encode_arm_stretch in snapshot_frame.cpp): round(f x 32768) clamped to
+// 0..65535, a non-finite f as 1.
+function armStretchWord(f) {
+  const x = Number.isFinite(f) ? Math.fround(f) : 1;
+  return Math.min(65535, Math.max(0, Math.round(x * ARM_STRETCH_UNIT)));
 }
 
 // snapshot = {tick, entries: [{id, ack_seq, flags, root_position, root_rotation, scale,
-// hips_translation, bones: [[x,y,z,w], ...], buttons}]}. The server's encoder is the C++ one;
-// this one serves tests and tools.
+// hips_translation, bones: [[x,y,z,w], ...], buttons, arm_stretch?, hands?}]}. An entry with
+// `hands` is written extended (flag bit 3 set, arm_stretch default [1, 1]). The server's encoder
+// is the C++ one; this one serves tests and tools.
 export function encodeSnapshot(snapshot) {
   const entries = snapshot.entries ?? [];
   if (entries.length > 65535) throw new RangeError('encodeSnapshot: more than 65535 avatars');
   let size = SNAPSHOT_HEADER_SIZE;
   for (const e of entries) {
     if (e.bones.length > MAX_SNAPSHOT_BONES) throw new RangeError('encodeSnapshot: bone_count over 21');
-    size += snapshotEntrySize(e.bones.length);
+    size += snapshotEntrySize(e.bones.length, !!e.hands);
   }
   const out = new Uint8Array(size);
   const v = viewOf(out);
@@ -256,7 +335,7 @@ export function encodeSnapshot(snapshot) {
     v.setUint32(at, e.id >>> 0, true);
     v.setUint16(at + 4, e.ack_seq ?? 0, true);
     v.setUint8(at + 6, e.bones.length);
-    v.setUint8(at + 7, e.flags ?? 0);
+    v.setUint8(at + 7, (e.flags ?? 0) | (e.hands ? ENTRY_FLAGS.EXTENDED : 0));
     for (let k = 0; k < 3; k++) v.setFloat32(at + 8 + 4 * k, e.root_position[k], true);
     v.setUint32(at + 20, packQuat(e.root_rotation), true);
     v.setFloat32(at + 24, e.scale ?? 1, true);
@@ -271,12 +350,19 @@ export function encodeSnapshot(snapshot) {
     out[b + 1] = btn.left_trigger ?? 0;
     out[b + 2] = btn.right_grip ?? 0;
     out[b + 3] = btn.right_trigger ?? 0;
-    at += snapshotEntrySize(e.bones.length);
+    if (e.hands) {
+      const [l, r] = e.arm_stretch ?? [1, 1];
+      v.setUint16(b + 4, armStretchWord(l), true);
+      v.setUint16(b + 6, armStretchWord(r), true);
+      putHands(v, b + 8, { ...e.hands, version: HANDS_VERSION });
+    }
+    at += snapshotEntrySize(e.bones.length, !!e.hands);
   }
   return out;
 }
 
-// Validates and decodes a snapshot (decode_snapshot in snapshot_frame.cpp, same errors).
+// Validates and decodes a snapshot (decode_snapshot in snapshot_frame.cpp, same errors). Every
+// entry has arm_stretch [l, r] ([1, 1] when not extended) and hands (null when not extended).
 export function decodeSnapshot(input) {
   const bytes = bytesOf(input);
   if (bytes.length && bytes[0] !== FRAME_KIND.SNAPSHOT) fail('bad_frame_kind', `snapshot.kind: ${bytes[0]}, expected 2`);
@@ -293,7 +379,9 @@ export function decodeSnapshot(input) {
     if (bytes.length - at < SNAPSHOT_ENTRY_FIXED_SIZE) fail('bad_frame_size', `${place}: truncated`);
     const boneCount = bytes[at + 6];
     if (boneCount > MAX_SNAPSHOT_BONES) fail('bad_field', `${place}.bone_count: ${boneCount}, at most 21`);
-    if (bytes.length - at < snapshotEntrySize(boneCount)) fail('bad_frame_size', `${place}: truncated`);
+    const extended = (bytes[at + 7] & ENTRY_FLAGS.EXTENDED) !== 0;
+    const size = snapshotEntrySize(boneCount, extended);
+    if (bytes.length - at < size) fail('bad_frame_size', `${place}: truncated`);
     const bones = new Array(boneCount);
     for (let k = 0; k < boneCount; k++) bones[k] = unpackQuat(v.getUint32(at + 40 + 4 * k, true));
     const b = at + 40 + 4 * boneCount;
@@ -307,8 +395,12 @@ export function decodeSnapshot(input) {
       hips_translation: [0, 1, 2].map((k) => v.getFloat32(at + 28 + 4 * k, true)),
       bones,
       buttons: { left_grip: bytes[b], left_trigger: bytes[b + 1], right_grip: bytes[b + 2], right_trigger: bytes[b + 3] },
+      arm_stretch: extended
+        ? [v.getUint16(b + 4, true) / ARM_STRETCH_UNIT, v.getUint16(b + 6, true) / ARM_STRETCH_UNIT]
+        : [1, 1],
+      hands: extended ? getHands(v, b + 8) : null,
     };
-    at += snapshotEntrySize(boneCount);
+    at += size;
   }
   if (at !== bytes.length) fail('bad_frame_size', `snapshot: ${bytes.length - at} bytes after the last entry`);
   return { tick, entries };
@@ -319,13 +411,13 @@ export function decodeSnapshot(input) {
 // Field order per type, as the C++ encoder writes them (type first): with it, both sides produce
 // the same text for the same message.
 const FIELDS = Object.freeze({
-  hello: ['protocol', 'name', 'room', 'avatar', 'token', 'height'],
+  hello: ['protocol', 'name', 'room', 'avatar', 'token', 'height', 'features'],
   join: ['room'],
   set_avatar: ['avatar'],
   calibrate: ['height', 'arm_span'],
   ping: ['t'],
   bye: [],
-  welcome: ['protocol', 'id', 'room', 'tick_rate', 'peers'],
+  welcome: ['protocol', 'id', 'room', 'tick_rate', 'peers', 'features'],
   peer_joined: ['peer'],
   peer_left: ['id'],
   peer_avatar: ['id', 'avatar'],
@@ -336,9 +428,14 @@ const FIELDS = Object.freeze({
 const PEER_FIELDS = ['id', 'name', 'avatar'];
 const CLIENT_TYPES = new Set(['hello', 'join', 'set_avatar', 'calibrate', 'ping', 'bye']);
 
+// An empty `features` is left out, as the C++ encoder does (the field is optional).
 function ordered(obj, fields) {
   const out = {};
-  for (const f of fields) if (obj[f] !== undefined && obj[f] !== null) out[f] = obj[f];
+  for (const f of fields) {
+    if (obj[f] === undefined || obj[f] === null) continue;
+    if (f === 'features' && obj[f].length === 0) continue;
+    out[f] = obj[f];
+  }
   return out;
 }
 
@@ -363,8 +460,9 @@ export function encodeServerMessage(msg) {
   return encodeMessage(msg);
 }
 
-export const hello = ({ name, room, avatar, token, height }) =>
-  encodeClientMessage({ type: 'hello', protocol: PROTOCOL_VERSION, name, room, avatar, token, height });
+// features: e.g. ['hands'] (FEATURES.HANDS); the server's welcome.features says which it took.
+export const hello = ({ name, room, avatar, token, height, features }) =>
+  encodeClientMessage({ type: 'hello', protocol: PROTOCOL_VERSION, name, room, avatar, token, height, features });
 export const join = (room) => encodeClientMessage({ type: 'join', room });
 export const setAvatar = (avatar) => encodeClientMessage({ type: 'set_avatar', avatar });
 export const calibrate = (height, arm_span) => encodeClientMessage({ type: 'calibrate', height, arm_span });
@@ -413,6 +511,11 @@ export function parseServerMessage(text) {
     case 'welcome': {
       const m = { type: t, protocol: f.integer('protocol'), id: f.u32('id'), room: f.string('room'), tick_rate: f.u32('tick_rate') };
       m.peers = f.array('peers').map((p, i) => parsePeer(`welcome.peers[${i}]`, p));
+      m.features = 'features' in obj ? f.array('features') : [];
+      m.features.forEach((s, i) => {
+        if (typeof s !== 'string') fail('bad_field', `welcome.features[${i}]: expected a string`);
+      });
+      m.features = [...m.features];
       return m;
     }
     case 'peer_joined':

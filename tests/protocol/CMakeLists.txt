@@ -7,6 +7,7 @@ add_executable(protocol_tests
   pose_frame_test.cpp
   snapshot_frame_test.cpp
   snapshot_scan_test.cpp
+  hands_test.cpp
   message_parse_test.cpp
   message_json_test.cpp
   golden_test.cpp

@@ -66,14 +66,41 @@ inline DevicePose tracked(const json& j) {
   return {vec3(j.at("position")), quat(j.at("rotation"))};
 }
 
+// A hands block as the JS codec gives it: {flags, left: [[base, tip, spread] x 5], right}. The
+// version byte is not part of it (always 1 in a valid block).
+inline json hand(const HandCurls& h) {
+  json out = json::array();
+  for (const FingerCurl& f : h) out.push_back(json::array({f.base, f.tip, f.spread}));
+  return out;
+}
+inline HandCurls hand(const json& j) {
+  HandCurls h;
+  for (size_t i = 0; i < h.size(); ++i)
+    h[i] = {j.at(i).at(0).get<uint8_t>(), j.at(i).at(1).get<uint8_t>(), j.at(i).at(2).get<int8_t>()};
+  return h;
+}
+inline json hands(const HandsBlock& b) {
+  return json{{"flags", b.flags}, {"left", hand(b.left)}, {"right", hand(b.right)}};
+}
+inline HandsBlock hands(const json& j) {
+  HandsBlock b;
+  b.flags = j.at("flags").get<uint8_t>();
+  b.left = hand(j.at("left"));
+  b.right = hand(j.at("right"));
+  return b;
+}
+
+// "hands" only when the frame has a hands block: the vectors of frames without one read as before.
 inline json pose(const PoseFrame& p) {
-  return json{{"flags", p.flags},
-              {"seq", p.seq},
-              {"client_time_ms", p.client_time_ms},
-              {"head", tracked(p.head)},
-              {"left", tracked(p.left)},
-              {"right", tracked(p.right)},
-              {"buttons", buttons(p.buttons)}};
+  json out{{"flags", p.flags},
+           {"seq", p.seq},
+           {"client_time_ms", p.client_time_ms},
+           {"head", tracked(p.head)},
+           {"left", tracked(p.left)},
+           {"right", tracked(p.right)},
+           {"buttons", buttons(p.buttons)}};
+  if (p.hands) out["hands"] = hands(*p.hands);
+  return out;
 }
 inline PoseFrame pose(const json& j) {
   PoseFrame p;
@@ -84,13 +111,14 @@ inline PoseFrame pose(const json& j) {
   p.left = tracked(j.at("left"));
   p.right = tracked(j.at("right"));
   p.buttons = buttons(j.at("buttons"));
+  if (j.contains("hands")) p.hands = hands(j.at("hands"));
   return p;
 }
 
 inline json entry(const SnapshotEntry& e) {
   json bones = json::array();
   for (size_t i = 0; i < e.bone_count; ++i) bones.push_back(quat(e.bones[i]));
-  return json{{"id", e.id},
+  json out{{"id", e.id},
               {"ack_seq", e.ack_seq},
               {"flags", e.flags},
               {"root_position", vec3(e.root_position)},
@@ -99,6 +127,10 @@ inline json entry(const SnapshotEntry& e) {
               {"hips_translation", vec3(e.hips_translation)},
               {"bones", bones},
               {"buttons", buttons(e.buttons)}};
+  if (!e.extended()) return out;
+  out["arm_stretch"] = json::array({double(e.arm_stretch[0]), double(e.arm_stretch[1])});
+  out["hands"] = hands(e.hands);
+  return out;
 }
 inline SnapshotEntry entry(const json& j) {
   SnapshotEntry e;
@@ -113,6 +145,12 @@ inline SnapshotEntry entry(const json& j) {
   e.bone_count = static_cast<uint8_t>(bones.size());
   for (size_t i = 0; i < bones.size(); ++i) e.bones[i] = quat(bones[i]);
   e.buttons = buttons(j.at("buttons"));
+  if (j.contains("hands")) {
+    e.flags |= entry_extended;  // as the JS encoder does for an entry with hands
+    e.hands = hands(j.at("hands"));
+    if (j.contains("arm_stretch"))
+      e.arm_stretch = {j.at("arm_stretch").at(0).get<float>(), j.at("arm_stretch").at(1).get<float>()};
+  }
   return e;
 }
 

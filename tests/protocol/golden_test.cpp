@@ -43,15 +43,24 @@ TEST(Golden, Quats) {
   }
 }
 
+// The frame's bytes: 128 with a hands block, 96 without.
+std::string encoded_hex(const PoseFrame& p) {
+  if (p.hands) return golden::to_hex(encode_pose_with_hands(p));
+  return golden::to_hex(encode_pose(p));
+}
+
 TEST(Golden, Poses) {
+  size_t with_hands = 0;
   for (const auto& v : vectors()["poses"]) {
     SCOPED_TRACE(v["name"].get<std::string>());
-    const auto bytes = encode_pose(golden::pose(v["pose"]));
-    EXPECT_EQ(golden::to_hex(bytes), v["hex"].get<std::string>());
+    const PoseFrame in = golden::pose(v["pose"]);
+    with_hands += in.hands.has_value();
+    EXPECT_EQ(encoded_hex(in), v["hex"].get<std::string>());
     auto decoded = decode_pose(golden::from_hex(v["hex"]));
     ASSERT_TRUE(decoded) << decoded.error().message;
     EXPECT_EQ(*decoded, golden::pose(v["decoded"]));
   }
+  EXPECT_GE(with_hands, 1u);  // the hands extension has a vector
 }
 
 TEST(Golden, BadPoses) {
@@ -68,7 +77,7 @@ TEST(Golden, Snapshots) {
   for (const auto& v : vectors()["snapshots"]) {
     SCOPED_TRACE(v["name"].get<std::string>());
     const Snapshot in = golden::snapshot(v["snapshot"]);
-    std::vector<uint8_t> buffer(snapshot_capacity(in.entries.size()));
+    std::vector<uint8_t> buffer(extended_snapshot_capacity(in.entries.size()));
     SnapshotWriter w(buffer);
     ASSERT_TRUE(w.begin(in.tick, in.entries.size()));
     for (const auto& e : in.entries) ASSERT_TRUE(w.add(e));

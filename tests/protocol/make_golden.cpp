@@ -77,6 +77,17 @@ PoseFrame full_pose() {
   return p;
 }
 
+// A pinch of the left hand from hand tracking (thumb and index curled toward each other); the
+// right hand's fingers from its controller's buttons (flag bit clear), values all the same kept
+// as sent: the codec does not derive, the server does. One spread of -128 (decodes as -127).
+HandsBlock pinch_hands() {
+  HandsBlock h;
+  h.flags = hand_left_tracked;
+  h.left = {{{150, 90, 40}, {170, 120, -12}, {30, 20, 0}, {25, 15, -20}, {20, 10, -35}}};
+  h.right = {{{64, 64, 0}, {255, 255, 0}, {128, 128, 0}, {128, 128, -128}, {128, 128, 127}}};
+  return h;
+}
+
 json pose_vectors() {
   std::vector<std::pair<std::string, PoseFrame>> cases;
   cases.push_back({"head and both controllers", full_pose()});
@@ -99,10 +110,21 @@ json pose_vectors() {
   ignored.flags = pose_right_valid;
   ignored.head.position = {1e9f, 0, 0};  // not checked: its flag is clear
   cases.push_back({"only right valid (others ignored, decoded as identity)", ignored});
+  PoseFrame pinch = full_pose();
+  pinch.flags |= pose_hands;
+  pinch.hands = pinch_hands();
+  cases.push_back({"with hands: left pinch from hand tracking", pinch});
 
   json out = json::array();
   for (const auto& [name, p] : cases) {
-    const auto bytes = encode_pose(p);
+    std::vector<uint8_t> bytes;
+    if (p.hands) {
+      const auto b = encode_pose_with_hands(p);
+      bytes.assign(b.begin(), b.end());
+    } else {
+      const auto b = encode_pose(p);
+      bytes.assign(b.begin(), b.end());
+    }
     auto decoded = decode_pose(bytes);
     if (!decoded) throw std::runtime_error(name + ": " + decoded.error().message);
     out.push_back(json{{"name", name},
@@ -137,9 +159,11 @@ json bad_pose_vectors() {
     cases.push_back({"kind 2 from a client", b});
   }
   {
+    // Bit 3 was reserved before the hands extension; set on a 96-byte frame it now says that a
+    // hands block is missing.
     std::vector<uint8_t> b(base.begin(), base.end());
     b[1] = 0x0f;
-    cases.push_back({"reserved flag bit 3", b});
+    cases.push_back({"hands flag on a 96-byte frame", b});
   }
   cases.push_back(
       {"NaN in left position y", patched(8 + 28 + 4, std::numeric_limits<float>::quiet_NaN())});
@@ -156,6 +180,36 @@ json bad_pose_vectors() {
                      return b;
                    }()});
   cases.push_back({"head 60 m from the origin", patched(8, 60.0f)});
+  {
+    std::vector<uint8_t> b(base.begin(), base.end());
+    b[1] = 0x17;
+    cases.push_back({"reserved flag bit 4", b});
+  }
+  PoseFrame pinch = full_pose();
+  pinch.hands = pinch_hands();
+  const auto with_hands = encode_pose_with_hands(pinch);
+  const std::vector<uint8_t> hands_frame(with_hands.begin(), with_hands.end());
+  cases.push_back({"hands flag, 127 bytes", {hands_frame.begin(), hands_frame.end() - 1}});
+  {
+    auto b = hands_frame;
+    b.push_back(0);
+    cases.push_back({"hands flag, 129 bytes", b});
+  }
+  {
+    auto b = hands_frame;
+    b[1] = 0x07;  // a hands block, but the flag clear
+    cases.push_back({"128 bytes without the hands flag", b});
+  }
+  {
+    auto b = hands_frame;
+    b[kPoseFrameSize + 1] = 2;
+    cases.push_back({"hands block version 2", b});
+  }
+  {
+    auto b = hands_frame;
+    b[kPoseFrameSize] = 0x05;
+    cases.push_back({"hands block reserved flag bit 2", b});
+  }
   json out = json::array();
   for (const auto& c : cases) {
     auto r = decode_pose(c.bytes);
@@ -183,8 +237,18 @@ SnapshotEntry make_entry(uint32_t id, uint16_t ack, uint8_t flags, size_t bones,
   return e;
 }
 
+// An extended entry: the arm stretch of both sides and a hands block, the left hand relayed from
+// hand tracking, the right derived from the entry's buttons (as the server does).
+SnapshotEntry make_extended(SnapshotEntry e, float left_stretch, float right_stretch) {
+  e.flags |= entry_extended;
+  e.arm_stretch = {left_stretch, right_stretch};
+  HandsBlock sent = pinch_hands();
+  e.hands = snapshot_hands(sent, e.buttons);
+  return e;
+}
+
 std::vector<uint8_t> write_snapshot(uint32_t tick, const std::vector<SnapshotEntry>& entries) {
-  std::vector<uint8_t> buffer(snapshot_capacity(entries.size()));
+  std::vector<uint8_t> buffer(extended_snapshot_capacity(entries.size()));
   SnapshotWriter w(buffer);
   if (!w.begin(tick, entries.size())) throw std::runtime_error("begin");
   for (const auto& e : entries)
@@ -204,6 +268,15 @@ json snapshot_vectors() {
        4294967295u,
        {make_entry(3, 65535, entry_head_tracked, 21, 2), make_entry(4000000000u, 0, 0, 15, 3)}},
       {"avatar without bones", 9, {make_entry(5, 1, 0, 0, 0.5f)}},
+      {"extended: one avatar, 21 bones, hands and arm stretch",
+       72,
+       {make_extended(make_entry(1, 513, entry_head_tracked | entry_left_tracked | entry_right_tracked,
+                                 21, 1),
+                      1.0f, 1.125f)}},
+      {"extended: two avatars, 21 and 15 bones",
+       10,
+       {make_extended(make_entry(3, 7, 7, 21, 2), 0.875f, 1.0f),
+        make_extended(make_entry(4, 9, 0, 15, 3), 1.25f, 0.85f)}},
   };
   json out = json::array();
   for (const auto& [name, tick, entries] : cases) {
@@ -249,6 +322,13 @@ json bad_snapshot_vectors() {
     b[2] = 2;  // says two entries, holds one
     cases.push_back({"count says 2, one entry present", b});
   }
+  auto ext = write_snapshot(72, {make_extended(make_entry(1, 2, 0, 21, 1), 1.0f, 1.0f)});
+  cases.push_back({"extended entry cut short", {ext.begin(), ext.end() - 1}});
+  {
+    auto b = one;
+    b[8 + 7] |= entry_extended;  // says extended, has no extension
+    cases.push_back({"extension flagged on a plain entry", b});
+  }
   json out = json::array();
   for (const auto& [name, bytes] : cases) {
     auto r = decode_snapshot(bytes);
@@ -264,9 +344,9 @@ json bad_snapshot_vectors() {
 json client_message_vectors() {
   std::vector<std::pair<std::string, ClientMessage>> cases = {
       {"hello, required fields",
-       Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt}},
+       Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt, {}}},
       {"hello, every field",
-       Hello{1, "Zoë 🎧", "room-2.b_c", "vrm/alicia", "eyJhbGciOiJIUzI1NiJ9.e30.sig", 1.82}},
+       Hello{1, "Zoë 🎧", "room-2.b_c", "vrm/alicia", "eyJhbGciOiJIUzI1NiJ9.e30.sig", 1.82, {}}},
       {"join", Join{"studio"}},
       {"set_avatar", SetAvatar{"mannequin"}},
       {"calibrate with arm span", Calibrate{1.75, 1.7}},
@@ -274,6 +354,8 @@ json client_message_vectors() {
       {"ping, fractional", Ping{12345.625}},
       {"ping, integral", Ping{1765584000000.0}},
       {"bye", Bye{}},
+      {"hello with features",
+       Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt, {"hands", "future_x2"}}},
   };
   json out = json::array();
   for (const auto& [name, m] : cases) {
@@ -282,6 +364,12 @@ json client_message_vectors() {
     out.push_back(json{{"name", name}, {"type", type_name(m)}, {"text", text}});
   }
   return out;
+}
+
+// A valid hello plus one more field (its JSON text, without braces).
+std::string hello_with(const std::string& field) {
+  return "{\"type\":\"hello\",\"protocol\":1,\"name\":\"n\",\"room\":\"a\",\"avatar\":\"b\"," +
+         field + "}";
 }
 
 json client_error_vectors() {
@@ -312,6 +400,13 @@ json client_error_vectors() {
       {"calibrate without height", "{\"type\":\"calibrate\"}"},
       {"calibrate arm_span 0", "{\"type\":\"calibrate\",\"height\":1.7,\"arm_span\":0}"},
       {"ping t a string", "{\"type\":\"ping\",\"t\":\"now\"}"},
+      {"hello features not an array", hello_with("\"features\":\"hands\"")},
+      {"hello features with 9 entries",
+       hello_with("\"features\":[\"a\",\"b\",\"c\",\"d\",\"e\",\"f\",\"g\",\"h\",\"i\"]")},
+      {"hello feature with an upper-case letter", hello_with("\"features\":[\"hands\",\"x\",\"Hands\"]")},
+      {"hello feature empty", hello_with("\"features\":[\"\"]")},
+      {"hello feature 33 bytes", hello_with("\"features\":[\"" + std::string(33, 'f') + "\"]")},
+      {"hello feature a number", hello_with("\"features\":[\"hands\",7]")},
   };
   json out = json::array();
   for (const auto& [name, text] : cases) {
@@ -327,9 +422,9 @@ json client_error_vectors() {
 
 json server_message_vectors() {
   std::vector<std::pair<std::string, ServerMessage>> cases = {
-      {"welcome, alone", Welcome{1, 7, "lobby", 72, {}}},
+      {"welcome, alone", Welcome{1, 7, "lobby", 72, {}, {}}},
       {"welcome, two peers",
-       Welcome{1, 9, "studio", 90, {{3, "Ada", "sample-robot"}, {4, "Bo \"B\"", "mannequin"}}}},
+       Welcome{1, 9, "studio", 90, {{3, "Ada", "sample-robot"}, {4, "Bo \"B\"", "mannequin"}}, {}}},
       {"peer_joined", PeerJoined{{12, "Cy", "vrm/alicia"}}},
       {"peer_left", PeerLeft{12}},
       {"peer_avatar", PeerAvatar{12, "mannequin"}},
@@ -338,6 +433,7 @@ json server_message_vectors() {
       {"error, fatal", to_message(Error{protocol_error::stalled, "no write completed for 5 s"})},
       {"pong", Pong{12345.625, 1765584000123.5}},
       {"redirect", Redirect{"wss://node-b.example:8443/ws"}},
+      {"welcome with features", Welcome{1, 7, "lobby", 72, {{3, "Ada", "sample-robot"}}, {"hands"}}},
   };
   json out = json::array();
   for (const auto& [name, m] : cases) {

@@ -8,10 +8,10 @@ namespace embody::protocol {
 namespace {
 
 TEST(MessageJson, ServerMessagesExactText) {
-  EXPECT_EQ(to_json(Welcome{1, 7, "lobby", 72, {{3, "Ada", "robot"}}}),
+  EXPECT_EQ(to_json(Welcome{1, 7, "lobby", 72, {{3, "Ada", "robot"}}, {}}),
             R"({"type":"welcome","protocol":1,"id":7,"room":"lobby","tick_rate":72,)"
             R"("peers":[{"id":3,"name":"Ada","avatar":"robot"}]})");
-  EXPECT_EQ(to_json(Welcome{1, 7, "lobby", 72, {}}),
+  EXPECT_EQ(to_json(Welcome{1, 7, "lobby", 72, {}, {}}),
             R"({"type":"welcome","protocol":1,"id":7,"room":"lobby","tick_rate":72,"peers":[]})");
   EXPECT_EQ(to_json(PeerJoined{{4, "Bo", "m"}}),
             R"({"type":"peer_joined","peer":{"id":4,"name":"Bo","avatar":"m"}})");
@@ -49,8 +49,8 @@ TEST(MessageJson, IntegralNumbersHaveNoFraction) {
 
 TEST(MessageJson, ClientMessagesRoundTrip) {
   const ClientMessage all[] = {
-      Hello{1, "Ada", "lobby", "robot", std::nullopt, std::nullopt},
-      Hello{1, "Zoë 🎧", "r", "a", "x.y.z", 1.7},
+      Hello{1, "Ada", "lobby", "robot", std::nullopt, std::nullopt, {}},
+      Hello{1, "Zoë 🎧", "r", "a", "x.y.z", 1.7, {}},
       Join{"studio"},
       SetAvatar{"m"},
       Calibrate{1.75, std::nullopt},
@@ -71,7 +71,7 @@ TEST(MessageJson, ClientMessagesRoundTrip) {
 
 TEST(MessageJson, ServerMessagesRoundTrip) {
   const ServerMessage all[] = {
-      Welcome{1, 9, "studio", 90, {{3, "Ada", "robot"}, {4, "Bo", "m"}}},
+      Welcome{1, 9, "studio", 90, {{3, "Ada", "robot"}, {4, "Bo", "m"}}, {}},
       PeerJoined{{12, "Cy", "a"}},
       PeerLeft{12},
       PeerAvatar{12, "b"},

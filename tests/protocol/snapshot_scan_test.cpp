@@ -32,7 +32,7 @@ Scanned scan_all(std::span<const uint8_t> frame) {
   SnapshotHeader header;
   out.problem = walk_snapshot(frame, header, [&](const SnapshotEntryView& e) {
     EXPECT_EQ(e.index(), out.id_acks.size());
-    EXPECT_EQ(e.size(), snapshot_entry_size(e.bone_count()));
+    EXPECT_EQ(e.size(), snapshot_entry_size(e.bone_count(), e.extended()));
     out.id_acks.emplace_back(e.id(), e.ack_seq());
     out.bone_counts.push_back(e.bone_count());
   });
@@ -116,14 +116,16 @@ TEST(SnapshotScan, AgreesWithTheDecoderOnEveryCutAndAddedByte) {
 
 TEST(SnapshotScan, AgreesWithTheDecoderOnChangedHeaderAndBoneCountBytes) {
   for (const auto& f : golden_frames("snapshots")) {
-    // Every header byte but the tick's (any tick is valid), and each entry's bone_count.
+    // Every header byte but the tick's (any tick is valid), and each entry's bone_count and flags
+    // (whose bit 3 says whether the 36-byte extension follows).
     std::vector<size_t> places = {snapshot_header_offset::kind, snapshot_header_offset::reserved,
                                   snapshot_header_offset::avatar_count,
                                   snapshot_header_offset::avatar_count + 1};
     SnapshotHeader header;
     walk_snapshot(f, header, [&](const SnapshotEntryView& e) {
-      places.push_back(static_cast<size_t>(e.data() - f.data()) +
-                       snapshot_entry_offset::bone_count);
+      const size_t at = static_cast<size_t>(e.data() - f.data());
+      places.push_back(at + snapshot_entry_offset::bone_count);
+      places.push_back(at + snapshot_entry_offset::flags);
     });
     for (size_t at : places) {
       for (int value : {0, 1, 2, 3, 15, 20, 21, 22, 255}) {

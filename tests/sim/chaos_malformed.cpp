@@ -54,7 +54,8 @@ Malformed make_malformed(const ActorEnv& env, Session& s, MalformedKind k, uint3
     default: break;
   }
   auto pose = valid_pose(env, s);
-  if (k == MalformedKind::pose_reserved_flags) pose.flags |= 0x18;
+  // Bits 4-7 are reserved (bit 3 says a hands block follows: on a 96-byte frame, fatal).
+  if (k == MalformedKind::pose_reserved_flags) pose.flags |= 0x30;
   if (k == MalformedKind::pose_not_unit) {
     pose.flags |= protocol::pose_head_valid;
     pose.head.rotation = {0, 0, 0, 2};

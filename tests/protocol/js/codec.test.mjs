@@ -31,13 +31,23 @@ test('packQuat and unpackQuat match the C++ words and values bit for bit', () =>
   }
 });
 
+// The vectors leave out what a frame does not carry: decodePose gives hands null then, and
+// decodeSnapshot gives a plain entry arm_stretch [1, 1] and hands null.
+const decodedPose = (v) => ({ hands: null, ...v.decoded });
+const decodedSnapshot = (v) => ({
+  ...v.decoded, entries: v.decoded.entries.map((e) => ({ arm_stretch: [1, 1], hands: null, ...e })),
+});
+
 test('encodePose writes the golden bytes and decodePose reads the golden values', () => {
+  let withHands = 0;
   for (const v of vectors.poses) {
+    if (v.pose.hands) withHands++;
     assert.equal(hex(codec.encodePose(v.pose)), v.hex, v.name);
-    assert.deepEqual(codec.decodePose(unhex(v.hex)), v.decoded, v.name);
+    assert.deepEqual(codec.decodePose(unhex(v.hex)), decodedPose(v), v.name);
     // ArrayBuffer input (a WebSocket with binaryType 'arraybuffer') decodes the same.
-    assert.deepEqual(codec.decodePose(unhex(v.hex).buffer), v.decoded, v.name);
+    assert.deepEqual(codec.decodePose(unhex(v.hex).buffer), decodedPose(v), v.name);
   }
+  assert.ok(withHands >= 1);
 });
 
 test('decodePose refuses the golden bad frames with the C++ code and message', () => {
@@ -51,7 +61,7 @@ test('decodePose refuses the golden bad frames with the C++ code and message', (
 test('encodeSnapshot writes the golden bytes and decodeSnapshot reads the golden values', () => {
   for (const v of vectors.snapshots) {
     assert.equal(hex(codec.encodeSnapshot(v.snapshot)), v.hex, v.name);
-    assert.deepEqual(codec.decodeSnapshot(unhex(v.hex)), v.decoded, v.name);
+    assert.deepEqual(codec.decodeSnapshot(unhex(v.hex)), decodedSnapshot(v), v.name);
   }
 });
 
@@ -85,7 +95,9 @@ test('server messages parse and re-encode to the C++ text', () => {
   for (const v of vectors.server_messages) {
     const m = codec.parseServerMessage(v.text);
     assert.equal(m.type, v.type, v.name);
-    assert.deepEqual(m, JSON.parse(v.text), v.name);
+    const want = JSON.parse(v.text);
+    if (want.type === 'welcome') want.features ??= [];  // absent reads as none
+    assert.deepEqual(m, want, v.name);
     assert.equal(codec.encodeServerMessage(m), v.text, v.name);
   }
 });
@@ -158,4 +170,111 @@ test('seqNewer wraps like seq_newer', () => {
   assert.equal(codec.seqNewer(0, 65535), true);
   assert.equal(codec.seqNewer(65530, 10), false);
   assert.equal(codec.seqNewer(5, 5), false);
+});
+
+// ---- the "hands" extension (PROTOCOL.md 4.4) ----
+
+const pinch = {
+  flags: codec.HAND_FLAGS.LEFT_TRACKED,
+  left: [[150, 90, 40], [170, 120, -12], [30, 20, 0], [25, 15, -20], [20, 10, -35]],
+  right: [[0, 0, 0], [1, 2, 3], [4, 5, 6], [7, 8, 9], [255, 255, 127]],
+};
+
+test('the hands tables', () => {
+  assert.equal(codec.POSE_FLAGS.hands, 8);
+  assert.equal(codec.ENTRY_FLAGS.extended, 8);
+  assert.deepEqual(codec.FINGERS, ['thumb', 'index', 'middle', 'ring', 'little']);
+  assert.equal(codec.POSE_FRAME_WITH_HANDS_SIZE, 128);
+});
+
+test('encodePose with hands writes 128 bytes, sets flag bit 3, and decodes back', () => {
+  const pose = { seq: 3, head: { position: [0, 1.6, 0], rotation: [0, 0, 0, 1] }, hands: pinch };
+  const frame = codec.encodePose(pose);
+  assert.equal(frame.length, 128);
+  assert.equal(frame[1], codec.POSE_FLAGS.HEAD | codec.POSE_FLAGS.hands);
+  assert.equal(frame[96], 1);   // hand_flags
+  assert.equal(frame[97], 1);   // version
+  assert.deepEqual([...frame.subarray(98, 101)], [150, 90, 40]);  // left thumb
+  assert.equal(frame[103], 256 - 12);  // left index spread, signed
+  assert.deepEqual([...frame.subarray(113, 116)], [0, 0, 0]);     // right thumb at offset 17
+  assert.deepEqual(codec.decodePose(frame).hands, pinch);
+  // A given flags value keeps its bits and gains bit 3.
+  assert.equal(codec.encodePose({ ...pose, flags: 1 })[1], 9);
+  // Without hands: 96 bytes and hands null.
+  assert.equal(codec.decodePose(codec.encodePose({ seq: 1 })).hands, null);
+  // Into a caller's buffer.
+  const out = new Uint8Array(128);
+  assert.equal(codec.encodePose(pose, out), out);
+  assert.throws(() => codec.encodePose(pose, new Uint8Array(96)), RangeError);
+});
+
+test('decodePose refuses bad hands blocks like the C++ decoder', () => {
+  const good = codec.encodePose({ seq: 1, hands: pinch });
+  const cases = [
+    [good.subarray(0, 127), 'bad_frame_size', 'pose: 127 bytes, expected 128 (hands block flagged)'],
+    [Uint8Array.from([...good, 0]), 'bad_frame_size', 'pose: 129 bytes, expected 128 (hands block flagged)'],
+    [codec.encodePose({ seq: 1, flags: 8 }), 'bad_frame_size', 'pose: 96 bytes, expected 128 (hands block flagged)'],
+    [codec.encodePose({ seq: 1, hands: { ...pinch, version: 2 } }), 'pose_invalid', 'pose.hands.version: 2, expected 1'],
+    [codec.encodePose({ seq: 1, hands: { ...pinch, flags: 4 } }), 'pose_invalid', 'pose.hands.flags: reserved bits set'],
+    [codec.encodePose({ seq: 1, flags: 16 }), 'pose_invalid', 'pose.flags: reserved bits set'],
+  ];
+  for (const [frame, code, message] of cases) {
+    assert.throws(() => codec.decodePose(frame), (e) => e.code === code && e.message === message, message);
+  }
+  // A spread of -128 reads as -127.
+  const b = Uint8Array.from(good);
+  b[100] = 0x80;
+  assert.equal(codec.decodePose(b).hands.left[0][2], -127);
+});
+
+const entry = (id, extra) => ({
+  id, ack_seq: 5, flags: 7, root_position: [0, 0, 0], root_rotation: [0, 0, 0, 1], scale: 1,
+  hips_translation: [0, 1, 0], bones: [[0, 0, 0, 1], [0, 0, 0, 1]],
+  buttons: { left_grip: 200, left_trigger: 30, right_grip: 0, right_trigger: 255 }, ...extra,
+});
+
+test('encodeSnapshot writes the extension for entries with hands, decodeSnapshot reads it', () => {
+  const frame = codec.encodeSnapshot({
+    tick: 1, entries: [entry(1, { hands: pinch, arm_stretch: [1.125, 0.9] }), entry(2, { hands: pinch }), entry(3)],
+  });
+  const plain = codec.snapshotEntrySize(2);
+  assert.equal(plain, 52);
+  assert.equal(codec.snapshotEntrySize(2, true), 88);
+  assert.equal(frame.length, 8 + 88 + 88 + 52);
+  const s = codec.decodeSnapshot(frame);
+  assert.equal(s.entries[0].flags, 15);
+  assert.deepEqual(s.entries[0].arm_stretch, [1.125, Math.round(0.9 * 32768) / 32768]);
+  assert.deepEqual(s.entries[0].hands, pinch);
+  assert.deepEqual(s.entries[1].arm_stretch, [1, 1]);
+  assert.equal(s.entries[2].flags, 7);
+  assert.deepEqual(s.entries[2].arm_stretch, [1, 1]);
+  assert.equal(s.entries[2].hands, null);
+  // The factor is clamped to the u16: 2.5 is 65535 / 32768, a negative one 0.
+  const far = codec.decodeSnapshot(codec.encodeSnapshot({ tick: 1, entries: [entry(1, { hands: pinch, arm_stretch: [2.5, -1] })] }));
+  assert.deepEqual(far.entries[0].arm_stretch, [65535 / 32768, 0]);
+  // An extended entry cut short is bad_frame_size.
+  assert.throws(() => codec.decodeSnapshot(frame.subarray(0, 8 + 87)),
+    (e) => e.code === 'bad_frame_size' && e.message === 'snapshot.entries[0]: truncated');
+});
+
+test('curlsFromButtons follows the server rule', () => {
+  assert.deepEqual(codec.curlsFromButtons(200, 31), [[100, 100, 0], [31, 31, 0], [200, 200, 0], [200, 200, 0], [200, 200, 0]]);
+  assert.deepEqual(codec.curlsFromButtons(0, 255), [[127, 127, 0], [255, 255, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]);
+});
+
+test('hello features and welcome features', () => {
+  assert.equal(codec.hello({ name: 'a', room: 'b', avatar: '', features: ['hands'] }),
+    '{"type":"hello","protocol":1,"name":"a","room":"b","avatar":"","features":["hands"]}');
+  assert.equal(codec.hello({ name: 'a', room: 'b', avatar: '', features: [] }),
+    '{"type":"hello","protocol":1,"name":"a","room":"b","avatar":""}');
+  const h = vectors.client_messages.find((v) => v.name === 'hello with features');
+  const { name, room, avatar, features } = JSON.parse(h.text);
+  assert.equal(codec.hello({ name, room, avatar, features }), h.text);
+  const w = codec.parseServerMessage('{"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,"peers":[]}');
+  assert.deepEqual(w.features, []);
+  assert.deepEqual(codec.parseServerMessage(vectors.server_messages.find((v) => v.name === 'welcome with features').text).features, ['hands']);
+  assert.throws(() => codec.parseServerMessage('{"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,"peers":[],"features":"hands"}'),
+    (e) => e.code === 'bad_field' && e.message === 'welcome.features: expected an array');
+  assert.throws(() => codec.parseServerMessage('{"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,"peers":[],"features":[1]}'),
+    (e) => e.code === 'bad_field' && e.message === 'welcome.features[0]: expected a string');
 });
