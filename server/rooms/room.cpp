@@ -63,20 +63,32 @@ void Room::on_tick(boost::system::error_code ec) {
   schedule();
 }
 
+SnapshotRef Room::start_snapshot(bool wanted, size_t capacity, protocol::SnapshotWriter& writer) {
+  if (!wanted) return {};
+  SnapshotRef snapshot = pool_.acquire(capacity);
+  SnapshotBuffer& buffer = SnapshotPool::writable(snapshot);
+  writer.reset(std::span<uint8_t>(buffer.data(), buffer.capacity()));
+  return snapshot;
+}
+
 void Room::tick(float dt) {
   if (members_.empty()) return;
   ++tick_number_;
-  SnapshotRef snapshot = pool_.acquire(protocol::snapshot_capacity(members_.size()));
-  SnapshotBuffer& buffer = SnapshotPool::writable(snapshot);
-  writer_.reset(std::span<uint8_t>(buffer.data(), buffer.capacity()));
+  // At most two encodings per tick, never one per member: the plain snapshot for the members
+  // that did not accept "hands", the extended one for those that did; each only when wanted.
+  const size_t n = members_.size();
+  SnapshotRef plain = start_snapshot(hands_members_ < n, protocol::snapshot_capacity(n), writer_);
+  SnapshotRef extended = start_snapshot(hands_members_ > 0, protocol::extended_snapshot_capacity(n), extended_writer_);
   TickTotals totals;
-  auto bytes = build_room_snapshot(user_ptrs_, tick_number_, dt, writer_, entry_, totals);
-  buffer.set_size(bytes.size());
+  const SnapshotWriters writers{plain ? &writer_ : nullptr, extended ? &extended_writer_ : nullptr};
+  const SnapshotBytes bytes = build_room_snapshots(user_ptrs_, tick_number_, dt, writers, entry_, totals);
+  if (plain) SnapshotPool::writable(plain).set_size(bytes.plain.size());
+  if (extended) SnapshotPool::writable(extended).set_size(bytes.extended.size());
   metrics_.ik_ns.fetch_add(totals.ik_ns, std::memory_order_relaxed);
   metrics_.ik_solves.fetch_add(totals.solved, std::memory_order_relaxed);
-  // One buffer for everyone: each member holds a reference until it has written or replaced it.
-  // offer_snapshot never runs session code inline, so members_ cannot change during this loop.
-  for (auto& m : members_) m.session->offer_snapshot(snapshot);
+  // One buffer per kind for everyone: each member holds a reference until it has written or
+  // replaced it. offer_snapshot never runs session code inline, so members_ cannot change here.
+  for (auto& m : members_) m.session->offer_snapshot(m.user->wants_hands ? extended : plain);
 }
 
 void Room::request_join(std::shared_ptr<RoomMember> member, std::shared_ptr<User> user, uint64_t ticket) {
@@ -101,9 +113,11 @@ void Room::do_join(std::shared_ptr<RoomMember> member, std::shared_ptr<User> use
   welcome.room = name_;
   welcome.tick_rate = static_cast<uint32_t>(settings_.tick_rate + 0.5);
   for (const auto& m : members_) welcome.peers.push_back(peer_info(*m.user));
+  if (user->wants_hands) welcome.features.emplace_back(protocol::kFeatureHands);
   auto joined = std::make_shared<const std::string>(protocol::to_json(protocol::PeerJoined{peer_info(*user)}));
   // Added first, then told: a session learns it is in the room only once it is.
   user_ptrs_.push_back(user.get());
+  hands_members_ += user->wants_hands ? 1 : 0;
   members_.push_back({member, user});
   metrics_.users.fetch_add(1, std::memory_order_relaxed);
   member->post_joined(shared_from_this(), ticket, protocol::to_json(welcome));
@@ -123,6 +137,7 @@ void Room::do_leave(uint32_t user_id) {
   auto it = std::find_if(members_.begin(), members_.end(), [&](const Member& m) { return m.user->id == user_id; });
   if (it == members_.end()) return;
   user_ptrs_.erase(std::find(user_ptrs_.begin(), user_ptrs_.end(), it->user.get()));
+  hands_members_ -= it->user->wants_hands ? 1 : 0;
   members_.erase(it);
   metrics_.users.fetch_sub(1, std::memory_order_relaxed);
   broadcast_text(std::make_shared<const std::string>(protocol::to_json(protocol::PeerLeft{user_id})), user_id);
@@ -157,6 +172,7 @@ void Room::broadcast_text(const std::shared_ptr<const std::string>& text, uint32
 
 void Room::drop_members_after_stop() {
   user_ptrs_.clear();
+  hands_members_ = 0;
   members_.clear();
 }
 

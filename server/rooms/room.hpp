@@ -72,6 +72,8 @@ class Room : public std::enable_shared_from_this<Room> {
   void schedule();
   void on_tick(boost::system::error_code ec);
   void tick(float dt);
+  // A buffer for one of the tick's snapshots, with `writer` pointed at it; none when not `wanted`.
+  SnapshotRef start_snapshot(bool wanted, size_t capacity, protocol::SnapshotWriter& writer);
   void broadcast_text(const std::shared_ptr<const std::string>& text, uint32_t except_id);
   void release_claim();
 
@@ -84,8 +86,10 @@ class Room : public std::enable_shared_from_this<Room> {
   std::vector<Member> members_;
   std::vector<User*> user_ptrs_;        // members_' users, as the snapshot builder takes them
   SnapshotPool pool_{this};
-  protocol::SnapshotWriter writer_;
+  protocol::SnapshotWriter writer_;           // the plain snapshot
+  protocol::SnapshotWriter extended_writer_;  // the extended one, for members that accepted "hands"
   protocol::SnapshotEntry entry_;
+  size_t hands_members_ = 0;                  // members whose user wants_hands
   std::chrono::steady_clock::time_point next_deadline_;
   std::chrono::steady_clock::duration period_;
   uint32_t tick_number_ = 0;

@@ -45,26 +45,51 @@ void fill_entry(const User& u, protocol::SnapshotEntry& e) {
   e.bone_count = n;
   const auto& f = u.last_input.frame;
   e.buttons = {f.left_grip, f.left_trigger, f.right_grip, f.right_trigger};
+  // The extension (written only into the extended snapshot): the solve's arm stretch, and the
+  // fingers, relayed where the client tracked them and derived from the buttons elsewhere.
+  e.arm_stretch = u.output.arm_stretch;
+  e.hands = protocol::snapshot_hands(u.has_input ? u.last_input.hands : protocol::HandsBlock{}, e.buttons);
+}
+
+// The same entry into both snapshots: extended (flag bit 3 set) and plain (clear).
+void add_entry(protocol::SnapshotEntry& e, const SnapshotWriters& writers) {
+  if (writers.extended) {
+    e.flags |= protocol::entry_extended;
+    (void)writers.extended->add(e);
+    e.flags &= static_cast<uint8_t>(~protocol::entry_extended);
+  }
+  if (writers.plain) (void)writers.plain->add(e);
+}
+
+std::span<const uint8_t> finished(protocol::SnapshotWriter* writer) {
+  if (!writer) return {};
+  auto bytes = writer->finish();
+  return bytes ? *bytes : std::span<const uint8_t>();
 }
 
 }  // namespace
 
-std::span<const uint8_t> build_room_snapshot(std::span<User* const> users, uint32_t tick, float dt,
-                                             protocol::SnapshotWriter& writer, protocol::SnapshotEntry& entry,
-                                             TickTotals& totals) {
+SnapshotBytes build_room_snapshots(std::span<User* const> users, uint32_t tick, float dt, SnapshotWriters writers,
+                                   protocol::SnapshotEntry& entry, TickTotals& totals) {
   using Clock = std::chrono::steady_clock;
-  (void)writer.begin(tick, users.size());
+  if (writers.plain) (void)writers.plain->begin(tick, users.size());
+  if (writers.extended) (void)writers.extended->begin(tick, users.size());
   const auto started = Clock::now();
   for (User* u : users) {
     take_input(*u);
     solve(*u->solved_avatar->rig, u->calibration, u->last_input.frame, u->ik, dt, u->output);
     fill_entry(*u, entry);
-    (void)writer.add(entry);
+    add_entry(entry, writers);
   }
   totals.ik_ns += static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - started).count());
   totals.solved += users.size();
-  auto bytes = writer.finish();
-  return bytes ? *bytes : std::span<const uint8_t>();
+  return {finished(writers.plain), finished(writers.extended)};
+}
+
+std::span<const uint8_t> build_room_snapshot(std::span<User* const> users, uint32_t tick, float dt,
+                                             protocol::SnapshotWriter& writer, protocol::SnapshotEntry& entry,
+                                             TickTotals& totals) {
+  return build_room_snapshots(users, tick, dt, {&writer, nullptr}, entry, totals).plain;
 }
 
 }  // namespace embody::server

@@ -11,7 +11,7 @@
 //   to a buffer is kept anywhere else.
 // - acquire() runs on the room's strand only; a SnapshotRef may be released on any thread.
 // Steady state: no allocation (a buffer is made only when every one is still held by slow
-// recipients; bounded by one per member and one in flight).
+// recipients; bounded by one per member and two in flight, the plain and the extended snapshot).
 #pragma once
 
 #include <atomic>

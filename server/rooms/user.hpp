@@ -13,6 +13,7 @@
 
 #include "app/avatar_registry.hpp"
 #include <embody/ik/solver.hpp>
+#include <embody/protocol/hands_block.hpp>
 #include "rooms/latest_value.hpp"
 
 namespace embody::server {
@@ -21,11 +22,15 @@ struct PoseInput {
   TrackingFrame frame;
   uint16_t seq = 0;
   uint8_t tracked_flags = 0;  // snapshot entry flags: which poses were valid
+  // The frame's hands block (validated); flags 0 when it had none, so both hands are derived
+  // from the buttons in an extended snapshot entry.
+  protocol::HandsBlock hands;
 };
 
 struct User {
   uint32_t id = 0;
   std::string name;                          // fixed after hello
+  bool wants_hands = false;                  // the session accepted "hands": fixed before the join
 
   // Written by the session, read by the tick.
   LatestValue<PoseInput> pose;

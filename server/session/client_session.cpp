@@ -1,6 +1,7 @@
 #include "session/client_session.hpp"
 
 #include <boost/asio/post.hpp>
+#include <algorithm>
 #include <spdlog/spdlog.h>
 
 #include "app/avatar_registry.hpp"
@@ -210,6 +211,9 @@ void ClientSession::handle_hello(const protocol::Hello& hello) {
   avatar_ = avatar;
   calibration_ = Calibration{};
   if (hello.height) calibration_.height = static_cast<float>(*hello.height);
+  // Features belong to the session; the only one this server knows is "hands" (others ignored).
+  wants_hands_ = std::find(hello.features.begin(), hello.features.end(), protocol::kFeatureHands) !=
+                 hello.features.end();
   phase_.apply(PhaseEvent::hello_accepted);
   resolve_room(hello.room);
 }
@@ -264,6 +268,9 @@ void ClientSession::handle_pose(std::span<const uint8_t> frame) {
     refuse(make_error(protocol_error::pose_invalid, "pose." + std::string(part_name(part)) + ": " +
                                                         std::string(reject_name(why)) + "; that pose is ignored"));
   in.tracked_flags = (in.frame.head.valid ? 1 : 0) | (in.frame.left.valid ? 2 : 0) | (in.frame.right.valid ? 4 : 0);
+  // Any session may send a hands block (decode_pose has checked it); a frame without one relays
+  // no fingers, and the snapshot derives both hands from the buttons.
+  in.hands = p.hands.value_or(protocol::HandsBlock{});
   if (user_) user_->pose.publish(in);  // none while the room is being looked up: dropped
 }
 
@@ -312,6 +319,7 @@ void ClientSession::join_local(const std::string& room_name) {
   user_ = std::make_shared<User>();
   user_->id = user_id_;
   user_->name = name_;
+  user_->wants_hands = wants_hands_;
   user_->avatar.store(avatar_, std::memory_order_release);
   user_->calibration = calibration_;
   room_ = room;
