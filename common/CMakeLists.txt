@@ -39,6 +39,7 @@ embody_library(embody_ik ik ${CMAKE_CURRENT_SOURCE_DIR}/ik STATIC
   ik/two_bone.cpp
   ik/tracking_validation.cpp
   ik/apply_output.cpp
+  ik/finger_rig.cpp
 )
 target_link_libraries(embody_ik PUBLIC embody_avatar)
 

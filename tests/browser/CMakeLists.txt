@@ -40,4 +40,9 @@ if(NODE_EXECUTABLE)
   add_test(NAME browser_client_interpolation
            COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/interpolation.test.mjs)
   set_tests_properties(browser_client_interpolation PROPERTIES LABELS browser TIMEOUT 30)
+  # Hand tracking -> finger curls on IWER's hand poses (and the pinch fixture the C++ tests read).
+  add_test(NAME browser_client_hand_curls
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/hand_curls.test.mjs
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(browser_client_hand_curls PROPERTIES LABELS browser TIMEOUT 30)
 endif()

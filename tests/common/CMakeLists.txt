@@ -11,6 +11,7 @@ add_executable(common_tests
   bvh_test.cpp
   ik_solver_test.cpp
   ik_eval_test.cpp
+  finger_rig_test.cpp
 )
 target_link_libraries(common_tests PRIVATE embody_common embody_test_support GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(common_tests DISCOVERY_TIMEOUT 30)
