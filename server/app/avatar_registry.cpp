@@ -65,6 +65,27 @@ std::vector<std::string> referenced_files(const fs::path& file, bool served_by_n
   return files;
 }
 
+// The catalog's `fingers` (README, "The avatar catalog"): per side, the fingers the avatar has in
+// wire order, each joint's node, axes in its parent's rest frame and angles in radians.
+nlohmann::json fingers_json(const FingerRig& rig) {
+  static constexpr const char* kNames[kFingerCount] = {"thumb", "index", "middle", "ring", "little"};
+  nlohmann::json out = nlohmann::json::object();
+  for (int side = 0; side < 2; ++side) {
+    nlohmann::json fingers = nlohmann::json::array();
+    for (const FingerChain& c : rig.sides[side]) {
+      nlohmann::json joints = nlohmann::json::array();
+      for (const FingerJoint& j : c.joints) {
+        nlohmann::json joint = {{"node", j.node}, {"curl_axis", vec_json(j.curl_axis)}, {"open", j.open}, {"max_curl", j.max_curl}};
+        if (j.max_spread > 0.0f) joint["spread_axis"] = vec_json(j.spread_axis), joint["max_spread"] = j.max_spread;
+        joints.push_back(joint);
+      }
+      fingers.push_back({{"finger", kNames[c.finger]}, {"joints", joints}});
+    }
+    out[side == 0 ? "left" : "right"] = fingers;
+  }
+  return out;
+}
+
 }  // namespace
 
 AvatarRegistry AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
@@ -107,6 +128,7 @@ AvatarRegistry AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
     }
     avatar->bone_count = avatar->humanoid.body_slots().size();
     avatar->rig = std::make_shared<IkRig>(avatar->skeleton, avatar->humanoid);
+    avatar->fingers = build_finger_rig(avatar->skeleton, avatar->humanoid);
     reg.by_id_[avatar->id] = avatar.get();
     reg.avatars_.push_back(std::move(avatar));
   }
@@ -130,6 +152,7 @@ AvatarRegistry AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
                         }()},
                        {"forward", vec_json(a->humanoid.forward)},
                        {"up", vec_json(a->humanoid.up)},
+                       {"fingers", fingers_json(a->fingers)},
                        {"height", a->skeleton.height}});
   }
   reg.catalog_json_ = catalog.dump();

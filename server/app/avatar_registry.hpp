@@ -10,6 +10,7 @@
 
 #include <embody/avatar/humanoid.hpp>
 #include <embody/avatar/skeleton.hpp>
+#include <embody/ik/finger_rig.hpp>
 
 namespace embody {
 class IkRig;
@@ -27,6 +28,7 @@ struct Avatar {
   Skeleton skeleton;
   HumanoidMap humanoid;
   std::shared_ptr<const IkRig> rig;     // built once; shared by every user of this avatar
+  FingerRig fingers;                    // the catalog's `fingers`: how clients pose the hands
   size_t bone_count = 0;                // body slots present: bones per snapshot entry
 };
 

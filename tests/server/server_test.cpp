@@ -95,6 +95,22 @@ TEST_F(ServerTest, HttpEndpoints) {
   for (const auto& a : avatars) {
     EXPECT_TRUE(a["bones"].contains("hips"));
     EXPECT_TRUE(a["bones"].contains("rightHand"));
+    // The finger rig the clients pose hands with: the shipped avatars have five fingers a hand, each
+    // joint one of the avatar's nodes with a unit curl axis; the base joint spreads too.
+    for (const char* side : {"left", "right"}) {
+      ASSERT_EQ(a["fingers"][side].size(), 5u) << a["id"] << " " << side;
+      EXPECT_EQ(a["fingers"][side][0]["finger"], "thumb");
+      for (const auto& f : a["fingers"][side]) {
+        ASSERT_GE(f["joints"].size(), 1u);
+        EXPECT_TRUE(f["joints"][0].contains("spread_axis"));
+        for (const auto& j : f["joints"]) {
+          const auto& ax = j["curl_axis"];
+          EXPECT_NEAR(std::hypot(ax[0].get<double>(), ax[1].get<double>(), ax[2].get<double>()), 1.0, 1e-3);
+          EXPECT_GT(j["max_curl"].get<double>(), 0.0);
+          EXPECT_LE(j["open"].get<double>(), 0.0);
+        }
+      }
+    }
     auto model = http_get(port(), a["url"]);
     EXPECT_EQ(model.status, 200) << a["url"];
     EXPECT_EQ(model.body.substr(0, 4), "glTF");

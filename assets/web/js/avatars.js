@@ -5,8 +5,10 @@
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import * as SkeletonUtils from 'three/addons/utils/SkeletonUtils.js';
+import { curlsFromButtons } from './hand-curls.js';
 
 const FINGERS = ['Thumb', 'Index', 'Middle', 'Ring', 'Little'];
+const FINGER_NAMES = ['thumb', 'index', 'middle', 'ring', 'little'];
 
 export class AvatarLibrary {
   constructor(catalog) {
@@ -77,47 +79,82 @@ export class AvatarInstance {
     for (const [slot, b2] of Object.entries(info.bones ?? {})) if (this.nodes[b2.node]) this.slot[slot] = this.nodes[b2.node];
     this.boneOrder = (info.bone_order ?? []).map((s) => this.slot[s] ?? null);
     this.hips = this.slot.hips ?? null;
-    this.fingers = this.findFingers();
+    this.fingers = info.fingers ? this.catalogFingers(info.fingers) : this.findFingers();
+    this.stretched = { left: this.armStretchNodes('left'), right: this.armStretchNodes('right') };
     this.headHidden = false;
   }
 
-  // Finger chains from the finger slots: each joint curls about an axis across the finger,
-  // turning it toward the palm. Axes are computed once in the rest pose, in each parent's frame.
+  // The catalog's finger rig (README, "The avatar catalog"; measured by the server, so every client
+  // poses a pinch the same): per side, joints {node, finger, base, axis, open, max, spreadAxis, spreadMax}.
+  catalogFingers(rig) {
+    const chains = { left: [], right: [] };
+    for (const side of ['left', 'right']) {
+      for (const f of rig[side] ?? []) {
+        f.joints.forEach((j, k) => {
+          const node = this.nodes[j.node];
+          if (!node) return;
+          chains[side].push({
+            node, finger: FINGER_NAMES.indexOf(f.finger), base: k === 0, last: k === f.joints.length - 1,
+            axis: new THREE.Vector3(...j.curl_axis), open: j.open ?? 0, max: j.max_curl,
+            spreadAxis: j.spread_axis ? new THREE.Vector3(...j.spread_axis) : null, spreadMax: j.max_spread ?? 0,
+          });
+        });
+      }
+    }
+    return chains;
+  }
+
+  // Without a catalog rig (an older server): each finger curls about an axis across it, toward
+  // "down" across the finger (the palm of a T or A pose), found once in the rest pose.
   findFingers() {
     this.model.updateMatrixWorld(true);
     const up = new THREE.Vector3(...(this.info.up ?? [0, 1, 0])).normalize();
     const chains = { left: [], right: [] };
     for (const side of ['left', 'right']) {
-      for (const f of FINGERS) {
+      FINGERS.forEach((f, fi) => {
         const first = this.slot[side + f];
-        if (!first) continue;
+        if (!first) return;
         const joints = [];
-        for (let n = first; n && joints.length < 4; n = n.children.find((c) => c.isBone || c.children.length) ?? null) joints.push(n);
+        for (let n = first; n && joints.length < 3; n = n.children.find((c) => c.isBone || c.children.length) ?? null) joints.push(n);
         const tip = joints[joints.length - 1];
         const a = new THREE.Vector3().setFromMatrixPosition(first.matrixWorld);
         const t = new THREE.Vector3().setFromMatrixPosition(tip.matrixWorld);
         if (tip === first) {
-          const hand = first.parent;
-          a.setFromMatrixPosition(hand.matrixWorld);
+          a.setFromMatrixPosition(first.parent.matrixWorld);
           t.setFromMatrixPosition(first.matrixWorld);
         }
         const dir = t.sub(a).normalize();
-        // The palm faces down for a T-pose and inwards for arms hanging down: the component of
-        // "down" across the finger; fall back to the body's forward when the finger is vertical.
         const palm = up.clone().negate().addScaledVector(dir, up.dot(dir));
         if (palm.lengthSq() < 1e-4) palm.set(...(this.info.forward ?? [0, 0, 1]));
         palm.normalize();
         const axisWorld = new THREE.Vector3().crossVectors(dir, palm).normalize();
-        const thumb = f === 'Thumb';
-        for (const j of joints) {
+        joints.forEach((j, k) => {
           const parentQ = new THREE.Quaternion();
           j.parent.getWorldQuaternion(parentQ);
           const axis = axisWorld.clone().applyQuaternion(parentQ.invert()).normalize();
-          chains[side].push({ node: j, axis, max: thumb ? 0.6 : 1.2 });
-        }
-      }
+          chains[side].push({ node: j, finger: fi, base: k === 0, last: k === joints.length - 1, axis, open: 0,
+            max: fi === 0 ? 0.6 : 1.2, spreadAxis: null, spreadMax: 0 });
+        });
+      });
     }
     return chains;
+  }
+
+  // The nodes whose rest translation an arm stretch scales: every child of the chain from the
+  // upper arm down to the hand (excluded; an arm without a hand: down to the forearm, included).
+  armStretchNodes(side) {
+    const upper = this.slot[`${side}UpperArm`];
+    const end = this.slot[`${side}Hand`]?.parent ?? this.slot[`${side}LowerArm`];
+    if (!upper || !end) return [];
+    const chain = [];
+    for (let n = end; n; n = n.parent) {
+      chain.push(n);
+      if (n === upper) break;
+    }
+    if (chain[chain.length - 1] !== upper) return [];
+    const out = [];
+    for (const n of chain) for (const c of n.children) if (this.rest.has(c)) out.push({ node: c, p: this.rest.get(c).p });
+    return out;
   }
 
   // e: a decoded (possibly interpolated) snapshot entry with bones in the catalog's bone_order.
@@ -132,20 +169,45 @@ export class AvatarInstance {
       if (node) node.quaternion.set(q[0], q[1], q[2], q[3]);
     }
     if (this.hips) this.hips.position.set(e.hips_translation[0], e.hips_translation[1], e.hips_translation[2]);
+    const stretch = e.arm_stretch ?? [1, 1];
+    this.stretch('left', stretch[0] ?? 1);
+    this.stretch('right', stretch[1] ?? 1);
     const b = e.buttons ?? {};
-    this.curl('left', Math.max(b.left_grip ?? 0, (b.left_trigger ?? 0) * 0.6) / 255);
-    this.curl('right', Math.max(b.right_grip ?? 0, (b.right_trigger ?? 0) * 0.6) / 255);
+    this.poseFingers('left', e.hands?.left ?? curlsFromButtons(b.left_grip ?? 0, b.left_trigger ?? 0));
+    this.poseFingers('right', e.hands?.right ?? curlsFromButtons(b.right_grip ?? 0, b.right_trigger ?? 0));
     if (this.headHidden) this.setHeadScale(0.001);
     this.root.updateMatrixWorld(true);
   }
 
-  curl(side, amount) {
-    for (const { node, axis, max } of this.fingers[side]) {
-      const rest = this.rest.get(node);
-      if (!rest) continue;
-      _q.setFromAxisAngle(axis, amount * max);
-      node.quaternion.copy(_q).multiply(rest.q);
+  stretch(side, f) {
+    for (const { node, p } of this.stretched[side]) node.position.copy(p).multiplyScalar(f);
+  }
+
+  // curls: [[curl_base, curl_tip, spread] x 5], thumb first. A joint's local rotation is
+  // axisAngle(spreadAxis, spread / 127 * spreadMax) * axisAngle(axis, open + c / 255 * max) * rest,
+  // as common/ik/finger_rig.cpp pose_fingers computes it.
+  poseFingers(side, curls) {
+    for (const j of this.fingers[side]) {
+      const rest = this.rest.get(j.node);
+      const c = curls[j.finger];
+      if (!rest || !c) continue;
+      _q.setFromAxisAngle(j.axis, j.open + ((j.base ? c[0] : c[1]) / 255) * j.max);
+      if (j.base && j.spreadAxis) _q.premultiply(_s.setFromAxisAngle(j.spreadAxis, (Math.max(-127, c[2]) / 127) * j.spreadMax));
+      j.node.quaternion.copy(_q).multiply(rest.q);
     }
+  }
+
+  // World positions of each finger's tip (its last joint's first child, else the joint), for tests.
+  fingerTips() {
+    const out = { left: {}, right: {} };
+    for (const side of ['left', 'right']) {
+      for (const j of this.fingers[side]) {
+        if (!j.last) continue;
+        const tip = j.node.children.find((c) => this.rest.has(c)) ?? j.node;
+        out[side][FINGER_NAMES[j.finger]] = tip.getWorldPosition(new THREE.Vector3()).toArray();
+      }
+    }
+    return out;
   }
 
   setHeadScale(s) {
@@ -176,3 +238,4 @@ export class AvatarInstance {
 }
 
 const _q = new THREE.Quaternion();
+const _s = new THREE.Quaternion();
