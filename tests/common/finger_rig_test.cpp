@@ -324,6 +324,20 @@ TEST(FingerRig, ButtonsCurlAsTheServerDerivesThem) {
   for (const auto& f : h) EXPECT_EQ(f.spread, 0);
 }
 
+// The avatars the project ships (the browser tests wear them).
+TEST(FingerRig, DefaultAvatarsFistPointAndPinch) {
+  const auto dir = test::source_dir() / "assets" / "avatars";
+  Figures fig;
+  for (const auto& file : test::avatar_files(dir)) {
+    const Skeleton sk = load_skeleton(file.string());
+    const HumanoidMap map = classify(sk);
+    ASSERT_TRUE(map.humanoid) << file;
+    EXPECT_FALSE(build_finger_rig(sk, map).sides[1].empty()) << file;
+    check_hands(sk, map, fig, file.filename().string());
+  }
+  fig.print("FingerRig default avatars");
+}
+
 TEST(FingerRigCorpus, FistPointAndPinchReadOnEveryHumanoid) {
   if (!test::corpus_dir()) GTEST_SKIP() << test::corpus_missing_message();
   Figures fig;

@@ -82,7 +82,7 @@ export class Connection extends EventTarget {
     this.ws = ws;
     ws.onopen = () => {
       const { name, room, avatar, token, height } = this.options;
-      ws.send(hello({ name, room, avatar: avatar ?? '', token, height }));
+      ws.send(hello({ name, room, avatar: avatar ?? '', token, height, features: ['hands'] }));
     };
     ws.onmessage = (ev) => this.onMessage(ev.data);
     ws.onclose = (ev) => this.onClose(ws, ev);
@@ -187,7 +187,13 @@ export class Connection extends EventTarget {
     if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(text);
   }
 
-  // pose: {seq, client_time_ms, head, left, right, buttons} (see encodePose). True when sent.
+  // Whether the server took the hands extension (welcome.features): only then may a pose frame
+  // carry the hands block.
+  get handsAccepted() {
+    return !!this.welcome?.features?.includes('hands');
+  }
+
+  // pose: {seq, client_time_ms, head, left, right, buttons, hands?} (see encodePose). True when sent.
   sendPose(pose) {
     if (!this.welcome || !this.ws || this.ws.readyState !== WebSocket.OPEN) return false;
     // Do not pile frames up behind a slow link: latest wins on the server anyway.

@@ -116,5 +116,15 @@ function blend(a, b, f, holder) {
   for (let i = 0; i < a.bones.length; i++) nlerp(a.bones[i], b.bones[i], f, o.bones[i]);
   for (const k of ['left_grip', 'left_trigger', 'right_grip', 'right_trigger'])
     o.buttons[k] = Math.round(a.buttons[k] + (b.buttons[k] - a.buttons[k]) * f);
+  // The hands extension: arm stretch blends, finger curls blend per value (null on either side:
+  // the newer entry's).
+  const sa = a.arm_stretch ?? [1, 1], sb = b.arm_stretch ?? [1, 1];
+  o.arm_stretch = [sa[0] + (sb[0] - sa[0]) * f, sa[1] + (sb[1] - sa[1]) * f];
+  o.hands = a.hands && b.hands ? blendHands(a.hands, b.hands, f) : b.hands ?? null;
   return o;
+}
+
+function blendHands(a, b, f) {
+  const side = (x, y) => x.map((c, i) => c.map((v, k) => Math.round(v + (y[i][k] - v) * f)));
+  return { flags: b.flags, left: side(a.left, b.left), right: side(a.right, b.right) };
 }

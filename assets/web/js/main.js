@@ -9,6 +9,7 @@ import { DesktopControls } from './desktop.js';
 import { JoinScreen } from './join-screen.js';
 import { makeNameplate, placeNameplate } from './nameplates.js';
 import { StatusLine } from './status.js';
+import { curlsFromButtons } from './hand-curls.js';
 import { createWorld, spawnPoint, simplifyMaterials } from './scene.js';
 
 const $ = (id) => document.getElementById(id);
@@ -229,7 +230,8 @@ setInterval(updateStatus, 300);
 
 let seq = 0;
 let nextSendAt = 0;
-const sendPose = { head: null, left: null, right: null, buttons: null, seq: 0, client_time_ms: 0 };
+const sendPose = { head: null, left: null, right: null, buttons: null, hands: null, seq: 0, client_time_ms: 0 };
+const sendHands = { flags: 0, left: null, right: null };
 const placed = { head: {}, left: {}, right: {} };
 
 function sendInput(now, pose, placement) {
@@ -244,6 +246,7 @@ function sendInput(now, pose, placement) {
     else sendPose[k] = placement ? placePose(placement, pose[k], placed[k]) : pose[k];
   }
   sendPose.buttons = pose.buttons;
+  sendPose.hands = connection.handsAccepted ? handsBlock(pose) : null;
   seq = (seq + 1) & 0xffff;
   if (seq === 0) seq = 1;
   sendPose.seq = seq;
@@ -251,6 +254,17 @@ function sendInput(now, pose, placement) {
   if (connection.sendPose(sendPose)) {
     sentAt[seq] = now;
   }
+}
+
+// The hands block: curls of the hand-tracked hands; a controller's hand gets them from its
+// buttons, as the server would derive them (its tracked bit stays clear).
+function handsBlock(pose) {
+  const b = pose.buttons;
+  const t = pose.tracked ?? {};
+  sendHands.flags = (t.left ? 1 : 0) | (t.right ? 2 : 0);
+  sendHands.left = (t.left && pose.hands.left) || curlsFromButtons(b.left_grip, b.left_trigger);
+  sendHands.right = (t.right && pose.hands.right) || curlsFromButtons(b.right_grip, b.right_trigger);
+  return sendHands;
 }
 
 // ---- render loop ----
@@ -395,6 +409,7 @@ window.embody = {
         flags: u.latest?.flags ?? null, root_position: u.latest?.root_position ?? null,
         scale: u.latest?.scale ?? null, bones: bonesBySlot(u),
         hands: { left: u.hands.left, right: u.hands.right },
+        fingers: u.instance?.fingerTips() ?? null, curls: u.latest?.hands ?? null,
         headHidden: !!u.instance?.headHidden,
       };
     }

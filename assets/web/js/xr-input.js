@@ -8,7 +8,12 @@
 // perpendicular to the palm. So: the thumb (+Y) is grip -Z, the open fingers (-Z) are grip -Y,
 // which is the grip frame turned -90 degrees about its X axis, and the wrist sits a few
 // centimetres behind the fist along the fingers.
+//
+// With hand tracking (the 'hand-tracking' feature, an input source with `hand`), the hand's 25
+// joints give that side's pose (the wrist joint, turned to the same convention) and its finger
+// curls (hand-curls.js); pose.tracked says which hands those are.
 import * as THREE from 'three';
+import { handCurls, wristPose } from './hand-curls.js';
 
 const GRIP_TO_HAND = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), -Math.PI / 2);
 const WRIST_BEHIND_FIST = 0.05;  // metres
@@ -28,6 +33,8 @@ export class XRInput extends EventTarget {
       right: { position: [0, 0, 0], rotation: [0, 0, 0, 1] },
       buttons: { left_grip: 0, left_trigger: 0, right_grip: 0, right_trigger: 0 },
       valid: { head: false, left: false, right: false },
+      hands: { left: null, right: null },          // curls from hand tracking, null for a controller
+      tracked: { left: false, right: false },
     };
   }
 
@@ -74,9 +81,12 @@ export class XRInput extends EventTarget {
     if (viewer) copyTransform(viewer.transform, p.head);
     p.valid.left = false;
     p.valid.right = false;
+    p.tracked.left = p.tracked.right = false;
+    p.hands.left = p.hands.right = null;
     for (const source of frame.session.inputSources) {
       const side = source.handedness;
       if (side !== 'left' && side !== 'right') continue;
+      if (source.hand && this.readHand(frame, source, ref, side)) continue;
       const space = source.gripSpace ?? source.targetRaySpace;
       const pose = space && frame.getPose(space, ref);
       if (!pose) continue;
@@ -88,6 +98,27 @@ export class XRInput extends EventTarget {
       p.buttons[`${side}_grip`] = toByte(buttons[1]?.value);
     }
     return viewer ? p : null;
+  }
+
+  // A tracked hand: false when a joint has no pose this frame (the controller path then tries).
+  readHand(frame, source, ref, side) {
+    const joints = {};
+    for (const [name, space] of source.hand) {
+      const pose = frame.getJointPose(space, ref);
+      if (!pose) return false;
+      joints[name] = pose.transform.matrix;
+    }
+    const p = this.pose;
+    const wrist = wristPose(joints);
+    for (let i = 0; i < 3; i++) p[side].position[i] = wrist.position[i];
+    for (let i = 0; i < 4; i++) p[side].rotation[i] = wrist.rotation[i];
+    p.valid[side] = true;
+    p.hands[side] = handCurls(joints);
+    p.tracked[side] = true;
+    // A hand's only button is its pinch (select): it stands in for the trigger.
+    p.buttons[`${side}_trigger`] = toByte(source.gamepad?.buttons?.[0]?.value);
+    p.buttons[`${side}_grip`] = 0;
+    return true;
   }
 }
 
