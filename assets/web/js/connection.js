@@ -54,6 +54,7 @@ export class Connection extends EventTarget {
     this.lastError = null;
     this.rttMs = null;
     this.poseBuffer = new Uint8Array(96);
+    this.poseHandsBuffer = new Uint8Array(128);  // a frame with the hands block (encodePose sends it whole)
   }
 
   start() {
@@ -198,7 +199,7 @@ export class Connection extends EventTarget {
     if (!this.welcome || !this.ws || this.ws.readyState !== WebSocket.OPEN) return false;
     // Do not pile frames up behind a slow link: latest wins on the server anyway.
     if (this.ws.bufferedAmount > 96 * 8) return false;
-    this.ws.send(encodePose(pose, this.poseBuffer));
+    this.ws.send(encodePose(pose, pose.hands ? this.poseHandsBuffer : this.poseBuffer));
     return true;
   }
 
