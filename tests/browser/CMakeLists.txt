@@ -5,7 +5,7 @@
 find_program(NODE_EXECUTABLE node)
 find_program(CHROMIUM_EXECUTABLE NAMES chromium chromium-browser)
 
-set(_browser_tests vr desktop reconnect)
+set(_browser_tests vr desktop reconnect hands)
 set(_skip_reason "")
 if(NOT NODE_EXECUTABLE)
   set(_skip_reason "node not found (apt-get install nodejs)")
@@ -40,4 +40,9 @@ if(NODE_EXECUTABLE)
   add_test(NAME browser_client_interpolation
            COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/interpolation.test.mjs)
   set_tests_properties(browser_client_interpolation PROPERTIES LABELS browser TIMEOUT 30)
+  # Hand tracking -> finger curls on IWER's hand poses (and the pinch fixture the C++ tests read).
+  add_test(NAME browser_client_hand_curls
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/hand_curls.test.mjs
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(browser_client_hand_curls PROPERTIES LABELS browser TIMEOUT 30)
 endif()
