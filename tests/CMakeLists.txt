@@ -7,9 +7,11 @@ if(EMBODY_BENCHMARKS)
 endif()
 include(GoogleTest)
 
-# Shared test helpers: where the corpus lives, temporary folders.
+# Shared test helpers: where the corpus lives, temporary folders (which files of a folder are
+# avatars is the library's own rule: embody_avatar).
 add_library(embody_test_support INTERFACE)
 target_include_directories(embody_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(embody_test_support INTERFACE embody_avatar)
 target_compile_definitions(embody_test_support INTERFACE
   EMBODY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   EMBODY_BINARY_DIR="${PROJECT_BINARY_DIR}")

@@ -21,8 +21,26 @@ void take_input(User& u) {
     u.calibration.height = h;
     float span = u.requested_arm_span.exchange(0.0f, std::memory_order_acq_rel);
     u.calibration.arm_span = span > 0.0f ? span : 0.0f;
+    u.told_height = true;
+    u.told_arm_span = span > 0.0f;
     u.ik.reset();
   }
+}
+
+// What the client did not say, measured from its tracking: the height once (after the first
+// seconds of head tracking; the solve then starts afresh at the new scale), the arm span whenever
+// a wider T is seen (the arms refit, the pose does not jump).
+void measure_calibration(User& u, float dt) {
+  if ((u.told_height && u.told_arm_span) || !u.has_input) return;
+  u.measured.observe(u.last_input.frame, dt);
+  if (!u.told_height && !u.measured_height_taken) {
+    if (const float h = u.measured.height(); h > 0.0f) {
+      u.calibration.height = h;
+      u.measured_height_taken = true;
+    }
+  }
+  if (!u.told_arm_span)
+    if (const float span = u.measured.arm_span(u.calibration.height); span > 0.0f) u.calibration.arm_span = span;
 }
 
 // An entry carries at most one rotation per body slot: the wire limit is the slot table's size.
@@ -77,6 +95,7 @@ SnapshotBytes build_room_snapshots(std::span<User* const> users, uint32_t tick, 
   const auto started = Clock::now();
   for (User* u : users) {
     take_input(*u);
+    measure_calibration(*u, dt);
     solve(*u->solved_avatar->rig, u->calibration, u->last_input.frame, u->ik, dt, u->output);
     fill_entry(*u, entry);
     add_entry(entry, writers);

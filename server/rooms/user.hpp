@@ -12,6 +12,7 @@
 #include <string>
 
 #include "app/avatar_registry.hpp"
+#include <embody/ik/calibration_estimator.hpp>
 #include <embody/ik/solver.hpp>
 #include <embody/protocol/hands_block.hpp>
 #include "rooms/latest_value.hpp"
@@ -31,6 +32,10 @@ struct User {
   uint32_t id = 0;
   std::string name;                          // fixed after hello
   bool wants_hands = false;                  // the session accepted "hands": fixed before the join
+  // Whether the client said its height (hello.height, calibrate) and its arm span (calibrate);
+  // what it did not say the room measures from its tracking. Set before the join; afterwards a
+  // calibrate request (requested_height) sets them on the room's strand.
+  bool told_height = false, told_arm_span = false;
 
   // Written by the session, read by the tick.
   LatestValue<PoseInput> pose;
@@ -43,6 +48,8 @@ struct User {
   bool has_input = false;
   const Avatar* solved_avatar = nullptr;
   Calibration calibration;
+  CalibrationEstimator measured;             // for what the client did not say
+  bool measured_height_taken = false;        // the measured height is adopted once
   IkState ik;
   IkOutput output;
 };

@@ -211,6 +211,8 @@ void ClientSession::handle_hello(const protocol::Hello& hello) {
   avatar_ = avatar;
   calibration_ = Calibration{};
   if (hello.height) calibration_.height = static_cast<float>(*hello.height);
+  told_height_ = hello.height.has_value();
+  told_arm_span_ = false;
   // Features belong to the session; the only one this server knows is "hands" (others ignored).
   wants_hands_ = std::find(hello.features.begin(), hello.features.end(), protocol::kFeatureHands) !=
                  hello.features.end();
@@ -239,6 +241,8 @@ void ClientSession::handle_set_avatar(const std::string& avatar_id) {
 void ClientSession::handle_calibrate(double height, std::optional<double> arm_span) {
   calibration_.height = static_cast<float>(height);
   calibration_.arm_span = arm_span ? static_cast<float>(*arm_span) : 0.0f;
+  told_height_ = true;
+  told_arm_span_ = arm_span.has_value();
   if (!user_) return;
   user_->requested_arm_span.store(calibration_.arm_span);
   user_->requested_height.store(calibration_.height, std::memory_order_release);
@@ -322,6 +326,8 @@ void ClientSession::join_local(const std::string& room_name) {
   user_->wants_hands = wants_hands_;
   user_->avatar.store(avatar_, std::memory_order_release);
   user_->calibration = calibration_;
+  user_->told_height = told_height_;
+  user_->told_arm_span = told_arm_span_;
   room_ = room;
   phase_.apply(PhaseEvent::room_resolved);
   room->request_join(shared_from_this(), user_, ++join_ticket_);

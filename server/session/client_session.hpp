@@ -105,6 +105,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   std::string name_;
   const Avatar* avatar_ = nullptr;
   Calibration calibration_;
+  bool told_height_ = false, told_arm_span_ = false;  // the client said them (hello.height, calibrate)
   bool wants_hands_ = false;              // hello.features had "hands": kept across joins
   std::optional<TokenClaims> claims_;     // with --auth-secret: what the hello's token granted
 

@@ -5,7 +5,7 @@ target_include_directories(embody_ws_test_client PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(embody_ws_test_client PUBLIC Boost::headers Threads::Threads OpenSSL::SSL OpenSSL::Crypto
   PRIVATE nlohmann_json::nlohmann_json)
 
-add_executable(server_tests server_test.cpp hands_test.cpp)
+add_executable(server_tests server_test.cpp hands_test.cpp calibration_test.cpp)
 target_link_libraries(server_tests PRIVATE embody_ws_test_client embody_common embody_protocol embody_test_support
   GTest::gtest_main nlohmann_json::nlohmann_json)
 add_dependencies(server_tests embody-server)

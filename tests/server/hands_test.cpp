@@ -9,6 +9,7 @@
 #include <set>
 #include <thread>
 
+#include <embody/ik/solver.hpp>
 #include <embody/protocol/hands_block.hpp>
 #include <embody/protocol/pose_frame.hpp>
 #include <embody/protocol/snapshot_frame.hpp>
@@ -137,8 +138,8 @@ TEST_F(HandsTest, TrackedFingersAreRelayedToHandsClients) {
   EXPECT_EQ(e->hands.left, pinch().left);   // relayed as sent, not derived from the triggers
   EXPECT_EQ(e->hands.right, pinch().right);
   for (float s : e->arm_stretch) {
-    EXPECT_GE(s, 0.85f);
-    EXPECT_LE(s, 1.25f);
+    EXPECT_GE(s, kArmStretchMin);
+    EXPECT_LE(s, kArmStretchMax);
   }
   // Every entry of every snapshot B gets is extended: 44 + 4n + 36 bytes.
   const auto bytes = next_frame(b);

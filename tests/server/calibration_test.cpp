@@ -1,0 +1,91 @@
+// Calibration against a real embody-server over real sockets: a client that never says its height
+// is measured from its first seconds of tracking (the avatar's scale follows the headset's height),
+// its arm span from a T; one that said its height keeps it.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include <embody/ik/solver.hpp>
+#include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
+#include "server_process.hpp"
+#include "test_messages.hpp"
+#include "ws_test_client.hpp"
+
+namespace embody::test {
+namespace {
+
+using nlohmann::json;
+using namespace std::chrono_literals;
+namespace p = protocol;
+
+// A user standing with its eyes at `eye` metres, holding a T (wrists `spread` apart).
+p::PoseFrame t_pose(uint16_t seq, float eye, float spread) {
+  p::PoseFrame f = standing_pose(seq);
+  f.head.position = {0.0f, eye, 0.0f};
+  f.left.position = {-0.5f * spread, eye - 0.2f, 0.0f};
+  f.right.position = {0.5f * spread, eye - 0.2f, 0.0f};
+  return f;
+}
+
+uint32_t join(WsClient& c, uint16_t port, const std::string& name, const std::string& room, std::optional<double> height) {
+  c.connect(port);
+  json h = json::parse(hello(name, room));
+  h["features"] = json::array({"hands"});
+  if (height) h["height"] = *height;
+  c.send_text(h.dump());
+  auto w = c.read_type("welcome", 5s);
+  if (!w) throw std::runtime_error("no welcome for " + name);
+  return json::parse(*w)["id"];
+}
+
+class CalibrationTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { server_ = new ServerProcess(); }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+  }
+  static ServerProcess* server_;
+};
+ServerProcess* CalibrationTest::server_ = nullptr;
+
+TEST_F(CalibrationTest, AUserWhoSaysNothingIsMeasuredOneWhoSaidItsHeightKeepsIt) {
+  WsClient quiet, told;
+  const uint32_t q = join(quiet, server_->port(), "quiet", "calibration", std::nullopt);
+  const uint32_t t = join(told, server_->port(), "told", "calibration", 1.6);
+  const float eye = 1.75f, spread = 1.45f;
+  std::optional<p::SnapshotEntry> q_first, t_first, q_last, t_last;
+  // A little over 3 s of poses, paced by the snapshots read back (72 a second) from both clients.
+  for (uint16_t seq = 1; seq <= 240; ++seq) {
+    quiet.send_binary(p::encode_pose(t_pose(seq, eye, spread)));
+    told.send_binary(p::encode_pose(t_pose(seq, eye, spread)));
+    (void)told.read(20ms);
+    auto m = quiet.read(20ms);
+    if (!m || !m->binary) continue;
+    auto snapshot = p::decode_snapshot(m->bytes());
+    if (!snapshot) continue;
+    for (const auto& e : snapshot->entries) {
+      if (e.ack_seq == 0) continue;
+      auto& first = e.id == q ? q_first : t_first;
+      auto& last = e.id == q ? q_last : t_last;
+      if (!first) first = e;
+      last = e;
+    }
+  }
+  ASSERT_TRUE(q_first && t_first && q_last && t_last);
+  ASSERT_GT(q_last->ack_seq, 200);
+  // The quiet user starts at the default height (1.7 m) and ends at the measured one.
+  EXPECT_NEAR(q_last->scale / q_first->scale, eye / (1.7f * kEyeHeightRatio), 0.01f);
+  // The one that said 1.6 m keeps it: its scale does not move.
+  EXPECT_NEAR(t_last->scale / t_first->scale, 1.0f, 1e-4f);
+  EXPECT_NEAR(t_first->scale / q_first->scale, 1.6f / 1.7f, 1e-3f);
+  for (float s : q_last->arm_stretch) {
+    EXPECT_GE(s, kArmStretchMin);
+    EXPECT_LE(s, kArmStretchMax);
+  }
+}
+
+}  // namespace
+}  // namespace embody::test
