@@ -1,6 +1,6 @@
 // The malformed actors: welcomed sessions that now and then send what the protocol refuses (bad
-// JSON, wrong shapes and fields, invalid and short pose frames, a snapshot, an oversized text,
-// text that is not UTF-8, an unmasked frame). After a refusal that is not fatal the session must
+// JSON, wrong shapes and fields, invalid and short pose frames, bad hands blocks, a snapshot, an
+// oversized text, text that is not UTF-8, an unmasked frame). After a refusal that is not fatal the session must
 // still work (a ping gets its pong); after a fatal one the server must close it.
 #include "chaos_actor_base.hpp"
 #include <embody/protocol/message_json.hpp>
@@ -24,6 +24,17 @@ struct Malformed {
   enum Via { text, binary, raw } via = text;
   std::vector<uint8_t> bytes;
 };
+
+// A pose frame with a bad hands block (the "hands" extension, PROTOCOL.md 4.4): a version the
+// server does not know, reserved hand_flags bits, or a byte short of the 128 its flag promises.
+Malformed bad_hands_frame(protocol::PoseFrame pose, MalformedKind k) {
+  pose.hands = protocol::HandsBlock{};
+  auto frame = protocol::encode_pose_with_hands(pose);
+  if (k == MalformedKind::pose_hands_version) frame[protocol::kPoseFrameSize + protocol::hands_offset::version] = 2;
+  if (k == MalformedKind::pose_hands_reserved) frame[protocol::kPoseFrameSize + protocol::hands_offset::flags] = 0x0c;
+  const size_t n = k == MalformedKind::pose_hands_short ? frame.size() - 1 : frame.size();
+  return {Malformed::binary, std::vector<uint8_t>(frame.begin(), frame.begin() + static_cast<std::ptrdiff_t>(n))};
+}
 
 Malformed make_malformed(const ActorEnv& env, Session& s, MalformedKind k, uint32_t key) {
   auto text = [](const std::string& t) { return Malformed{Malformed::text, {t.begin(), t.end()}}; };
@@ -51,6 +62,9 @@ Malformed make_malformed(const ActorEnv& env, Session& s, MalformedKind k, uint3
       auto snap = w.finish();
       return {Malformed::binary, snap ? std::vector<uint8_t>(snap.value().begin(), snap.value().end()) : std::vector<uint8_t>{}};
     }
+    case MalformedKind::pose_hands_version:
+    case MalformedKind::pose_hands_reserved:
+    case MalformedKind::pose_hands_short: return bad_hands_frame(valid_pose(env, s), k);
     default: break;
   }
   auto pose = valid_pose(env, s);

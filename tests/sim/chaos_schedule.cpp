@@ -82,13 +82,15 @@ std::string_view malformed_name(MalformedKind k) {
   static constexpr std::array<std::string_view, kMalformedKinds> names = {
       "bad_json",  "not_an_object",       "unknown_type",  "missing_field", "bad_field",
       "bad_utf8",  "deep_json",           "pose_reserved_flags", "pose_not_unit", "pose_short",
-      "binary_kind_2", "json_too_large", "unmasked_frame"};
+      "binary_kind_2", "json_too_large", "unmasked_frame", "pose_hands_version", "pose_hands_reserved",
+      "pose_hands_short"};
   return names[static_cast<size_t>(k)];
 }
 
 bool malformed_is_fatal(MalformedKind k) {
   return k == MalformedKind::bad_utf8 || k == MalformedKind::pose_short || k == MalformedKind::binary_kind_2 ||
-         k == MalformedKind::json_too_large || k == MalformedKind::unmasked_frame;
+         k == MalformedKind::json_too_large || k == MalformedKind::unmasked_frame ||
+         k == MalformedKind::pose_hands_short;
 }
 
 CloseStyle pick_close(ChaosRng& rng) { return static_cast<CloseStyle>(rng.below(kCloseStyles)); }
@@ -102,7 +104,8 @@ AbruptStyle pick_abrupt(ChaosRng& rng) {
 MalformedKind pick_malformed(ChaosRng& rng) {
   // A fatal one ends the actor's session: one in five, so that most of the time the session
   // lives on and shows that the refusal left it usable.
-  static constexpr double weights[kMalformedKinds] = {2, 2, 2, 2, 2, 0.5, 2, 2, 2, 0.5, 0.5, 0.5, 0.5};
+  static constexpr double weights[kMalformedKinds] = {2, 2, 2, 2, 2, 0.5, 2, 2, 2, 0.5, 0.5, 0.5, 0.5,
+                                                                   2, 2, 0.5};
   return static_cast<MalformedKind>(rng.weighted(weights, kMalformedKinds));
 }
 

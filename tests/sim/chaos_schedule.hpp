@@ -87,8 +87,11 @@ enum class MalformedKind : uint8_t {
   binary_kind_2,        // bad_frame_kind, fatal 1003
   json_too_large,       // json_too_large or frame_too_large, fatal 1009
   unmasked_frame,       // a WebSocket protocol violation (the transport closes)
+  pose_hands_version,   // a 128-byte frame whose hands block says version 2: pose_invalid
+  pose_hands_reserved,  // ... whose hands block sets reserved hand_flags bits: pose_invalid
+  pose_hands_short,     // 127 bytes with the hands flag: bad_frame_size, fatal 1002
 };
-inline constexpr size_t kMalformedKinds = 13;
+inline constexpr size_t kMalformedKinds = 16;
 std::string_view malformed_name(MalformedKind k);
 bool malformed_is_fatal(MalformedKind k);  // the server is expected to close after it
 

@@ -136,6 +136,23 @@ class BvhMotion final : public MotionSource {
 
 }  // namespace
 
+protocol::HandsBlock sim_hands(double t, size_t user) {
+  protocol::HandsBlock h;
+  h.flags = protocol::hand_left_tracked | protocol::hand_right_tracked;
+  const double phase = 2 * kPi * (0.7 * t + user_fraction(user));
+  auto hand = [&](protocol::HandCurls& curls, double offset) {
+    for (size_t i = 0; i < curls.size(); ++i) {
+      const double c = 0.5 + 0.5 * std::sin(phase + offset + 0.6 * static_cast<double>(i));
+      curls[i].base = static_cast<uint8_t>(std::lround(255 * c));
+      curls[i].tip = static_cast<uint8_t>(std::lround(200 * c));
+      curls[i].spread = static_cast<int8_t>(std::lround(60 * std::cos(phase + offset)));
+    }
+  };
+  hand(h.left, 0.0);
+  hand(h.right, kPi);
+  return h;
+}
+
 protocol::Vec3 user_placement(size_t user) {
   const size_t cell = user % 25;
   return {static_cast<float>(cell % 5) - 2.0f, 0.0f, static_cast<float>(cell / 5) - 2.0f};

@@ -23,6 +23,11 @@ class MotionSource {
 // head joint found") when a clip cannot be used.
 std::unique_ptr<MotionSource> make_motion(const std::string& spec, std::string& error);
 
+// The finger curls user `user` sends at `t` with --hands: both hands "tracked", each finger
+// closing and opening at its own phase (a wave through the hand at 0.7 Hz), spreads swinging.
+// Allocation free.
+protocol::HandsBlock sim_hands(double t, size_t user);
+
 // Where user `user` stands in its room (a grid, a metre apart, within a few metres of the origin).
 protocol::Vec3 user_placement(size_t user);
 

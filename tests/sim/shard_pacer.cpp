@@ -17,6 +17,19 @@ namespace {
 
 constexpr auto kMinPacerGap = std::chrono::microseconds(500);  // the pacer's wakes, at most 2000/s
 constexpr size_t kPoseHeader = 6;  // 2 bytes (96 < 126: the length fits in the first) + masking key
+constexpr size_t kHandsPoseHeader = 8;  // 128 > 125: 2 bytes, a 16-bit length, the masking key
+
+// One pose frame of N bytes (96, or 128 with hands), encoded and masked in place on the stack.
+template <size_t Header, size_t N>
+struct PoseWire {
+  std::array<uint8_t, Header + N> frame;
+  void encode(const protocol::PoseFrame& pose, uint32_t key) {
+    (void)ws::write_frame_header(frame.data(), ws::op_binary, N, key);
+    const std::span<uint8_t, N> body(frame.data() + Header, N);
+    protocol::encode_pose(pose, body);
+    ws::mask_payload(body.data(), body.size(), key);
+  }
+};
 
 }  // namespace
 
@@ -44,16 +57,22 @@ void Shard::Impl::send_pose(SimUser& u, const LinkPtr& l, Clock::time_point now)
   motion.sample(static_cast<double>(now_ns) / 1e9, u.index, pose);
   pose.seq = u.next_seq++;
   pose.client_time_ms = static_cast<uint32_t>(now_ns / 1'000'000);
-  std::array<uint8_t, kPoseHeader + protocol::kPoseFrameSize> frame;
   const uint32_t key = l->next_mask();
-  (void)ws::write_frame_header(frame.data(), ws::op_binary, protocol::kPoseFrameSize, key);
-  const std::span<uint8_t, protocol::kPoseFrameSize> body(frame.data() + kPoseHeader, protocol::kPoseFrameSize);
-  protocol::encode_pose(pose, body);
-  ws::mask_payload(body.data(), body.size(), key);
+  PoseWire<kPoseHeader, protocol::kPoseFrameSize> plain;
+  PoseWire<kHandsPoseHeader, protocol::kPoseFrameWithHandsSize> with_hands;
+  std::span<const uint8_t> frame;
+  if (sh.options.hands) {
+    pose.hands = sim_hands(static_cast<double>(now_ns) / 1e9, u.index);
+    with_hands.encode(pose, key);
+    frame = with_hands.frame;
+  } else {
+    plain.encode(pose, key);
+    frame = plain.frame;
+  }
   u.sent_ns[pose.seq % SimUser::kRing] = now_ns;
   if (sh.in_window(now_ns)) ++u.poses_in_window;
   if (!write(l, u, frame.data(), frame.size())) return;
-  bytes_out += protocol::kPoseFrameSize;
+  bytes_out += sh.options.hands ? protocol::kPoseFrameWithHandsSize : protocol::kPoseFrameSize;
   ++poses;
 }
 

@@ -53,13 +53,15 @@ std::optional<WsUrl> parse_ws_url(const std::string& url, std::string& error) {
 std::string usage() {
   return "usage: embody-sim --url ws://127.0.0.1:PORT/ws --users N --rooms R --rate HZ --duration S\n"
          "                  [--ramp S] [--settle S] [--motion synthetic|FILE.bvh ...] [--avatar ID]\n"
-         "                  [--json FILE] [--threads 1|2] [--room-prefix P] [--echo] [--quiet]\n"
+         "                  [--json FILE] [--threads 1|2] [--room-prefix P] [--echo] [--quiet] [--hands]\n"
          "\n"
          "Simulated users speaking protocol v1 to an embody-server on this machine. Users connect\n"
          "over --ramp seconds, settle for --settle, then --duration seconds are measured; each sends\n"
          "pose frames at --rate and reads every snapshot. --motion takes one or more sources that\n"
          "the users cycle through (each user at its own offset in the clip). --echo drives the\n"
          "load floor (tests/load/echo_floor): no hello, every binary reply counts as a snapshot.\n"
+         "--hands: the users ask for the \"hands\" extension (extended snapshots) and send pose frames\n"
+         "with a hands block (128 bytes) whose finger curls move.\n"
          "Limits: at most 10000 users, 240 Hz, 3600 s; loopback URLs only.\n"
          "Chaos mode (issue 13): embody-sim --chaos SECONDS --url ... (embody-sim --chaos --help).\n";
 }
@@ -106,6 +108,8 @@ ParsedOptions parse_options(const std::vector<std::string>& args) {
       o.mode = SimMode::echo;
     } else if (a == "--quiet") {
       o.quiet = true;
+    } else if (a == "--hands") {
+      o.hands = true;
     } else if (a == "--url") {
       if (!value(v)) return fail("--url needs a value");
       std::string error;

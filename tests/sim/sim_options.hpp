@@ -38,6 +38,7 @@ struct SimOptions {
   unsigned threads = 1;          // 1 or 2
   SimMode mode = SimMode::embody;
   bool quiet = false;            // no progress lines
+  bool hands = false;            // ask for "hands" and send 128-byte frames with moving finger curls
 };
 
 inline constexpr size_t kMaxUsers = 10000;

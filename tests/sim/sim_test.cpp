@@ -124,5 +124,41 @@ TEST(SimSmoke, FiftyUsersInTwoRoomsForFiveSeconds) {
   std::filesystem::remove_all(dir, ec);
 }
 
+// --hands: users ask for the extension and send 128-byte frames; the server takes every one (no
+// error) and their snapshots, extended, scan as valid with their own entries found.
+TEST(SimSmoke, HandsUsersSendHandsBlocks) {
+  test::ServerProcess server({"--log-level", "info"});
+  const auto dir = std::filesystem::temp_directory_path() / ("embody_sim_hands_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const auto json = dir / "report.json";
+  const auto log = dir / "sim.log";
+  const int rc = test::run_program({(test::binary_dir() / "bin" / "embody-sim").string(), "--url",
+                      "ws://127.0.0.1:" + std::to_string(server.port()) + "/ws", "--users", "10", "--rooms", "1",
+                      "--rate", "72", "--duration", "2", "--ramp", "0.5", "--settle", "0.5", "--hands", "--json",
+                      json.string()},
+                     log);
+  ASSERT_TRUE(std::filesystem::exists(json)) << "embody-sim exited " << rc << ":\n" << test::slurp(log);
+  const auto r = nlohmann::json::parse(test::slurp(json));
+  const std::string context = "report:\n" + r.dump(2) + "\nserver log:\n" + server.log();
+  EXPECT_EQ(rc, 0) << context;
+  EXPECT_EQ(r["connected"], 10) << context;
+  EXPECT_EQ(r["users_without_snapshots"], 0) << context;
+  EXPECT_GT(r["snapshots_received"].get<double>(), 0) << context;
+  EXPECT_EQ(r["errors"], 0) << context;
+  EXPECT_EQ(r["disconnects"], 0) << context;
+  EXPECT_EQ(r["snapshots_missing_self"], 0) << context;
+  EXPECT_GT(r["latency_ms"]["samples"].get<double>(), 0) << context;  // acks of 128-byte frames
+  EXPECT_EQ(r["server"]["errors"], 0) << context;  // not one frame refused (pose_invalid, ...)
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+}
+
+TEST(SimOptions, HandsFlag) {
+  auto p = parse_options({"--url", "ws://127.0.0.1:9/ws", "--hands"});
+  ASSERT_TRUE(p.options);
+  EXPECT_TRUE(p.options->hands);
+  EXPECT_FALSE(parse_options({"--url", "ws://127.0.0.1:9/ws"}).options->hands);
+}
+
 }  // namespace
 }  // namespace embody::sim

@@ -147,6 +147,7 @@ bool Shard::Impl::say_hello(const LinkPtr& l, SimUser& u) {
   hello.name = "sim-" + std::to_string(u.index);
   hello.room = sh.options.room_prefix + std::to_string(u.room);
   hello.avatar = sh.options.avatar;
+  if (sh.options.hands) hello.features = {std::string(protocol::kFeatureHands)};
   if (send_text(l, u, protocol::to_json(hello))) return true;
   l->watchdog.cancel();
   fail_connect(u, "hello: not written");
