@@ -45,10 +45,12 @@ void fuzz_pose(std::span<const uint8_t> bytes) {
     check(std::isfinite(t->position.x) && std::isfinite(t->position.y) &&
           std::isfinite(t->position.z));
   }
-  auto again = decode_pose(encode_pose(*p));
+  // A frame with a hands block (flag bit 3) re-encodes as 128 bytes, the others as 96.
+  auto again = p->hands ? decode_pose(encode_pose_with_hands(*p)) : decode_pose(encode_pose(*p));
   check(bool(again));
   check(again->flags == p->flags && again->seq == p->seq &&
         again->client_time_ms == p->client_time_ms && again->buttons == p->buttons);
+  check(again->hands == p->hands);
   check_tracked(again->head, p->head);
   check_tracked(again->left, p->left);
   check_tracked(again->right, p->right);
