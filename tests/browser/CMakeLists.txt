@@ -5,7 +5,7 @@
 find_program(NODE_EXECUTABLE node)
 find_program(CHROMIUM_EXECUTABLE NAMES chromium chromium-browser)
 
-set(_browser_tests vr desktop reconnect hands)
+set(_browser_tests vr desktop reconnect hands calibration)
 set(_skip_reason "")
 if(NOT NODE_EXECUTABLE)
   set(_skip_reason "node not found (apt-get install nodejs)")
@@ -45,4 +45,9 @@ if(NODE_EXECUTABLE)
            COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/hand_curls.test.mjs
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(browser_client_hand_curls PROPERTIES LABELS browser TIMEOUT 30)
+  # The VR calibration step's T detection and its state machine on a clock.
+  add_test(NAME browser_client_calibration
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/calibration_detect.test.mjs
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(browser_client_calibration PROPERTIES LABELS browser TIMEOUT 30)
 endif()

@@ -1,7 +1,7 @@
 // One WebSocket session with the server: hello, control messages, snapshots, and reconnect with
 // backoff. Knows the protocol (through the shared codec), nothing about rendering.
 import {
-  hello, ping, bye, setAvatar as setAvatarMessage, encodePose, decodeSnapshot, parseServerMessage,
+  hello, ping, bye, setAvatar as setAvatarMessage, calibrate as calibrateMessage, encodePose, decodeSnapshot, parseServerMessage,
   frameKind, FRAME_KIND, ERRORS,
 } from 'embody-protocol';
 
@@ -53,6 +53,7 @@ export class Connection extends EventTarget {
     this.stopped = false;
     this.lastError = null;
     this.rttMs = null;
+    this.calibration = null;      // the last calibrate sent: {height, arm_span}
     this.poseBuffer = new Uint8Array(96);
     this.poseHandsBuffer = new Uint8Array(128);  // a frame with the hands block (encodePose sends it whole)
   }
@@ -122,6 +123,8 @@ export class Connection extends EventTarget {
         this.options.room = msg.room;
         this.setState('connected', { welcome: msg });
         this.dispatchEvent(new CustomEvent('welcome', { detail: msg }));
+        // The server keeps a calibration per session: a new session (a reconnect) is told again.
+        if (this.calibration) this.sendText(calibrateMessage(this.calibration.height, this.calibration.arm_span));
         clearInterval(this.pingTimer);
         this.pingTimer = setInterval(() => this.sendText(ping(performance.now())), 2000);
         break;
@@ -206,6 +209,13 @@ export class Connection extends EventTarget {
   setAvatar(avatar) {
     this.options.avatar = avatar;
     this.sendText(setAvatarMessage(avatar));
+  }
+
+  // The user's standing height and T arm span (metres, within the protocol's limits): sent now
+  // when connected, and again after every welcome.
+  calibrate(height, arm_span) {
+    this.calibration = { height, arm_span };
+    if (this.welcome) this.sendText(calibrateMessage(height, arm_span));
   }
 
   stop() {

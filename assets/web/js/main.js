@@ -10,6 +10,8 @@ import { JoinScreen } from './join-screen.js';
 import { makeNameplate, placeNameplate } from './nameplates.js';
 import { StatusLine } from './status.js';
 import { curlsFromButtons } from './hand-curls.js';
+import { CalibrationStep } from './calibration.js';
+import { CalibrationOverlay } from './calibration-overlay.js';
 import { createWorld, spawnPoint, simplifyMaterials } from './scene.js';
 
 const $ = (id) => document.getElementById(id);
@@ -22,6 +24,8 @@ const { renderer, scene, camera, rig, mirror, mirrorGroup } = world;
 const xr = new XRInput(renderer, world.low);
 const desktop = new DesktopControls($('view'));
 const clock = new SnapshotClock();
+const calibration = new CalibrationStep();
+const calibrationOverlay = new CalibrationOverlay(camera);
 
 // Room state.
 const room = {
@@ -38,6 +42,7 @@ let connection = null;
 let library = null;
 let joinScreen = null;
 let me = null;  // {name, room, avatar}
+let calibrationSent = null;  // the last calibrate sent, {height, arm_span}
 
 // ---- users and their avatars ----
 
@@ -155,6 +160,8 @@ function join({ name, room: roomName, avatar }) {
   connection.addEventListener('disconnected', (ev) => {
     if (ev.detail.wasConnected) status.message(`Connection lost (${ev.detail.code}); reconnecting...`, true);
   });
+  // A calibration from before a Leave is still this user's.
+  if (calibrationSent) connection.calibrate(calibrationSent.height, calibrationSent.arm_span);
   connection.start();
 }
 
@@ -300,6 +307,7 @@ function frame(time, xrFrame) {
     const pose = xr.read(xrFrame);
     rig.updateMatrixWorld(true);
     if (pose) sendInput(now, pose, rig.matrixWorld);
+    updateCalibration(now, pose);
   } else if (room.id !== null) {
     const pose = desktop.update(dt, camera);
     camera.position.fromArray(pose.head.position);
@@ -322,6 +330,38 @@ function frame(time, xrFrame) {
   renderer.render(scene, camera);
 }
 renderer.setAnimationLoop(frame);
+
+// ---- the calibration step (VR only): a T once, then calibrate {height, arm_span} ----
+
+function startCalibration() {
+  calibration.start(performance.now() / 1000);
+}
+
+function updateCalibration(nowMs, pose) {
+  const now = nowMs / 1000;
+  const v = pose?.valid;
+  const found = calibration.update(now, v?.head ? pose.head.position : null,
+    v?.left ? pose.left.position : null, v?.right ? pose.right.position : null);
+  if (found && connection) {
+    connection.calibrate(found.height, found.arm_span);
+    calibrationSent = found;
+  }
+  if (calibration.active) {
+    const holding = calibration.phase === 'holding';
+    calibrationOverlay.show(holding ? 'Hold still...' : 'Stand straight, arms out in a T',
+      `to fit your avatar to you · skips in ${Math.ceil(calibration.secondsLeft(now))} s`,
+      holding ? calibration.progress(now) : null);
+  } else if (calibration.showing(now)) {
+    const r = calibration.result;
+    calibrationOverlay.show('Calibrated', `height ${r.height.toFixed(2)} m · arm span ${r.arm_span.toFixed(2)} m`);
+  } else {
+    calibrationOverlay.hide();
+  }
+}
+
+$('recalibrate').addEventListener('click', () => {
+  if (xr.presenting) startCalibration();
+});
 
 // ---- HUD ----
 
@@ -354,10 +394,15 @@ $('enter-vr').addEventListener('click', async () => {
 });
 xr.addEventListener('start', () => {
   $('enter-vr').textContent = 'Exit VR';
+  $('recalibrate').hidden = false;
+  startCalibration();
   updateStatus();
 });
 xr.addEventListener('end', () => {
   $('enter-vr').textContent = 'Enter VR';
+  $('recalibrate').hidden = true;
+  calibration.stop();
+  calibrationOverlay.hide();
   rig.position.set(0, 0, 0);
   rig.rotation.set(0, 0, 0);
   world.resize();
@@ -399,6 +444,11 @@ window.embody = {
   get mirror() { return room.mirror; },
   set mirror(on) { setMirror(on); },
   get lastError() { return connection?.lastError ?? null; },
+  // The VR calibration step: its phase (off | waiting | holding | done | skipped), the calibrate
+  // sent ({height, arm_span} or null) and whether its prompt shows.
+  get calibration() {
+    return { phase: calibration.phase, sent: calibrationSent && { ...calibrationSent }, overlay: calibrationOverlay.visible };
+  },
   get peers() { return [...room.peers.values()].map((p) => ({ ...p })); },
   get avatars() {
     const out = {};
@@ -417,8 +467,8 @@ window.embody = {
   },
   // Everything above as one plain object (page.evaluate returns it whole).
   state() {
-    const { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, peers, avatars } = this;
-    return { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, peers, avatars };
+    const { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, calibration: c, peers, avatars } = this;
+    return { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, calibration: c, peers, avatars };
   },
   // World point -> CSS pixels in the current view (null when behind the camera).
   project(p) {
