@@ -195,6 +195,8 @@ class Evaluation {
     r.jitter = jitter_of(sp_, joints_.all, dt_);
     r.clip_jitter = jitter_of(cpe_, joints_.all, dt_);
     r.jitter_ratio = r.clip_jitter > 0 ? r.jitter / r.clip_jitter : 0.0;
+    r.foot_skate_cms = foot_skate(sp_);
+    r.clip_foot_skate_cms = foot_skate(cpe_);
     summarise_times(r);
     r.calibration = cal_;
     r.stretch_max = stretch_max_;
@@ -332,6 +334,23 @@ class Evaluation {
     r.avatar_limit_violations = avatar_.violations;
     r.avatar_worst_bend_deg = avatar_.worst_bend;
     r.avatar_bone_drift = avatar_.drift;
+  }
+
+  // Mean horizontal ankle speed while the ankle is on the ground (within 2 cm of the rig's
+  // standing ankle height above the floor), cm/s, over a positions[frame][joint] series.
+  double foot_skate(const std::vector<std::vector<vec3>>& p) const {
+    Stat skate;
+    for (int side = 0; side < 2; ++side) {
+      const int foot = rig_.node(side_slot(Slot::leftFoot, side));
+      const float ground = floor_ + rig_.rest_position(side_slot(Slot::leftFoot, side)).y - rig_.floor_height() + 0.02f;
+      for (size_t f = 1; f < p.size(); ++f) {
+        if (p[f][foot].y > ground || p[f - 1][foot].y > ground) continue;
+        vec3 d = p[f][foot] - p[f - 1][foot];
+        d.y = 0.0f;
+        skate.add(glm::length(d) / dt_ * 100.0);
+      }
+    }
+    return skate.mean();
   }
 
   // Mean joint velocity error, cm/s.

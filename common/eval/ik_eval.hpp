@@ -35,6 +35,9 @@ struct IkEvalResult {
   double reachable_fraction = 0;             // of hand-frames
   double mpjre_deg = 0, mpjve_cms = 0;
   double stretch_max = 1;                    // the largest arm stretch the clip's own skeleton took
+  // Foot skating: the mean horizontal speed of an ankle while it is within 2 cm of its standing
+  // height (on the ground), cm/s; the solve's and the clip's own.
+  double foot_skate_cms = 0, clip_foot_skate_cms = 0;
   double jitter = 0, clip_jitter = 0, jitter_ratio = 0;  // mean |third difference| / dt^3, m/s^3
   double solve_us_mean = 0, solve_us_median = 0;
   std::vector<std::pair<std::string, double>> per_joint_cm;  // mean position error per joint

@@ -112,7 +112,9 @@ void print_json(const Options& o, const BvhClip& clip, const IkEvalResult& r) {
                       {"jitter_ratio", r.jitter_ratio},
                       {"solve_us_mean", r.solve_us_mean},
                       {"solve_us_median", r.solve_us_median},
-                      {"arm_stretch_max", r.stretch_max}};
+                      {"arm_stretch_max", r.stretch_max},
+                      {"foot_skate_cm_s", r.foot_skate_cms},
+                      {"clip_foot_skate_cm_s", r.clip_foot_skate_cms}};
   nlohmann::json per = nlohmann::json::object();
   for (const auto& [name, e] : r.per_joint_cm) per[name] = e;
   j["per_joint_cm"] = per;

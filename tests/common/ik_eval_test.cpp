@@ -46,6 +46,9 @@ TEST(IkEval, CrouchScoopReachMeetsTheTargets) {
   EXPECT_GT(f.reachable_fraction, 0.5);
   EXPECT_LE(f.jitter_ratio, 2.0);
   EXPECT_LE(f.mpjpe_cm, 0.5 * r.baseline.mpjpe_cm) << "baseline " << r.baseline.mpjpe_cm;
+  // Planted feet stay put: the ankles on the ground hardly slide (the clip's own: 6.3 cm/s).
+  EXPECT_LT(f.foot_skate_cms, 2.0);
+  EXPECT_GT(f.clip_foot_skate_cms, f.foot_skate_cms);
 }
 
 // Retargeted onto other avatars (a corpus Mixamo rig and the project's defaults): reachable
