@@ -4,6 +4,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include <embody/avatar/avatar_files.hpp>
 #include <embody/recognize/classifier.hpp>
 #include <embody/avatar/gltf_loader.hpp>
 #include <embody/ik/solver.hpp>
@@ -26,20 +27,6 @@ std::string make_id(const fs::path& file) {
     else id += '_';
   }
   return id.empty() ? "avatar" : id;
-}
-
-std::vector<fs::path> avatar_files(const fs::path& dir) {
-  std::vector<fs::path> out;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const auto ext = e.path().extension();
-    if (e.is_regular_file() && (ext == ".glb" || ext == ".vrm" || ext == ".gltf")) out.push_back(e.path());
-    else if (e.is_directory())
-      for (const char* name : {"scene.gltf", "scene.glb"})
-        if (fs::is_regular_file(e.path() / name)) out.push_back(e.path() / name);
-  }
-  std::sort(out.begin(), out.end());
-  return out;
 }
 
 nlohmann::json vec_json(const vec3& v) { return {v.x, v.y, v.z}; }
