@@ -38,6 +38,8 @@ struct Tuning {
   float clavicle_start = 0.75f;       // reach (of arm length) where clavicles start to help
   float clavicle_max = 0.45f;         // radians
   float clavicle_drop = 0.15f;        // share of a downward reach the clavicle follows
+  float clavicle_share_beyond = 0.8f; // of the turn toward a target beyond the stretched arm's reach
+  float clavicle_max_beyond = 1.0f;   // radians
   float arm_soft = 0.015f;
   float leg_soft = 0.02f;
   float pole_smoothing = 0.04f;       // seconds
@@ -68,6 +70,8 @@ struct Tuning {
   float land_time = 0.06f;            // seconds: a late foot lands within this
   float support_head_share = 0.3f;    // feet under hips + this share of the hips->head offset
   float velocity_smoothing = 0.25f;
+  std::array<float, 3> reach_lean_keep{0.6f, 0.3f, 0.0f};  // leans tried when a controller is out of reach
+  float reach_lean_smoothing = 0.15f;  // seconds
 };
 constexpr Tuning kT{};
 
@@ -116,7 +120,12 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
       if (glm::length(from) > 1e-6f && glm::length(to) > 1e-6f) {
         quat q = rotation_between(glm::normalize(from), glm::normalize(to));
         float angle = 2.0f * std::acos(std::clamp(std::abs(q.w), 0.0f, 1.0f));
-        float want = std::min(angle * 0.3f * k, kT.clavicle_max * k);
+        // Beyond what the fully stretched arm reaches (a short-armed avatar reaching overhead)
+        // the clavicle takes more of the way.
+        const float beyond = std::clamp((reach * (a + b) / (upper + fore) / kArmStretchMax - (1.0f - kT.arm_soft)) / 0.1f, 0.0f, 1.0f);
+        const float share = 0.3f + (kT.clavicle_share_beyond - 0.3f) * beyond;
+        const float most = kT.clavicle_max + (kT.clavicle_max_beyond - kT.clavicle_max) * beyond;
+        float want = std::min(angle * share * k, most * k);
         if (angle > 1e-5f) w.d[sh] = glm::normalize(nlerp(quat(1, 0, 0, 0), q, want / angle) * w.d[sh]);
       }
     }
@@ -517,6 +526,29 @@ void hang_torso_below_head(const IkRig& rig, WorkPose& w, const vec3& head_t) {
   w.p[head] = head_t;
 }
 
+// 4d. Where this torso puts a shoulder joint (the upper arm's), its clavicle at rest.
+vec3 shoulder_joint(const IkRig& rig, const WorkPose& w, int side) {
+  const size_t sh = side_index(Slot::leftShoulder, side), ua = side_index(Slot::leftUpperArm, side);
+  const bool clavicle = rig.slots.node[sh] >= 0;
+  const int p = rig.slots.parent[clavicle ? sh : ua];
+  if (p < 0) return w.p[ua];
+  const vec3 offset = clavicle ? rest_offset(rig, w, sh) + rest_offset(rig, w, ua) : rest_offset(rig, w, ua);
+  return w.p[p] + w.d[p] * offset;
+}
+
+// 4e. How far the tracked controllers lie beyond the fully stretched arms from where this torso
+//     puts the shoulders (0: every one within reach).
+float reach_deficit(const IkRig& rig, const WorkPose& w, const TrackingFrame& tf) {
+  float deficit = 0.0f;
+  for (int side = 0; side < 2; ++side) {
+    const TrackedPose& t = side == 0 ? tf.left : tf.right;
+    if (!t.valid) continue;
+    const float reach = (1.0f - kT.arm_soft) * kArmStretchMax * (rig.sides[side].upper_arm + rig.sides[side].forearm) * w.scale;
+    deficit += std::max(0.0f, glm::length(t.position - shoulder_joint(rig, w, side)) - reach);
+  }
+  return deficit;
+}
+
 // 6a. The body's travel is the head's, smoothed over a step (nodding moves the solved hips more
 //     than walking does); the lightly smoothed head velocity carries sway and bob.
 void track_travel(IkState& st, const vec3& head_t, float dt) {
@@ -551,10 +583,34 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   const float lean = spine_lean(rig, s, spine_rise(rig, hmd_q, head_t, s));
 
   // 4. Spine chain: rotations shared along it, then the hips hung below the neck so that the
-  //    head lands exactly on its target.
-  bend_spine(rig, w, wrap_angle(head_yaw - yaw), hand_twist(rig, tf, head_t, w.yaw, s, glm::length(horizontal(st.body_velocity))), lean);
-  turn_neck_and_head(rig, w, d_head);
-  hang_torso_below_head(rig, w, head_t);
+  //    head lands exactly on its target. A leaning torso lifts the shoulders toward the head: when
+  //    a controller lies beyond the stretched arm's reach (an avatar with short arms reaching for
+  //    the floor), straighter leans are tried and the body eases toward the one that reaches best.
+  const float head_rel = wrap_angle(head_yaw - yaw);
+  const float twist = hand_twist(rig, tf, head_t, w.yaw, s, glm::length(horizontal(st.body_velocity)));
+  auto pose_torso = [&](float torso_lean) {
+    bend_spine(rig, w, head_rel, twist, torso_lean);
+    turn_neck_and_head(rig, w, d_head);
+    hang_torso_below_head(rig, w, head_t);
+  };
+  float keep = 1.0f;
+  pose_torso(lean);
+  bool searched = false;
+  if (lean > 0.1f && reach_deficit(rig, w, tf) > 0.0f) {
+    searched = true;
+    float best = reach_deficit(rig, w, tf);
+    for (float k : kT.reach_lean_keep) {
+      pose_torso(lean * k);
+      const float d = reach_deficit(rig, w, tf);
+      if (d < best - 1e-3f * s) {
+        best = d;
+        keep = k;
+      }
+    }
+  }
+  st.lean_keep = st.initialised ? st.lean_keep + (keep - st.lean_keep) * filter_gain(dt, kT.reach_lean_smoothing) : keep;
+  if (st.lean_keep > 0.999f) st.lean_keep = 1.0f;
+  if (searched || st.lean_keep < 1.0f) pose_torso(lean * st.lean_keep);
 
   // 5. Arms.
   const quat head_yaw_q = yaw_quat(head_yaw);

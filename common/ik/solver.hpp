@@ -67,6 +67,7 @@ struct IkState {
   float calibrated_arm_span = -1.0f;          // the arm span the hands' arm_fit was set for
   float time = 0.0f;                          // seconds since reset
   float body_yaw = 0.0f;                      // radians about +Y; 0 faces -Z
+  float lean_keep = 1.0f;                     // share of the torso's lean kept (less: a controller was out of reach)
   TrackedPose head;                           // last accepted headset pose (held when lost)
   struct Hand {
     bool ever_valid = false;

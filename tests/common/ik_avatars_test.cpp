@@ -53,7 +53,7 @@ bool meets_targets(const IkEvalResult& r) {
 
 // Pairs that meet every target: a floor that only moves up. The misses are avatars whose arms are
 // more than kArmStretchMax too short for the clip's subject (closing note of issue 17).
-constexpr int kPairsMeetingTargets = 114;
+constexpr int kPairsMeetingTargets = 120;
 
 TEST(IkAvatars, EveryCorpusHumanoidOnEveryClipThroughCalibration) {
   auto corpus = test::corpus_dir();

@@ -171,6 +171,35 @@ TEST(ArmStretch, ArmWithoutHandStretchesItsForearmsTail) {
   }
 }
 
+// Beyond even the fully stretched arm: overhead, the clavicle shrugs further (a short-armed avatar
+// reaching up); toward the floor with the head bowed, the torso leans less (a leaning torso lifts
+// the shoulders toward the head). Either way the hand ends nearer than the arm alone would bring it.
+TEST(ArmStretch, BeyondTheStretchedArmTheShoulderAndTorsoHelp) {
+  Bench b;
+  const float arm = b.arm(0);
+  // Overhead: above the rest shoulder, 1.6 arms away (the stretched arm alone reaches 1.48).
+  TrackingFrame up = b.frame(0.5f, 0.5f);
+  up.left.position = b.rest_shoulder(0) + vec3(-0.05f, 1.6f * arm, 0.0f);
+  IkOutput out = b.solve_for(up);
+  std::vector<mat4> w;
+  apply_ik_output(b.tr.skeleton, b.rig, out, w);
+  EXPECT_LT(glm::length(wrist_position(b.rig, w, 0, out.arm_stretch[0]) - up.left.position), 0.01f);
+  // The floor: the head low and bowed (a deep stoop), both hands on the floor ahead of the feet.
+  TrackingFrame low = b.frame(0.5f, 0.5f);
+  low.head.position = vec3(0.0f, 0.55f * b.rig.eye_height() * b.scale, -0.25f);
+  low.head.rotation = glm::angleAxis(-1.1f, vec3(1, 0, 0));
+  low.left.position = vec3(-0.15f, 0.02f, -0.35f);
+  low.right.position = vec3(0.15f, 0.02f, -0.35f);
+  IkState st;
+  for (int t = 0; t < 60; ++t) solve(b.rig, b.cal, low, st, 1.0f / 72.0f, out);
+  apply_ik_output(b.tr.skeleton, b.rig, out, w);
+  EXPECT_LT(st.lean_keep, 1.0f) << "the torso straightened to reach the floor";
+  for (int side = 0; side < 2; ++side) {
+    const vec3 target = side == 0 ? low.left.position : low.right.position;
+    EXPECT_LT(glm::length(wrist_position(b.rig, w, side, out.arm_stretch[side]) - target), 0.01f) << "side " << side;
+  }
+}
+
 // A punch: the left hand far ahead of the right turns the chest against the hips so that the left
 // shoulder comes forward; hands level leave it square; the same hands while walking leave it
 // square too. (No clavicles: they would bring the far shoulder forward on their own.)
