@@ -37,10 +37,14 @@ void measure_calibration(User& u, float dt) {
     if (const float h = u.measured.height(); h > 0.0f) {
       u.calibration.height = h;
       u.measured_height_taken = true;
+      u.measured_height.store(h, std::memory_order_relaxed);
     }
   }
   if (!u.told_arm_span)
-    if (const float span = u.measured.arm_span(u.calibration.height); span > 0.0f) u.calibration.arm_span = span;
+    if (const float span = u.measured.arm_span(u.calibration.height); span > u.calibration.arm_span) {
+      u.calibration.arm_span = span;
+      u.measured_arm_span.store(span, std::memory_order_relaxed);
+    }
 }
 
 // An entry carries at most one rotation per body slot: the wire limit is the slot table's size.

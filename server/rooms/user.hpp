@@ -42,6 +42,9 @@ struct User {
   std::atomic<const Avatar*> avatar{nullptr};
   std::atomic<float> requested_height{0.0f}; // > 0: recalibrate to this height on the next tick
   std::atomic<float> requested_arm_span{0.0f};
+  // Written by the tick, read by the session when it leaves: what the room measured of a user
+  // that did not say it (0: nothing yet), carried into the session's next room.
+  std::atomic<float> measured_height{0.0f}, measured_arm_span{0.0f};
 
   // The room strand's own.
   PoseInput last_input;

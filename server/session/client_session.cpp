@@ -328,6 +328,17 @@ void ClientSession::join_local(const std::string& room_name) {
   user_->calibration = calibration_;
   user_->told_height = told_height_;
   user_->told_arm_span = told_arm_span_;
+  // What an earlier room measured of a user that never said it: the next room starts from it (no
+  // 2 s at the default height after every join) and measures only a wider T.
+  if (!told_height_ && measured_height_ > 0.0f) {
+    user_->calibration.height = measured_height_;
+    user_->measured_height_taken = true;
+    user_->measured_height.store(measured_height_, std::memory_order_relaxed);
+  }
+  if (!told_arm_span_ && measured_arm_span_ > 0.0f) {
+    user_->calibration.arm_span = measured_arm_span_;
+    user_->measured_arm_span.store(measured_arm_span_, std::memory_order_relaxed);
+  }
   room_ = room;
   phase_.apply(PhaseEvent::room_resolved);
   room->request_join(shared_from_this(), user_, ++join_ticket_);
@@ -340,10 +351,16 @@ void ClientSession::refuse_resolution(const protocol::Error& error, const std::s
   refuse(error);
 }
 
+void ClientSession::keep_measured_calibration(const User& user) {
+  if (const float h = user.measured_height.load(std::memory_order_relaxed); h > 0.0f) measured_height_ = h;
+  if (const float a = user.measured_arm_span.load(std::memory_order_relaxed); a > 0.0f) measured_arm_span_ = a;
+}
+
 void ClientSession::leave_room() {
   // Exactly one leave for every request_join, to the same room: the room ignores a leave for a
   // join it refused.
   if (room_ && user_) room_->leave(user_id_);
+  if (user_) keep_measured_calibration(*user_);
   room_.reset();
   user_.reset();
 }

@@ -84,6 +84,8 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   void on_claim(const std::string& room_name, uint64_t generation, const Claim& claim);
   void join_local(const std::string& room_name);
   void refuse_resolution(const protocol::Error& error, const std::string& room_name);
+  // Keeps what the room measured of this user's height and arm span for the next room.
+  void keep_measured_calibration(const User& user);
   void leave_room();
   void redirect(const std::string& url);
 
@@ -106,6 +108,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   const Avatar* avatar_ = nullptr;
   Calibration calibration_;
   bool told_height_ = false, told_arm_span_ = false;  // the client said them (hello.height, calibrate)
+  float measured_height_ = 0.0f, measured_arm_span_ = 0.0f;  // what its last room measured (0: nothing)
   bool wants_hands_ = false;              // hello.features had "hands": kept across joins
   std::optional<TokenClaims> claims_;     // with --auth-secret: what the hello's token granted
 

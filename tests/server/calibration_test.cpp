@@ -87,5 +87,39 @@ TEST_F(CalibrationTest, AUserWhoSaysNothingIsMeasuredOneWhoSaidItsHeightKeepsIt)
   }
 }
 
+// What one room measured goes with the user into the next: its first snapshots there already
+// have the measured height's scale, not the default's.
+TEST_F(CalibrationTest, AMeasuredHeightGoesWithTheUserToTheNextRoom) {
+  WsClient c;
+  const uint32_t id = join(c, server_->port(), "mover", "calibration-a", std::nullopt);
+  const float eye = 1.8f;
+  std::optional<p::SnapshotEntry> first_a, last_a;
+  for (uint16_t seq = 1; seq <= 220; ++seq) {
+    c.send_binary(p::encode_pose(t_pose(seq, eye, 1.5f)));
+    auto m = c.read(20ms);
+    if (!m || !m->binary) continue;
+    auto snapshot = p::decode_snapshot(m->bytes());
+    if (!snapshot) continue;
+    for (const auto& e : snapshot->entries)
+      if (e.id == id && e.ack_seq > 0) (first_a ? last_a : first_a) = e;
+  }
+  ASSERT_TRUE(first_a && last_a);
+  ASSERT_NEAR(last_a->scale / first_a->scale, eye / (1.7f * kEyeHeightRatio), 0.01f) << "measured in the first room";
+  c.send_text(R"({"type":"join","room":"calibration-b"})");
+  ASSERT_TRUE(c.read_type("welcome", 5s));
+  std::optional<p::SnapshotEntry> first_b;
+  for (uint16_t seq = 221; seq <= 260 && !first_b; ++seq) {
+    c.send_binary(p::encode_pose(t_pose(seq, eye, 1.5f)));
+    auto m = c.read(20ms);
+    if (!m || !m->binary) continue;
+    auto snapshot = p::decode_snapshot(m->bytes());
+    if (!snapshot) continue;
+    for (const auto& e : snapshot->entries)
+      if (e.id == id && e.ack_seq > 220) first_b = e;
+  }
+  ASSERT_TRUE(first_b);
+  EXPECT_NEAR(first_b->scale / last_a->scale, 1.0f, 1e-3f) << "the next room starts at the measured height";
+}
+
 }  // namespace
 }  // namespace embody::test
