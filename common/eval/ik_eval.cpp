@@ -394,6 +394,11 @@ class Evaluation {
 
 }  // namespace
 
+bool meets_avatar_targets(const IkEvalResult& r) {
+  return r.avatar && r.avatar_hand_within_1cm >= 0.99 && r.avatar_head_max_cm <= 1.0 && r.avatar_limit_violations == 0 &&
+         r.avatar_stretch_min >= kArmStretchMin && r.avatar_stretch_max <= kArmStretchMax;
+}
+
 Calibration client_calibration(const IkRig& user) {
   Calibration c;
   c.height = user.eye_height() / kEyeHeightRatio;

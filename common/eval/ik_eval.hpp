@@ -59,6 +59,10 @@ struct IkEvalResult {
   double avatar_bone_drift = 0;              // max relative bone length change (the stretched arms excluded)
 };
 
+// Issue 17's targets for an avatar on a clip: hands within 1 cm of the controllers on >= 99% of
+// hand-frames, eyes within 1 cm of the headset, no joint-limit violation, the stretch in bounds.
+bool meets_avatar_targets(const IkEvalResult& r);
+
 // What a client measures of a user with the clip skeleton's proportions, standing and then
 // holding a T (the web client's calibration step): the height from the eyes, the arm span from the
 // wrists (the shoulders' width and both straight arms) plus two hands (kHandLengthRatio).

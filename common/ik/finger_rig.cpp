@@ -277,15 +277,6 @@ std::vector<FingerChain> build_side(const Skeleton& sk, const HumanoidMap& map, 
 
 }  // namespace
 
-HandCurls curls_from_buttons(uint8_t grip, uint8_t trigger) {
-  HandCurls h{};
-  const uint8_t thumb = static_cast<uint8_t>(std::max(grip, trigger) / 2);
-  h[0] = {thumb, thumb, 0};
-  h[1] = {trigger, trigger, 0};
-  for (int f = 2; f < kFingerCount; ++f) h[f] = {grip, grip, 0};
-  return h;
-}
-
 FingerRig build_finger_rig(const Skeleton& skeleton, const HumanoidMap& map) {
   FingerRig rig;
   if (!map.humanoid) return rig;

@@ -49,10 +49,8 @@ struct FingerCurl {
   int8_t spread = 0;  // joint 0 sideways, -127..127 of max_spread
 };
 using HandCurls = std::array<FingerCurl, kFingerCount>;
-
-// The curls a hand without hand tracking gets from its buttons (the server derives them the same
-// way): index = trigger; middle, ring, little = grip; thumb = max(grip, trigger) / 2; no spread.
-HandCurls curls_from_buttons(uint8_t grip, uint8_t trigger);
+// (A hand without hand tracking gets its curls from its buttons: protocol/hands_block.hpp
+// curls_from_buttons, the rule the server applies and the web client mirrors.)
 
 // Measures the fingers of both hands. Never throws; a side without fingers is empty.
 FingerRig build_finger_rig(const Skeleton& skeleton, const HumanoidMap& map);

@@ -596,9 +596,8 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   float keep = 1.0f;
   pose_torso(lean);
   bool searched = false;
-  if (lean > 0.1f && reach_deficit(rig, w, tf) > 0.0f) {
+  if (float best = lean > 0.1f ? reach_deficit(rig, w, tf) : 0.0f; best > 0.0f) {
     searched = true;
-    float best = reach_deficit(rig, w, tf);
     for (float k : kT.reach_lean_keep) {
       pose_torso(lean * k);
       const float d = reach_deficit(rig, w, tf);

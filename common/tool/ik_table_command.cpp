@@ -77,17 +77,11 @@ struct Row {
   IkEvalResult r;
 };
 
-// The targets for one avatar on one clip.
-bool meets_targets(const IkEvalResult& r) {
-  return r.avatar_hand_within_1cm >= 0.99 && r.avatar_head_max_cm <= 1.0 && r.avatar_limit_violations == 0 &&
-         r.avatar_stretch_min >= kArmStretchMin && r.avatar_stretch_max <= kArmStretchMax;
-}
-
 void print_row(const std::string& avatar, const std::string& clip, const IkEvalResult& r) {
   std::printf("%-44.44s %-28.28s %6.2f %6.2f %6.1f%% %6.1f%% %6.2f  %4.2f-%4.2f  %4.2f %6zu  %s\n", avatar.c_str(), clip.c_str(),
               r.avatar_hand_cm, r.avatar_hand_max_cm, 100.0 * r.avatar_hand_within_1cm, 100.0 * r.avatar_reachable_fraction,
               r.avatar_head_max_cm, r.avatar_stretch_min, r.avatar_stretch_max, r.avatar_arm_fit[0], r.avatar_limit_violations,
-              meets_targets(r) ? "ok" : "MISSES");
+              meets_avatar_targets(r) ? "ok" : "MISSES");
 }
 
 // Per avatar over its clips: mean hand error, worst of the rest.
@@ -121,7 +115,7 @@ nlohmann::json row_json(const Row& row) {
           {"arm_stretch_min", r.avatar_stretch_min},
           {"arm_stretch_max", r.avatar_stretch_max},
           {"joint_limit_violations", r.avatar_limit_violations},
-          {"meets_targets", meets_targets(r)}};
+          {"meets_targets", meets_avatar_targets(r)}};
 }
 
 bool load_clips(const Options& o, std::vector<Clip>& clips) {
@@ -187,7 +181,7 @@ int ik_table_command(const Args& args) {
         continue;
       }
       ++pairs;
-      met += meets_targets(r);
+      met += meets_avatar_targets(r);
       rows.push_back({avatar_name(path), c.name, r});
       if (!o.json) print_row(rows.back().avatar, c.name, r);
     }

@@ -315,15 +315,6 @@ TEST(FingerRig, SpreadTurnsAwayFromTheMiddleFinger) {
   }
 }
 
-TEST(FingerRig, ButtonsCurlAsTheServerDerivesThem) {
-  const HandCurls h = curls_from_buttons(200, 51);
-  EXPECT_EQ(h[0].base, 100);
-  EXPECT_EQ(h[1].base, 51);
-  EXPECT_EQ(h[1].tip, 51);
-  for (int f = 2; f < kFingerCount; ++f) EXPECT_EQ(h[f].base, 200);
-  for (const auto& f : h) EXPECT_EQ(f.spread, 0);
-}
-
 // The avatars the project ships (the browser tests wear them).
 TEST(FingerRig, DefaultAvatarsFistPointAndPinch) {
   const auto dir = test::source_dir() / "assets" / "avatars";

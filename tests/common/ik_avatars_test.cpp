@@ -44,13 +44,6 @@ std::vector<ClipSkeleton> corpus_clips(const std::filesystem::path& dir) {
   return out;
 }
 
-// The issue's targets: hands within 1 cm of the controllers on >= 99% of frames, head within 1 cm,
-// no joint-limit violation, stretch within its bounds.
-bool meets_targets(const IkEvalResult& r) {
-  return r.avatar_hand_within_1cm >= 0.99 && r.avatar_head_max_cm <= 1.0 && r.avatar_limit_violations == 0 &&
-         r.avatar_stretch_min >= kArmStretchMin && r.avatar_stretch_max <= kArmStretchMax;
-}
-
 // Pairs that meet every target: a floor that only moves up. The misses are avatars whose arms are
 // more than kArmStretchMax too short for the clip's subject (closing note of issue 17).
 constexpr int kPairsMeetingTargets = 120;
@@ -73,10 +66,10 @@ TEST(IkAvatars, EveryCorpusHumanoidOnEveryClipThroughCalibration) {
       const IkEvalResult r = evaluate_ik(c.clip, c.skeleton, c.map, o);
       ASSERT_TRUE(r.ok) << r.error;
       ++pairs;
-      met += meets_targets(r);
+      met += meets_avatar_targets(r);
       std::printf("%-60.60s %-32s hands %5.2f cm, %5.1f%% within 1 cm, stretch %4.2f-%4.2f%s\n", file.string().c_str(),
                   c.name.c_str(), r.avatar_hand_cm, 100.0 * r.avatar_hand_within_1cm, r.avatar_stretch_min,
-                  r.avatar_stretch_max, meets_targets(r) ? "" : "  MISSES");
+                  r.avatar_stretch_max, meets_avatar_targets(r) ? "" : "  MISSES");
       EXPECT_LE(r.avatar_head_max_cm, 1.0);
       EXPECT_EQ(r.avatar_limit_violations, 0u) << "worst wrong-way bend " << r.avatar_worst_bend_deg << " degrees";
       EXPECT_GE(r.avatar_stretch_min, kArmStretchMin);

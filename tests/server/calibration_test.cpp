@@ -40,6 +40,16 @@ uint32_t join(WsClient& c, uint16_t port, const std::string& name, const std::st
   return json::parse(*w)["id"];
 }
 
+// Sends `c` a T pose and reads back one message: the entries of the snapshot it was (none when it
+// was no snapshot or none came within 20 ms; snapshots come 72 a second, so this paces a loop).
+std::vector<p::SnapshotEntry> pose_and_read(WsClient& c, uint16_t seq, float eye, float spread) {
+  c.send_binary(p::encode_pose(t_pose(seq, eye, spread)));
+  auto m = c.read(20ms);
+  if (!m || !m->binary) return {};
+  auto snapshot = p::decode_snapshot(m->bytes());
+  return snapshot ? snapshot->entries : std::vector<p::SnapshotEntry>{};
+}
+
 class CalibrationTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { server_ = new ServerProcess(); }
@@ -59,15 +69,9 @@ TEST_F(CalibrationTest, AUserWhoSaysNothingIsMeasuredOneWhoSaidItsHeightKeepsIt)
   std::optional<p::SnapshotEntry> q_first, t_first, q_last, t_last;
   // A little over 3 s of poses, paced by the snapshots read back (72 a second) from both clients.
   for (uint16_t seq = 1; seq <= 240; ++seq) {
-    quiet.send_binary(p::encode_pose(t_pose(seq, eye, spread)));
-    told.send_binary(p::encode_pose(t_pose(seq, eye, spread)));
-    (void)told.read(20ms);
-    auto m = quiet.read(20ms);
-    if (!m || !m->binary) continue;
-    auto snapshot = p::decode_snapshot(m->bytes());
-    if (!snapshot) continue;
-    for (const auto& e : snapshot->entries) {
-      if (e.ack_seq == 0) continue;
+    (void)pose_and_read(told, seq, eye, spread);
+    for (const auto& e : pose_and_read(quiet, seq, eye, spread)) {
+      if (e.ack_seq == 0 || (e.id != q && e.id != t)) continue;
       auto& first = e.id == q ? q_first : t_first;
       auto& last = e.id == q ? q_last : t_last;
       if (!first) first = e;
@@ -94,29 +98,17 @@ TEST_F(CalibrationTest, AMeasuredHeightGoesWithTheUserToTheNextRoom) {
   const uint32_t id = join(c, server_->port(), "mover", "calibration-a", std::nullopt);
   const float eye = 1.8f;
   std::optional<p::SnapshotEntry> first_a, last_a;
-  for (uint16_t seq = 1; seq <= 220; ++seq) {
-    c.send_binary(p::encode_pose(t_pose(seq, eye, 1.5f)));
-    auto m = c.read(20ms);
-    if (!m || !m->binary) continue;
-    auto snapshot = p::decode_snapshot(m->bytes());
-    if (!snapshot) continue;
-    for (const auto& e : snapshot->entries)
+  for (uint16_t seq = 1; seq <= 220; ++seq)
+    for (const auto& e : pose_and_read(c, seq, eye, 1.5f))
       if (e.id == id && e.ack_seq > 0) (first_a ? last_a : first_a) = e;
-  }
   ASSERT_TRUE(first_a && last_a);
   ASSERT_NEAR(last_a->scale / first_a->scale, eye / (1.7f * kEyeHeightRatio), 0.01f) << "measured in the first room";
   c.send_text(R"({"type":"join","room":"calibration-b"})");
   ASSERT_TRUE(c.read_type("welcome", 5s));
   std::optional<p::SnapshotEntry> first_b;
-  for (uint16_t seq = 221; seq <= 260 && !first_b; ++seq) {
-    c.send_binary(p::encode_pose(t_pose(seq, eye, 1.5f)));
-    auto m = c.read(20ms);
-    if (!m || !m->binary) continue;
-    auto snapshot = p::decode_snapshot(m->bytes());
-    if (!snapshot) continue;
-    for (const auto& e : snapshot->entries)
+  for (uint16_t seq = 221; seq <= 260 && !first_b; ++seq)
+    for (const auto& e : pose_and_read(c, seq, eye, 1.5f))
       if (e.id == id && e.ack_seq > 220) first_b = e;
-  }
   ASSERT_TRUE(first_b);
   EXPECT_NEAR(first_b->scale / last_a->scale, 1.0f, 1e-3f) << "the next room starts at the measured height";
 }
