@@ -6,7 +6,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import {
-  startServer, launchBrowser, waitConnected, waitAvatars, waitFor, state, distance, roomName, sleep,
+  startServer, launchBrowser, waitFor, state, distance, roomName, sleep, openQuestAndDesktop,
 } from './helpers.mjs';
 
 const HAND = [0.2, 1.3, -0.3];   // emulated right hand, tracking space (headset at 1.6 m)
@@ -51,16 +51,7 @@ test('hand tracking (IWER): B sees A pinch, and not when A\'s hand is relaxed', 
   const browser = await launchBrowser();
   try {
     const room = roomName('hands');
-    const a = await browser.newPage({ emulateQuest: true });
-    const b = await browser.newPage();
-    await Promise.all([
-      a.goto(`${server.url}/?room=${room}&name=Alice&avatar=embody_mixamo_t`),
-      b.goto(`${server.url}/?room=${room}&name=Bob&avatar=embody_blender_a`),
-    ]);
-    const sa = await waitConnected(a);
-    await waitConnected(b);
-    await waitAvatars(a, 2);
-    await waitAvatars(b, 2);
+    const { a, b, sa } = await openQuestAndDesktop(browser, server, room);
     await a.click('#enter-vr');
     await waitFor(() => state(a).then((s) => s.mode === 'vr'), { timeout: 10000, what: 'A in VR' });
     await a.evaluate(() => { window.embody.mirror = false; });

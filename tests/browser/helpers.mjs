@@ -145,6 +145,23 @@ export async function waitAvatars(page, count, timeout = 15000) {
   }, { timeout, what: `${count} avatars posed` });
 }
 
+// Two users in one room: A on an emulated Quest 3 (IWER) wearing embody_mixamo_t, B on a desktop
+// page wearing embody_blender_a; both connected and each seeing both avatars. -> {a, b, sa, sb}
+// (the pages and their first connected states).
+export async function openQuestAndDesktop(browser, server, room) {
+  const a = await browser.newPage({ emulateQuest: true });
+  const b = await browser.newPage();
+  await Promise.all([
+    a.goto(`${server.url}/?room=${room}&name=Alice&avatar=embody_mixamo_t`),
+    b.goto(`${server.url}/?room=${room}&name=Bob&avatar=embody_blender_a`),
+  ]);
+  const sa = await waitConnected(a);
+  const sb = await waitConnected(b);
+  await waitAvatars(a, 2);
+  await waitAvatars(b, 2);
+  return { a, b, sa, sb };
+}
+
 export function distance(a, b) {
   return Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
 }

@@ -4,8 +4,8 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import {
-  startServer, launchBrowser, waitConnected, waitAvatars, waitFor, state, distance, outPath, roomName, sleep,
-  assertShowsTwoAvatars,
+  startServer, launchBrowser, waitFor, state, distance, outPath, roomName, sleep,
+  assertShowsTwoAvatars, openQuestAndDesktop,
 } from './helpers.mjs';
 
 const START = [0.25, 1.4, -0.35];   // emulated right controller, tracking space (headset at 1.6 m)
@@ -38,17 +38,8 @@ test('VR (IWER Quest 3): B sees A\'s right hand move 30 cm within a second', { t
   const browser = await launchBrowser();
   try {
     const room = roomName('vr');
-    const a = await browser.newPage({ emulateQuest: true });
-    const b = await browser.newPage();
-    await Promise.all([
-      a.goto(`${server.url}/?room=${room}&name=Alice&avatar=embody_mixamo_t`),
-      b.goto(`${server.url}/?room=${room}&name=Bob&avatar=embody_blender_a`),
-    ]);
-    const sa = await waitConnected(a);
-    const sb = await waitConnected(b);
+    const { a, b, sa, sb } = await openQuestAndDesktop(browser, server, room);
     assert.notEqual(sa.id, sb.id);
-    await waitAvatars(a, 2);
-    await waitAvatars(b, 2);
     assert.equal((await state(a)).xrSupported, true, 'IWER offers immersive-vr');
 
     await a.click('#enter-vr');
