@@ -55,8 +55,13 @@ struct IkOutput {
   std::array<float, 2> arm_stretch{1.0f, 1.0f};
 };
 
-// Bounds of IkOutput::arm_stretch: the avatar's proportions stay believable.
-inline constexpr float kArmStretchMin = 0.7f, kArmStretchMax = 1.5f;
+// Bounds of IkOutput::arm_stretch. A realistic avatar on a real user stays near 1.0-1.35; the
+// bounds are as wide as the corpus's cartoons need to put their hands on the controllers: a chibi
+// whose arms are 0.6 of its user's (fitted ~1.65, up to ~1.93 reaching out), a robot whose forearm
+// is twice its upper arm and whose arms are twice its user's (fitted ~0.47; it folds no nearer
+// than the forearm less the upper arm, so a fist at the chin takes ~0.35). The wire carries up to
+// 65535 / 32768 (PROTOCOL.md 4.4).
+inline constexpr float kArmStretchMin = 0.35f, kArmStretchMax = 1.95f;
 
 // Per-user solver memory: fixed size, no heap. A default-constructed state (or reset()) makes
 // the next solve recalibrate and start from a standing pose under the headset.

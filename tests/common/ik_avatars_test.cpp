@@ -44,10 +44,6 @@ std::vector<ClipSkeleton> corpus_clips(const std::filesystem::path& dir) {
   return out;
 }
 
-// Pairs that meet every target: a floor that only moves up. The misses are avatars whose arms are
-// more than kArmStretchMax too short for the clip's subject (closing note of issue 17).
-constexpr int kPairsMeetingTargets = 120;
-
 TEST(IkAvatars, EveryCorpusHumanoidOnEveryClipThroughCalibration) {
   auto corpus = test::corpus_dir();
   if (!corpus) GTEST_SKIP() << test::corpus_missing_message();
@@ -67,6 +63,8 @@ TEST(IkAvatars, EveryCorpusHumanoidOnEveryClipThroughCalibration) {
       ASSERT_TRUE(r.ok) << r.error;
       ++pairs;
       met += meets_avatar_targets(r);
+      EXPECT_TRUE(meets_avatar_targets(r)) << "hands within 1 cm on " << 100.0 * r.avatar_hand_within_1cm
+                                           << "% of hand-frames (99% wanted)";
       std::printf("%-60.60s %-32s hands %5.2f cm, %5.1f%% within 1 cm, stretch %4.2f-%4.2f%s\n", file.string().c_str(),
                   c.name.c_str(), r.avatar_hand_cm, 100.0 * r.avatar_hand_within_1cm, r.avatar_stretch_min,
                   r.avatar_stretch_max, meets_avatar_targets(r) ? "" : "  MISSES");
@@ -75,12 +73,11 @@ TEST(IkAvatars, EveryCorpusHumanoidOnEveryClipThroughCalibration) {
       EXPECT_GE(r.avatar_stretch_min, kArmStretchMin);
       EXPECT_LE(r.avatar_stretch_max, kArmStretchMax);
       EXPECT_LE(r.avatar_hand_reachable_max_cm, 1.0) << "a controller within the stretched arm's reach was missed";
-      EXPECT_GT(r.avatar_reachable_fraction, 0.6);
+      EXPECT_GE(r.avatar_reachable_fraction, 0.99);
     }
   }
   std::printf("%d of %d avatar-clip pairs meet every target\n", met, pairs);
   EXPECT_GE(pairs, 100);
-  EXPECT_GE(met, kPairsMeetingTargets);
 }
 
 }  // namespace

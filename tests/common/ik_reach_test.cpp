@@ -177,16 +177,17 @@ TEST(ArmStretch, ArmWithoutHandStretchesItsForearmsTail) {
 TEST(ArmStretch, BeyondTheStretchedArmTheShoulderAndTorsoHelp) {
   Bench b;
   const float arm = b.arm(0);
-  // Overhead: above the rest shoulder, 1.6 arms away (the stretched arm alone reaches 1.48).
+  // Overhead: above the rest shoulder, 0.1 arm beyond what the fully stretched arm alone reaches.
   TrackingFrame up = b.frame(0.5f, 0.5f);
-  up.left.position = b.rest_shoulder(0) + vec3(-0.05f, 1.6f * arm, 0.0f);
+  up.left.position = b.rest_shoulder(0) + vec3(-0.05f, (kArmStretchMax + 0.1f) * arm, 0.0f);
   IkOutput out = b.solve_for(up);
   std::vector<mat4> w;
   apply_ik_output(b.tr.skeleton, b.rig, out, w);
   EXPECT_LT(glm::length(wrist_position(b.rig, w, 0, out.arm_stretch[0]) - up.left.position), 0.01f);
-  // The floor: the head low and bowed (a deep stoop), both hands on the floor ahead of the feet.
+  // The floor: the head low and bowed (a deep stoop), both hands on the floor ahead of the feet,
+  // beyond the fully stretched arms of the leaning torso (lean_keep stays 1 while they reach).
   TrackingFrame low = b.frame(0.5f, 0.5f);
-  low.head.position = vec3(0.0f, 0.55f * b.rig.eye_height() * b.scale, -0.25f);
+  low.head.position = vec3(0.0f, 0.65f * b.rig.eye_height() * b.scale, -0.1f);
   low.head.rotation = glm::angleAxis(-1.1f, vec3(1, 0, 0));
   low.left.position = vec3(-0.15f, 0.02f, -0.35f);
   low.right.position = vec3(0.15f, 0.02f, -0.35f);
