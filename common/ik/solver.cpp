@@ -297,9 +297,12 @@ bool advance_swings(const Gait& g, float body_yaw, float dt, IkState& st) {
       f.to = glm::mix(f.to, aim, filter_gain(dt, kT.aim_smoothing));
       f.to_yaw = f.to_yaw + wrap_angle(body_yaw - f.to_yaw) * filter_gain(dt, kT.aim_smoothing);
       float e = smootherstep01(f.step_t);
-      float lift = std::sin(kPi * f.step_t);
+      // The foot leaves the floor and meets it steeply (sin^1.5; sin^2 lingered within 2 cm of
+      // the floor for 15% of the swing while already moving: foot skating).
+      const float arc = std::max(0.0f, std::sin(kPi * f.step_t));  // sin(pi) rounds below 0
+      const float lift = arc * std::sqrt(arc);
       f.planted = glm::mix(f.from, f.to, e);
-      f.planted.y = glm::mix(f.from.y, f.to.y, e) + kT.step_lift * g.leg * lift * lift;
+      f.planted.y = glm::mix(f.from.y, f.to.y, e) + kT.step_lift * g.leg * lift;
       f.planted_yaw = f.from_yaw + wrap_angle(f.to_yaw - f.from_yaw) * e;
       if (f.step_t < 1.0f) stepping = true;
     }

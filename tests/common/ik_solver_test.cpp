@@ -436,6 +436,41 @@ TEST(IkSolver, SwayTakesNoStepAndWalkingAlternatesFeetWithoutJumps) {
   EXPECT_LT(worst_lag, 0.9f * leg) << "the feet keep up with the body";
 }
 
+// A swinging foot clears the floor before it travels: while it is within 2 cm of the floor it
+// drags (the foot skating a viewer sees), so the swing rises steeply. Walking at 1.2 m/s, the
+// share of the swings' horizontal travel made that low stays small (6.9%; 10.5% with sin^2 lifts).
+TEST(IkSolver, SwingingFootTravelsLittleNearTheFloor) {
+  test::TestRig r = test::make_test_rig({});
+  IkRig rig(r.skeleton, r.map);
+  Calibration cal;
+  const float scale = cal.height * kEyeHeightRatio / rig.eye_height();
+  const float dt = 1.0f / 72.0f;
+  IkState st;
+  IkOutput out;
+  TrackingFrame f = standing_frame(rig, scale, 0.0f, vec3(-0.3f, 1.0f, -0.3f), vec3(0.3f, 1.0f, -0.3f));
+  f.left.valid = f.right.valid = false;
+  const float eye = f.head.position.y, speed = 1.2f, bob_period = 0.55f;
+  double low = 0.0, all = 0.0;
+  vec3 before[2];
+  for (int i = 0; i < 6 * 72; ++i) {
+    const float t = i * dt;
+    f.head.position = vec3(0.0f, eye - 0.02f + 0.02f * std::cos(2.0f * 3.14159265f * t / bob_period), -speed * t);
+    for (int s = 0; s < 2; ++s) before[s] = st.feet[s].planted;
+    solve(rig, Solver::full, cal, f, st, dt, out);
+    if (i == 0) continue;
+    for (int s = 0; s < 2; ++s) {
+      const IkState::Foot& foot = st.feet[s];
+      const vec3 d = foot.planted - before[s];
+      const double moved = std::hypot(d.x, d.z);
+      all += moved;
+      if (foot.planted.y - rig.sides[s].ankle_height * scale < 0.02f) low += moved;
+    }
+  }
+  ASSERT_GT(all, 3.0) << "the feet walked";
+  std::printf("swing travel within 2 cm of the floor: %.1f%% of %.2f m\n", 100.0 * low / all, all);
+  EXPECT_LT(low / all, 0.085);
+}
+
 TEST(IkSolver, SolveDoesNotAllocate) {
   test::TestRig r = test::make_test_rig({});
   IkRig rig(r.skeleton, r.map);
