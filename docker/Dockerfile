@@ -71,12 +71,14 @@ COPY protocol/js/ /app/protocol/js/
 COPY assets/ /app/assets/
 # Fails the build when a shared library is missing from this stage.
 RUN ! ldd /app/bin/embody-server /app/bin/embody-avatar | grep 'not found' \
- && /app/bin/embody-server --help >/dev/null
+ && /app/bin/embody-server --help >/dev/null \
+ && install -d -o embody -g embody /app/data
 ENV PATH=/app/bin:$PATH \
     EMBODY_HOST=0.0.0.0 \
     EMBODY_PORT=8080 \
     EMBODY_ASSETS=/app/assets
-VOLUME ["/app/assets/avatars"]
+# Uploaded avatars are kept in /app/data (writable by uid 10001).
+VOLUME ["/app/assets/avatars", "/app/data"]
 EXPOSE 8080
 USER embody
 STOPSIGNAL SIGTERM

@@ -14,11 +14,13 @@ add_library(embody_server_app STATIC
   app/metrics.cpp
   app/logging.cpp
   app/avatar_registry.cpp
+  app/avatar_uploads.cpp
+  app/content_hash.cpp
 )
 target_include_directories(embody_server_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(embody_server_app
   PUBLIC embody_avatar embody_recognize embody_ik embody_os embody_protocol spdlog::spdlog Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 add_library(embody_server_rooms STATIC
   rooms/room.cpp
@@ -47,6 +49,7 @@ add_library(embody_server_net STATIC
   net/http_session_plain.cpp
   net/http_session_tls.cpp
   net/http_routes.cpp
+  net/http_upload.cpp
   net/static_files.cpp
   net/tls_context.cpp
   net/origin_check.cpp

@@ -716,6 +716,13 @@ Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::st
       parse_model(prepared.bytes.empty() ? bytes : std::span<const uint8_t>(prepared.bytes), binary,
                   name, base_dir, sk.warnings);
   sk.warnings.insert(sk.warnings.end(), prepared.warnings.begin(), prepared.warnings.end());
+  auto bound = [&](size_t count, size_t most, const char* what) {
+    if (most && count > most)
+      fail(name, std::to_string(count) + " " + what + ", over the limit of " + std::to_string(most));
+  };
+  bound(model.nodes.size(), options.max_nodes, "nodes");
+  bound(model.accessors.size(), options.max_accessors, "accessors");
+  bound(model.meshes.size(), options.max_meshes, "meshes");
   for (const auto& [buffer, size] : prepared.dataless)
     model.buffers[buffer].data.clear();  // the stand-in byte
   if (binary) use_whole_bin_chunk(model, parts.bin, sk.warnings);

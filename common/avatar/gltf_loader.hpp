@@ -20,6 +20,9 @@ class AvatarLoadError : public std::runtime_error {
 struct LoadOptions {
   size_t max_bytes = 0;        // refuse files larger than this (0: no limit)
   bool read_weights = true;    // scan skin weights to mark weighted joints
+  // Refuse models with more than these (0: no limit): an untrusted upload's bound on the work
+  // after parsing.
+  size_t max_nodes = 0, max_accessors = 0, max_meshes = 0;
 };
 
 // Throws AvatarLoadError; never crashes or hangs on damaged input.

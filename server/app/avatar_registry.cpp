@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 
 #include <embody/avatar/avatar_files.hpp>
@@ -75,80 +76,154 @@ nlohmann::json fingers_json(const FingerRig& rig) {
 
 }  // namespace
 
-AvatarRegistry AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
-  AvatarRegistry reg;
+BuiltAvatar build_avatar(const fs::path& file, const std::string& id, const LoadOptions& options) {
+  Skeleton skeleton;
+  try {
+    skeleton = load_skeleton(file.string(), options);
+  } catch (const AvatarLoadError& e) {
+    BuiltAvatar built;
+    built.refusal = BuiltAvatar::Refusal::bad_model;
+    built.reason = e.what();
+    return built;
+  }
+  return build_avatar(std::move(skeleton), file, id);
+}
+
+BuiltAvatar build_avatar(Skeleton skeleton, const fs::path& file, const std::string& id) {
+  BuiltAvatar built;
+  auto avatar = std::make_unique<Avatar>();
+  avatar->file = file;
+  avatar->id = id;
+  avatar->skeleton = std::move(skeleton);
+  avatar->humanoid = classify(avatar->skeleton);
+  if (!avatar->humanoid.humanoid) {
+    built.refusal = BuiltAvatar::Refusal::not_humanoid;
+    built.reason = "not a humanoid: " + avatar->humanoid.reason;
+    return built;
+  }
+  const bool in_folder = file.filename() == "scene.gltf" || file.filename() == "scene.glb";
+  const bool served_by_name = in_folder || file.extension() == ".gltf";
+  avatar->url = "/avatars/" + avatar->id + (served_by_name ? "/" + file.filename().string() : "");
+  avatar->files = referenced_files(file, served_by_name);
+  avatar->name = avatar->id;
+  avatar->license = "see the avatar's source";
+  avatar->bone_count = avatar->humanoid.body_slots().size();
+  avatar->rig = std::make_shared<IkRig>(avatar->skeleton, avatar->humanoid);
+  avatar->fingers = build_finger_rig(avatar->skeleton, avatar->humanoid);
+  built.avatar = std::move(avatar);
+  return built;
+}
+
+nlohmann::json catalog_entry(const Avatar& a) {
+  nlohmann::json bones = nlohmann::json::object();
+  for (size_t i = 0; i < kSlotCount; ++i) {
+    int n = a.humanoid.nodes[i];
+    if (n >= 0) bones[std::string(slot_name(slot_at(i)))] = {{"name", a.skeleton.nodes[n].name}, {"node", n}};
+  }
+  nlohmann::json order = nlohmann::json::array();
+  for (Slot s : a.humanoid.body_slots()) order.push_back(std::string(slot_name(s)));
+  nlohmann::json entry = {{"id", a.id},
+                          {"name", a.name},
+                          {"url", a.url},
+                          {"license", a.license},
+                          {"bones", bones},
+                          {"bone_order", order},
+                          {"forward", vec_json(a.humanoid.forward)},
+                          {"up", vec_json(a.humanoid.up)},
+                          {"fingers", fingers_json(a.fingers)},
+                          {"height", a.skeleton.height}};
+  if (a.uploaded) entry["uploaded"] = true;
+  return entry;
+}
+
+std::unique_ptr<AvatarRegistry> AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
+  auto reg = std::make_unique<AvatarRegistry>();
   nlohmann::json meta = nlohmann::json::object();
   if (std::ifstream in(dir / "avatars.json"); in) {
     meta = nlohmann::json::parse(in, nullptr, false);
     if (!meta.is_object()) {
-      reg.refused_.push_back({dir / "avatars.json", "not a JSON object; metadata ignored"});
+      reg->refused_.push_back({dir / "avatars.json", "not a JSON object; metadata ignored"});
       meta = nlohmann::json::object();
     }
   }
   LoadOptions options;
   options.max_bytes = max_bytes;
   for (const auto& file : avatar_files(dir)) {
-    auto avatar = std::make_unique<Avatar>();
-    avatar->file = file;
-    avatar->id = make_id(file);
-    try {
-      avatar->skeleton = load_skeleton(file.string(), options);
-    } catch (const AvatarLoadError& e) {
-      reg.refused_.push_back({file, e.what()});
+    std::string id = make_id(file);
+    while (reg->by_id_.count(id)) id += "_";
+    BuiltAvatar built = build_avatar(file, id, options);
+    if (!built.avatar) {
+      reg->refused_.push_back({file, built.reason});
       continue;
     }
-    avatar->humanoid = classify(avatar->skeleton);
-    if (!avatar->humanoid.humanoid) {
-      reg.refused_.push_back({file, "not a humanoid: " + avatar->humanoid.reason});
-      continue;
+    Avatar& a = *built.avatar;
+    if (auto m = meta.find(a.id); m != meta.end() && m->is_object()) {
+      a.name = m->value("name", a.name);
+      a.license = m->value("license", a.license);
     }
-    while (reg.by_id_.count(avatar->id)) avatar->id += "_";
-    const bool in_folder = file.filename() == "scene.gltf" || file.filename() == "scene.glb";
-    const bool served_by_name = in_folder || file.extension() == ".gltf";
-    avatar->url = "/avatars/" + avatar->id + (served_by_name ? "/" + file.filename().string() : "");
-    avatar->files = referenced_files(file, served_by_name);
-    avatar->name = avatar->id;
-    avatar->license = "see the avatar's source";
-    if (auto m = meta.find(avatar->id); m != meta.end() && m->is_object()) {
-      avatar->name = m->value("name", avatar->name);
-      avatar->license = m->value("license", avatar->license);
-    }
-    avatar->bone_count = avatar->humanoid.body_slots().size();
-    avatar->rig = std::make_shared<IkRig>(avatar->skeleton, avatar->humanoid);
-    avatar->fingers = build_finger_rig(avatar->skeleton, avatar->humanoid);
-    reg.by_id_[avatar->id] = avatar.get();
-    reg.avatars_.push_back(std::move(avatar));
+    reg->by_id_[a.id] = &a;
+    reg->avatars_.push_back(std::move(built.avatar));
   }
-  std::sort(reg.avatars_.begin(), reg.avatars_.end(), [](const auto& a, const auto& b) { return a->id < b->id; });
-  nlohmann::json catalog = nlohmann::json::array();
-  for (const auto& a : reg.avatars_) {
-    nlohmann::json bones = nlohmann::json::object();
-    for (size_t i = 0; i < kSlotCount; ++i) {
-      int n = a->humanoid.nodes[i];
-      if (n >= 0) bones[std::string(slot_name(slot_at(i)))] = {{"name", a->skeleton.nodes[n].name}, {"node", n}};
-    }
-    catalog.push_back({{"id", a->id},
-                       {"name", a->name},
-                       {"url", a->url},
-                       {"license", a->license},
-                       {"bones", bones},
-                       {"bone_order", [&] {
-                          nlohmann::json order = nlohmann::json::array();
-                          for (Slot s : a->humanoid.body_slots()) order.push_back(std::string(slot_name(s)));
-                          return order;
-                        }()},
-                       {"forward", vec_json(a->humanoid.forward)},
-                       {"up", vec_json(a->humanoid.up)},
-                       {"fingers", fingers_json(a->fingers)},
-                       {"height", a->skeleton.height}});
-  }
-  reg.catalog_json_ = catalog.dump();
+  std::sort(reg->avatars_.begin(), reg->avatars_.end(), [](const auto& a, const auto& b) { return a->id < b->id; });
+  reg->fallback_ = reg->avatars_.empty() ? nullptr : reg->avatars_.front().get();
+  reg->rebuild_catalog();
   return reg;
 }
 
+void AvatarRegistry::rebuild_catalog() {
+  nlohmann::json catalog = nlohmann::json::array();
+  for (const auto& a : avatars_) catalog.push_back(catalog_entry(*a));
+  catalog_json_ = std::make_shared<const std::string>(catalog.dump());
+}
+
 const Avatar* AvatarRegistry::find(const std::string& id) const {
+  std::shared_lock lock(mutex_);
   auto it = by_id_.find(id);
   return it == by_id_.end() ? nullptr : it->second;
+}
+
+bool AvatarRegistry::add(std::unique_ptr<Avatar> a) {
+  std::unique_lock lock(mutex_);
+  if (!a || by_id_.count(a->id)) return false;
+  by_id_[a->id] = a.get();
+  auto at = std::lower_bound(avatars_.begin(), avatars_.end(), a->id, [](const auto& x, const std::string& id) { return x->id < id; });
+  avatars_.insert(at, std::move(a));
+  if (!fallback_) fallback_ = avatars_.front().get();
+  rebuild_catalog();
+  return true;
+}
+
+bool AvatarRegistry::retire(const std::string& id) {
+  std::unique_lock lock(mutex_);
+  auto it = std::find_if(avatars_.begin(), avatars_.end(), [&](const auto& a) { return a->id == id; });
+  if (it == avatars_.end() || !(*it)->uploaded || (*it)->wearers.load() > 0 || it->get() == fallback_) return false;
+  by_id_.erase(id);
+  retired_.push_back(std::move(*it));
+  avatars_.erase(it);
+  rebuild_catalog();
+  return true;
+}
+
+size_t AvatarRegistry::size() const {
+  std::shared_lock lock(mutex_);
+  return avatars_.size();
+}
+
+std::vector<const Avatar*> AvatarRegistry::list() const {
+  std::shared_lock lock(mutex_);
+  std::vector<const Avatar*> out;
+  for (const auto& a : avatars_) out.push_back(a.get());
+  return out;
+}
+
+const Avatar* AvatarRegistry::fallback() const {
+  std::shared_lock lock(mutex_);
+  return fallback_;
+}
+
+std::shared_ptr<const std::string> AvatarRegistry::catalog_json() const {
+  std::shared_lock lock(mutex_);
+  return catalog_json_;
 }
 
 }  // namespace embody::server

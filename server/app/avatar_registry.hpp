@@ -1,13 +1,21 @@
 // The avatars this node serves: every file under <assets>/avatars, loaded and classified once at
-// start. Read-only afterwards, so sessions and rooms on any thread share it without locks.
+// start, and the avatars users upload (app/avatar_uploads), added while it runs. An Avatar, once
+// listed, is never freed or changed: sessions and rooms on any thread keep plain pointers to it.
+// The list and the catalog JSON change under a lock that only lookups at join time and the
+// catalog route take (never the tick).
 #pragma once
 
+#include <atomic>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
+#include <shared_mutex>
 #include <string>
 #include <vector>
 
+#include <embody/avatar/gltf_loader.hpp>
 #include <embody/avatar/humanoid.hpp>
 #include <embody/avatar/skeleton.hpp>
 #include <embody/ik/finger_rig.hpp>
@@ -19,12 +27,15 @@ class IkRig;
 namespace embody::server {
 
 struct Avatar {
-  std::string id;                       // from the file name: [a-z0-9_-], unique
+  std::string id;                       // [a-z0-9_-], unique: from the file name, or an upload's content hash
   std::string name;
   std::string license;
   std::filesystem::path file;           // the model file
   std::string url;                      // where clients download it, on this server
   std::vector<std::string> files;       // what /avatars/<id>/<file> may serve (beside `file`)
+  bool uploaded = false;                // from POST /api/avatars (kept under --data)
+  int64_t uploaded_at = 0;              // seconds since 1970, for uploads
+  mutable std::atomic<int> wearers{0};  // sessions wearing it now (an upload no one wears may be evicted)
   Skeleton skeleton;
   HumanoidMap humanoid;
   std::shared_ptr<const IkRig> rig;     // built once; shared by every user of this avatar
@@ -37,26 +48,52 @@ struct RefusedAvatar {
   std::string reason;
 };
 
+// Loading one model file into an Avatar: the loader's error, or a classifier that found no
+// humanoid, says why it was refused.
+struct BuiltAvatar {
+  std::unique_ptr<Avatar> avatar;       // null when refused
+  enum class Refusal { none, bad_model, not_humanoid } refusal = Refusal::none;
+  std::string reason;                   // when refused
+};
+BuiltAvatar build_avatar(const std::filesystem::path& file, const std::string& id, const LoadOptions& options);
+// The same for a skeleton already loaded (an upload, read from memory without external files).
+BuiltAvatar build_avatar(Skeleton skeleton, const std::filesystem::path& file, const std::string& id);
+
+// One avatar's entry in /api/avatars (also the body of an upload's 201).
+nlohmann::json catalog_entry(const Avatar& a);
+
 class AvatarRegistry {
  public:
   // Loads every .glb/.vrm/.gltf in `dir` (and <sub>/scene.gltf); refuses files over `max_bytes`
   // and non-humanoids, remembering why. Metadata overrides come from `dir`/avatars.json when present:
   // {"<id>": {"name": "...", "license": "..."}}.
-  static AvatarRegistry load(const std::filesystem::path& dir, size_t max_bytes);
+  static std::unique_ptr<AvatarRegistry> load(const std::filesystem::path& dir, size_t max_bytes);
 
   const Avatar* find(const std::string& id) const;
-  const std::vector<std::unique_ptr<Avatar>>& avatars() const { return avatars_; }
+  // Lists `a` (its id must be new: false, and nothing changes, when it is not).
+  bool add(std::unique_ptr<Avatar> a);
+  // Unlists an uploaded avatar that no one wears (false when it is not one). The Avatar itself
+  // stays in memory: a session that found it a moment ago may still be about to wear it.
+  bool retire(const std::string& id);
+  size_t size() const;
+  // Every listed avatar, in id order (a copy of the pointers: they stay valid).
+  std::vector<const Avatar*> list() const;
   const std::vector<RefusedAvatar>& refused() const { return refused_; }
-  // The default avatar for a client that names none (the first in id order), or nullptr.
-  const Avatar* fallback() const { return avatars_.empty() ? nullptr : avatars_.front().get(); }
-  // The JSON array served at /api/avatars (built once).
-  const std::string& catalog_json() const { return catalog_json_; }
+  // The default avatar for a client that names none (the first bundled one in id order), or nullptr.
+  const Avatar* fallback() const;
+  // The JSON array served at /api/avatars (rebuilt when an avatar is added).
+  std::shared_ptr<const std::string> catalog_json() const;
 
  private:
-  std::vector<std::unique_ptr<Avatar>> avatars_;
+  void rebuild_catalog();  // with mutex_ held
+
+  mutable std::shared_mutex mutex_;
+  std::vector<std::unique_ptr<Avatar>> avatars_;  // id order
+  std::vector<std::unique_ptr<Avatar>> retired_;
   std::map<std::string, const Avatar*> by_id_;
-  std::vector<RefusedAvatar> refused_;
-  std::string catalog_json_;
+  const Avatar* fallback_ = nullptr;
+  std::vector<RefusedAvatar> refused_;            // at load; not changed afterwards
+  std::shared_ptr<const std::string> catalog_json_;
 };
 
 }  // namespace embody::server

@@ -56,6 +56,7 @@ const std::vector<Option>& options() {
       text("host", "address to listen on", &Config::host),
       number<uint16_t>("port", "TCP port for HTTP and WebSocket", &Config::port, 0, 65535),
       text("assets", "folder with avatars/ and web/", &Config::assets),
+      text("data", "folder for what the server keeps: uploaded avatars under avatars/ (default: data/ beside the assets folder)", &Config::data),
       number<double>("tick-rate", "simulation and broadcast rate, Hz", &Config::tick_rate, 1.0, 240.0),
       number<unsigned>("threads", "I/O threads (0: one per core)", &Config::threads, 0, 256),
       text("log-format", "text | json", &Config::log_format, {"text", "json"}),
@@ -84,7 +85,9 @@ const std::vector<Option>& options() {
       limit<uint32_t>("stall-timeout-ms", "close a client that has not drained for this long", &Limits::stall_timeout_ms, 100, 600000),
       limit<uint32_t>("hello-timeout-ms", "time a client has to say hello", &Limits::hello_timeout_ms, 100, 600000),
       limit<uint32_t>("tls-handshake-timeout-ms", "with TLS: time a connection has to finish its handshake", &Limits::tls_handshake_timeout_ms, 100, 600000),
-      limit<size_t>("max-avatar-bytes", "refuse avatar files larger than this", &Limits::max_avatar_bytes, 1024, size_t(1) << 32),
+      limit<size_t>("max-avatar-bytes", "refuse avatar files (bundled or uploaded) larger than this", &Limits::max_avatar_bytes, 1024, size_t(1) << 32),
+      limit<size_t>("max-uploads", "uploaded avatars kept; past it the oldest no one wears goes", &Limits::max_uploads, 1, 1000000),
+      limit<double>("uploads-per-minute", "avatar uploads one address may make a minute (as many at once)", &Limits::uploads_per_minute, 0.1, 100000.0),
       limit<uint32_t>("socket-send-buffer", "kernel send buffer of a WebSocket, bytes (0: OS default)", &Limits::socket_send_buffer, 0, 64u << 20),
       limit<float>("max-tracking-radius", "refuse poses further than this from the room origin, metres", &Limits::max_tracking_radius_m, 1.0f, 100000.0f),
   };

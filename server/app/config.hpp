@@ -26,7 +26,9 @@ struct Limits {
   uint32_t stall_timeout_ms = 5000;      // a client that has not drained its snapshots this long is closed
   uint32_t hello_timeout_ms = 10000;     // time allowed between upgrade and hello
   uint32_t tls_handshake_timeout_ms = 5000;  // with TLS: time a new connection has to finish its handshake
-  size_t max_avatar_bytes = 20u << 20;   // avatar files over this are refused at start
+  size_t max_avatar_bytes = 20u << 20;   // avatar files over this are refused (at start, and uploads)
+  size_t max_uploads = 200;              // uploaded avatars kept (the oldest no one wears goes first)
+  double uploads_per_minute = 6.0;       // POST /api/avatars from one address
   float max_tracking_radius_m = 50.0f;   // poses further from the room origin are refused
   // A WebSocket's kernel send buffer (0: the OS default, often megabytes). Small, so that a slow
   // reader's snapshots wait in our one-deep slot, where a newer one replaces them, instead of
@@ -38,6 +40,7 @@ struct Config {
   std::string host = "0.0.0.0";
   uint16_t port = 8080;
   std::string assets = "assets";
+  std::string data;                      // empty: <assets>/../data (uploaded avatars under avatars/)
   double tick_rate = 72.0;
   unsigned threads = 0;                  // 0: the number of cores
   std::string log_format = "text";       // text | json

@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "app/avatar_registry.hpp"
+#include "app/avatar_uploads.hpp"
 #include "app/config.hpp"
 #include "app/logging.hpp"
 #include "app/metrics.hpp"
@@ -45,16 +46,27 @@ class ServerIoContext : public net::io_context {
 };
 
 // Loads and classifies every avatar once; logs what was refused.
-AvatarRegistry load_avatars(const std::filesystem::path& dir, const Config& config, Metrics& metrics) {
-  AvatarRegistry avatars = AvatarRegistry::load(dir, config.limits.max_avatar_bytes);
-  for (const auto& r : avatars.refused()) spdlog::warn("avatar refused: {}", r.reason);
-  for (const auto& a : avatars.avatars())
+std::unique_ptr<AvatarRegistry> load_avatars(const std::filesystem::path& dir, const Config& config, Metrics& metrics) {
+  std::unique_ptr<AvatarRegistry> avatars = AvatarRegistry::load(dir, config.limits.max_avatar_bytes);
+  for (const auto& r : avatars->refused()) spdlog::warn("avatar refused: {}", r.reason);
+  for (const Avatar* a : avatars->list())
     spdlog::info("avatar '{}': {} joints, {} body slots, height {:.2f}", a->id, a->skeleton.joint_count(), a->bone_count,
                  a->skeleton.height);
-  metrics.avatars = static_cast<int64_t>(avatars.avatars().size());
-  metrics.avatars_refused = static_cast<int64_t>(avatars.refused().size());
-  if (avatars.avatars().empty()) spdlog::warn("no avatars under {}: clients cannot join", dir.string());
+  metrics.avatars = static_cast<int64_t>(avatars->size());
+  metrics.avatars_refused = static_cast<int64_t>(avatars->refused().size());
+  if (avatars->size() == 0) spdlog::warn("no avatars under {}: clients cannot join", dir.string());
   return avatars;
+}
+
+// Uploads are kept under --data (default <assets>/../data)/avatars.
+UploadSettings upload_settings(const Config& config, const HttpSite& site) {
+  UploadSettings s;
+  const std::filesystem::path data = config.data.empty() ? site.project_root / "data" : std::filesystem::path(config.data);
+  s.dir = data / "avatars";
+  s.max_bytes = config.limits.max_avatar_bytes;
+  s.max_uploads = config.limits.max_uploads;
+  s.per_minute = config.limits.uploads_per_minute;
+  return s;
 }
 
 // The cluster directory for --redis, or null (a single node). Exits on a malformed address.
@@ -93,7 +105,7 @@ HttpSite::Health health(const std::atomic<bool>& stopping, const ClusterDirector
   // Degraded, not dead: without Redis a node still serves the rooms it has.
   const bool degraded = cluster && !cluster->redis_up();
   nlohmann::json j = {{"status", stopping ? "stopping" : degraded ? "degraded" : "ok"},
-                      {"avatars", avatars.avatars().size()},
+                      {"avatars", avatars.size()},
                       {"rooms", metrics.rooms.load()},
                       {"users", metrics.users.load()},
                       {"connections", metrics.connections.load()}};
@@ -105,8 +117,8 @@ void log_start(const Config& config, uint16_t port, bool tls) {
   spdlog::info("embody-server listening on {}://{}:{} ({} threads, {} Hz, tls {})", tls ? "https" : "http", config.host,
                port, config.threads, config.tick_rate, tls ? "on" : "off");
   if (tls) spdlog::info("tls on: certificate {}; https and wss only (TLS 1.2+)", config.tls_cert);
-  if (config.auth_secret.empty()) spdlog::warn("no --auth-secret: anyone may join any room");
-  else spdlog::info("tokens required: hello must carry an HS256 JWT");
+  if (config.auth_secret.empty()) spdlog::warn("no --auth-secret: anyone may join any room and upload avatars");
+  else spdlog::info("tokens required: hello must carry an HS256 JWT; uploads need one with \"upload\": true");
   if (config.allowed_origins.empty()) spdlog::info("no --allowed-origins: pages from any origin may connect");
 }
 
@@ -224,7 +236,11 @@ int main(int argc, char** argv) {
   const std::filesystem::path assets = config.assets;
   HttpSite site;
   if (!locate_site(assets, site)) return 2;
-  const AvatarRegistry avatars = load_avatars(assets / "avatars", config, metrics);
+  std::unique_ptr<AvatarRegistry> avatar_registry = load_avatars(assets / "avatars", config, metrics);
+  AvatarRegistry& avatars = *avatar_registry;
+  AvatarUploads uploads(avatars, metrics, upload_settings(config, site));
+  if (size_t kept = uploads.load_kept()) spdlog::info("{} uploaded avatars kept under {}", kept, uploads.settings().dir.string());
+  metrics.avatars = static_cast<int64_t>(avatars.size());
 
   // 2. The parts, each handed only what it needs.
   ServerIoContext ioc(static_cast<int>(config.threads));
@@ -238,6 +254,7 @@ int main(int argc, char** argv) {
   SessionRegistry sessions;
   ConnectionLimiter limiter(config.limits.max_http_connections, config.limits.max_handshakes_per_ip, &metrics.http_connections);
   site.avatars = &avatars;
+  site.uploads = &uploads;
   site.metrics = &metrics;
   site.health = [&] { return health(shutting_down, cluster.get(), avatars, metrics); };
   ConnectionContext ctx{config.limits, config.allowed_origins, metrics, site, limiter,
@@ -258,6 +275,7 @@ int main(int argc, char** argv) {
   run_io(ioc, config.threads);
   rooms.drop_all_after_stop();  // a straggler's session and room hold each other
   if (cluster) cluster->stop();
+  uploads.stop();  // its last replies are posted to the io_context: before it shuts down
   ioc.shutdown();  // before main's locals go: see ServerIoContext
   spdlog::info("stopped");
   return 0;

@@ -34,6 +34,11 @@ void Metrics::count_error(const std::string& code) {
   ++errors_[code];
 }
 
+void Metrics::count_upload_refused(const std::string& reason) {
+  std::lock_guard lock(errors_mutex_);
+  ++uploads_refused_[reason];
+}
+
 uint64_t Metrics::errors(const std::string& code) const {
   std::lock_guard lock(errors_mutex_);
   auto it = errors_.find(code);
@@ -57,6 +62,12 @@ std::string Metrics::render() const {
   line(s, "embody_users", "gauge", "users in rooms", users.load());
   line(s, "embody_avatars", "gauge", "avatars in the catalog", avatars.load());
   line(s, "embody_avatars_refused", "gauge", "avatar files refused at start", avatars_refused.load());
+  line(s, "embody_avatars_uploaded_total", "counter", "avatars uploaded (POST /api/avatars answered 201)", avatars_uploaded.load());
+  s << "# HELP embody_avatars_refused_total uploads refused, by error code\n# TYPE embody_avatars_refused_total counter\n";
+  {
+    std::lock_guard lock(errors_mutex_);
+    for (const auto& [reason, n] : uploads_refused_) s << "embody_avatars_refused_total{reason=\"" << reason << "\"} " << n << "\n";
+  }
   line(s, "embody_ticks_total", "counter", "room ticks run", ticks.load());
   line(s, "embody_tick_overruns_total", "counter", "room ticks that missed their deadline", tick_overruns.load());
   s << tick_seconds.render("embody_tick_duration_seconds", "time to run one room tick (IK + encode + hand-off)");

@@ -47,6 +47,7 @@ struct Metrics {
   std::atomic<uint64_t> http_requests{0};
   std::atomic<int64_t> avatars{0};
   std::atomic<int64_t> avatars_refused{0};
+  std::atomic<uint64_t> avatars_uploaded{0};      // POST /api/avatars answered 201
   std::atomic<int64_t> redis_up{-1};              // -1: no cluster configured
   std::atomic<uint64_t> redirects{0};
   std::atomic<int64_t> tls{0};                    // 1: https and wss (--tls-cert)
@@ -59,11 +60,14 @@ struct Metrics {
 
   void count_error(const std::string& code);
   uint64_t errors(const std::string& code) const;
+  // An upload refused, by its error code (too_large, unsupported_type, not_humanoid, ...).
+  void count_upload_refused(const std::string& reason);
   std::string render() const;
 
  private:
   mutable std::mutex errors_mutex_;
   std::map<std::string, uint64_t> errors_;
+  std::map<std::string, uint64_t> uploads_refused_;
 };
 
 using embody::process_cpu_seconds;

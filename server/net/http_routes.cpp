@@ -73,7 +73,7 @@ Routed route_http(const HttpRequest& req, const HttpSite& site) {
 
   if (path == "/healthz") return health(req, site);
   if (path == "/metrics") return text(req, http::status::ok, "text/plain; version=0.0.4", site.metrics->render());
-  if (path == "/api/avatars") return text(req, http::status::ok, "application/json", site.avatars->catalog_json());
+  if (path == "/api/avatars") return text(req, http::status::ok, "application/json", *site.avatars->catalog_json());
   if (path.rfind("/avatars/", 0) == 0) {
     // /avatars/<id> (the model) or /avatars/<id>/<file> (a file the model references: a .gltf's
     // buffers and images). Ids come from the catalog only, files from that avatar's own list only:

@@ -10,6 +10,7 @@
 namespace embody::server {
 
 class AvatarRegistry;
+class AvatarUploads;
 struct Metrics;
 
 // What the routes read: the folders they serve, the catalog, the metrics, and the health report
@@ -18,6 +19,7 @@ struct HttpSite {
   std::filesystem::path web_root;        // <assets>/web
   std::filesystem::path project_root;    // the folder above <assets>: protocol/js/, node_modules/
   const AvatarRegistry* avatars = nullptr;
+  AvatarUploads* uploads = nullptr;      // null: POST /api/avatars is not served
   Metrics* metrics = nullptr;
   struct Health {
     bool serving = true;                 // false: 503 (stopping)

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <boost/beast/http.hpp>
+#include <filesystem>
 #include <memory>
 #include <optional>
 
@@ -24,7 +25,14 @@ class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
 
  private:
   void do_read();
+  void on_header(beast::error_code ec, size_t bytes);
   void on_read(beast::error_code ec, size_t bytes);
+  // POST /api/avatars (net/http_upload.hpp's rules): the header checked, the body streamed to a
+  // file with the size limit, the file handed to the upload thread, its reply written back.
+  void begin_upload();
+  void read_upload_body();
+  void on_upload_body(beast::error_code ec, size_t bytes);
+  void write_json(unsigned status, std::string body, bool keep_alive);
   void on_write(bool keep_alive, beast::error_code ec, size_t bytes);
   void do_close();
 
@@ -32,7 +40,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
   beast::flat_buffer buffer_;
   ConnectionContext ctx_;
   ConnectionSlot slot_;
+  std::optional<beast::http::request_parser<beast::http::empty_body>> header_parser_;
   std::optional<beast::http::request_parser<beast::http::string_body>> parser_;
+  std::optional<beast::http::request_parser<beast::http::file_body>> upload_parser_;
+  std::filesystem::path upload_file_;
   std::shared_ptr<void> response_;  // keeps the response alive while it is written
 };
 

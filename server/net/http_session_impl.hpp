@@ -12,6 +12,7 @@
 #include "app/config.hpp"
 #include "app/metrics.hpp"
 #include "net/http_routes.hpp"
+#include "net/http_upload.hpp"
 #include "net/origin_check.hpp"
 #include "net/ws_connection.hpp"
 #include <embody/protocol/protocol_error.hpp>
@@ -29,13 +30,111 @@ void HttpSession<Stream>::run() {
   net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, this->shared_from_this()));
 }
 
+// The header first: an upload's body goes to a file with its own limit, any other request's
+// into memory, at most 16 KB.
 template <class Stream>
 void HttpSession<Stream>::do_read() {
-  parser_.emplace();
-  parser_->header_limit(8 * 1024);
-  parser_->body_limit(16 * 1024);  // the server takes no uploads
+  header_parser_.emplace();
+  header_parser_->header_limit(8 * 1024);
   beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(30));
+  http::async_read_header(stream_, buffer_, *header_parser_,
+                          beast::bind_front_handler(&HttpSession::on_header, this->shared_from_this()));
+}
+
+template <class Stream>
+void HttpSession<Stream>::on_header(beast::error_code ec, size_t) {
+  if (ec == http::error::end_of_stream) return do_close();
+  if (ec) return fail(ec, "http read");
+  if (is_upload(header_parser_->get()) && ctx_.site.uploads) return begin_upload();
+  parser_.emplace(std::move(*header_parser_));
+  header_parser_.reset();
+  parser_->body_limit(16 * 1024);
   http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, this->shared_from_this()));
+}
+
+template <class Stream>
+void HttpSession<Stream>::begin_upload() {
+  AvatarUploads& uploads = *ctx_.site.uploads;
+  ctx_.metrics.http_requests.fetch_add(1, std::memory_order_relaxed);
+  const auto& h = header_parser_->get();
+  const auto wall = std::chrono::system_clock::now().time_since_epoch();
+  if (auto refused = check_upload_token(h, ctx_.session.auth_secret, uploads, std::chrono::duration_cast<std::chrono::seconds>(wall).count()))
+    return write_json(refused->status, std::move(refused->body), false);
+  beast::error_code ec;
+  const auto peer = beast::get_lowest_layer(stream_).socket().remote_endpoint(ec);
+  const std::string address = ec ? std::string("?") : peer.address().to_string();
+  const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  std::optional<uint64_t> declared;
+  if (auto n = header_parser_->content_length()) declared = *n;
+  if (auto refused = uploads.admit(h[http::field::content_type], declared, address, now))
+    return write_json(refused->status, std::move(refused->body), false);  // the body is never read: close after
+  upload_parser_.emplace(std::move(*header_parser_));
+  header_parser_.reset();
+  upload_parser_->body_limit(uploads.settings().max_bytes);  // counted as it streams, chunked or not
+  upload_file_ = uploads.incoming_path();
+  upload_parser_->get().body().open(upload_file_.c_str(), beast::file_mode::write, ec);
+  if (ec) return write_json(500, uploads.refuse(500, "storage", "cannot store the upload: " + ec.message()).body, false);
+  // A slow sender has two minutes for the whole body; it holds one HTTP connection, nothing else.
+  beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(120));
+  const std::string_view expect = upload_parser_->get()[http::field::expect];
+  if (beast::iequals(expect, "100-continue")) {
+    auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, upload_parser_->get().version());
+    response_ = cont;
+    http::async_write(stream_, *cont, [self = this->shared_from_this()](beast::error_code wec, size_t) {
+      self->response_.reset();
+      if (wec) return fail(wec, "http write");
+      self->read_upload_body();
+    });
+    return;
+  }
+  read_upload_body();
+}
+
+template <class Stream>
+void HttpSession<Stream>::read_upload_body() {
+  http::async_read(stream_, buffer_, *upload_parser_,
+                   beast::bind_front_handler(&HttpSession::on_upload_body, this->shared_from_this()));
+}
+
+template <class Stream>
+void HttpSession<Stream>::on_upload_body(beast::error_code ec, size_t) {
+  AvatarUploads& uploads = *ctx_.site.uploads;
+  auto req = upload_parser_->release();
+  upload_parser_.reset();
+  req.body().close();  // flushed and closed before the upload thread opens it
+  if (ec) {
+    std::error_code rm;
+    std::filesystem::remove(upload_file_, rm);
+    if (ec == http::error::body_limit)
+      return write_json(413, uploads.refuse(413, "too_large", "the body passed max-avatar-bytes (" +
+                                                                  std::to_string(uploads.settings().max_bytes) + ")").body,
+                        false);
+    uploads.refuse(400, "incomplete", "the body did not arrive: " + ec.message());
+    return fail(ec, "upload read");
+  }
+  beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(60));  // loading and classifying
+  const bool keep_alive = req.keep_alive();
+  uploads.submit({upload_file_, query_param(req.target(), "name")},
+                 [self = this->shared_from_this(), keep_alive](UploadReply reply) {
+                   // On the upload thread: the reply is written on the connection's own executor.
+                   net::post(self->stream_.get_executor(), [self, keep_alive, reply = std::move(reply)]() mutable {
+                     self->write_json(reply.status, std::move(reply.body), keep_alive);
+                   });
+                 });
+}
+
+template <class Stream>
+void HttpSession<Stream>::write_json(unsigned status, std::string body, bool keep_alive) {
+  auto res = std::make_shared<HttpResponse>(static_cast<http::status>(status), 11);
+  res->set(http::field::server, "embody");
+  res->set(http::field::content_type, "application/json");
+  res->set(http::field::cache_control, "no-store");
+  res->keep_alive(keep_alive);
+  res->body() = std::move(body);
+  res->body() += "\n";
+  res->prepare_payload();
+  response_ = res;
+  http::async_write(stream_, *res, beast::bind_front_handler(&HttpSession::on_write, this->shared_from_this(), keep_alive));
 }
 
 template <class Stream>

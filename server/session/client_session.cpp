@@ -79,7 +79,23 @@ std::optional<InputKind> input_kind(MessageKind kind) {
 ClientSession::ClientSession(net::any_io_executor strand, SessionContext context)
     : strand_(std::move(strand)), ctx_(context), policy_(context.limits.max_pose_rate) {}
 
-ClientSession::~ClientSession() = default;
+ClientSession::~ClientSession() { wear(nullptr); }
+
+// Counts who wears what, so that an upload someone wears is never evicted (app/avatar_uploads).
+// Counted first and looked up again after: an eviction between the lookup and the count unlisted
+// it, and this session then wears nothing new (false).
+bool ClientSession::wear(const Avatar* avatar) {
+  if (avatar) {
+    avatar->wearers.fetch_add(1);
+    if (ctx_.avatars.find(avatar->id) != avatar) {
+      avatar->wearers.fetch_sub(1);
+      return false;
+    }
+  }
+  if (avatar_) avatar_->wearers.fetch_sub(1);
+  avatar_ = avatar;
+  return true;
+}
 
 void ClientSession::attach(std::weak_ptr<SessionTransport> transport) { transport_ = std::move(transport); }
 
@@ -205,10 +221,10 @@ void ClientSession::handle_hello(const protocol::Hello& hello) {
     claims = std::move(*verified);
     name = claims->subject;  // the token, not the client, says who this is
   }
+  if (!wear(avatar)) return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
   claims_ = std::move(claims);
   user_id_ = ctx_.next_user_id.fetch_add(1);
   name_ = std::move(name);
-  avatar_ = avatar;
   calibration_ = Calibration{};
   if (hello.height) calibration_.height = static_cast<float>(*hello.height);
   told_height_ = hello.height.has_value();
@@ -232,8 +248,7 @@ void ClientSession::handle_join(const std::string& room) {
 
 void ClientSession::handle_set_avatar(const std::string& avatar_id) {
   const Avatar* avatar = ctx_.avatars.find(avatar_id);
-  if (!avatar) return refuse(make_error(protocol_error::unknown_avatar, "set_avatar.avatar: not in /api/avatars"));
-  avatar_ = avatar;
+  if (!avatar || !wear(avatar)) return refuse(make_error(protocol_error::unknown_avatar, "set_avatar.avatar: not in /api/avatars"));
   if (user_) user_->avatar.store(avatar, std::memory_order_release);
   if (phase_.phase() == Phase::in_room) room_->announce_avatar(user_id_, avatar->id);
 }

@@ -76,6 +76,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   void handle_hello(const protocol::Hello& hello);
   void handle_join(const std::string& room);
   void handle_set_avatar(const std::string& avatar_id);
+  bool wear(const Avatar* avatar);
   void handle_calibrate(double height, std::optional<double> arm_span);
   void handle_pose(std::span<const uint8_t> frame);
   bool admit(InputKind kind);

@@ -107,6 +107,10 @@ protocol::Result<TokenClaims> verify_token(std::string_view token, std::string_v
     if (!r.is_string()) return make_error(protocol_error::token_malformed, "hello.token: rooms holds a non-string");
     claims.rooms.push_back(r);
   }
+  if (payload.contains("upload")) {
+    if (!payload["upload"].is_boolean()) return make_error(protocol_error::token_malformed, "hello.token: claim upload is not true or false");
+    claims.upload = payload["upload"].get<bool>();
+  }
   return claims;
 }
 

@@ -1,6 +1,7 @@
 // Verification of the JSON Web Tokens a hello carries when the server has --auth-secret:
 // HS256 only (HMAC-SHA256 via OpenSSL), with the claims Embody uses: `sub` (the user name),
-// `rooms` (room names the user may join, "*" for any) and `exp` (seconds since 1970).
+// `rooms` (room names the user may join, "*" for any), `exp` (seconds since 1970) and, optional,
+// `upload` (true: the holder may upload avatars).
 #pragma once
 
 #include <cstdint>
@@ -16,6 +17,7 @@ struct TokenClaims {
   std::string subject;              // `sub`: the name the user is shown with
   std::vector<std::string> rooms;   // `rooms`
   int64_t expires = 0;              // `exp`
+  bool upload = false;              // `upload`: may POST /api/avatars
 
   bool allows(std::string_view room) const;
 };

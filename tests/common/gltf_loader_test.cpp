@@ -237,6 +237,29 @@ TEST_F(DamagedFileTest, NonFiniteTransform) {
             "edited.gltf: nodes[" + std::to_string(target) + "].translation[1] is not finite");
 }
 
+// An upload's bounds on the work after parsing: more nodes, accessors or meshes than allowed.
+TEST_F(DamagedFileTest, OverNodeAccessorOrMeshLimit) {
+  auto path = avatar("kaykit_knight.glb");
+  auto refused = [&](LoadOptions options) {
+    try {
+      load_skeleton(path.string(), options);
+      return std::string("loaded");
+    } catch (const AvatarLoadError& e) {
+      return std::string(e.what());
+    }
+  };
+  LoadOptions o;
+  o.max_nodes = 5;
+  EXPECT_NE(refused(o).find("nodes, over the limit of 5"), std::string::npos) << refused(o);
+  o = {};
+  o.max_accessors = 3;
+  EXPECT_NE(refused(o).find("accessors, over the limit of 3"), std::string::npos) << refused(o);
+  o = {};
+  o.max_meshes = 0;
+  o.max_nodes = 100000;
+  EXPECT_EQ(refused(o), "loaded");
+}
+
 TEST_F(DamagedFileTest, OverSizeLimit) {
   auto path = avatar("kaykit_knight.glb");
   LoadOptions options;

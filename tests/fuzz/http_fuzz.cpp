@@ -35,7 +35,7 @@ using namespace embody::server;
 
 struct Fixture {
   Metrics metrics;
-  AvatarRegistry avatars;
+  std::unique_ptr<AvatarRegistry> avatars;
   HttpSite site;
   std::vector<fs::path> roots;  // canonical; a served file must lie under one of them
 
@@ -45,8 +45,8 @@ struct Fixture {
     site.web_root = assets / "web";
     site.project_root = fs::canonical(assets).parent_path();
     avatars = AvatarRegistry::load(avatar_root, Limits{}.max_avatar_bytes);
-    metrics.avatars = static_cast<int64_t>(avatars.avatars().size());
-    site.avatars = &avatars;
+    metrics.avatars = static_cast<int64_t>(avatars->size());
+    site.avatars = avatars.get();
     site.metrics = &metrics;
     std::error_code ec;
     for (const fs::path& p : {site.web_root, avatar_root, site.project_root / "node_modules",

@@ -33,6 +33,12 @@ add_executable(server_unit_tests
 target_link_libraries(server_unit_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main)
 gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)
 
+add_executable(upload_tests upload_test.cpp)
+target_link_libraries(upload_tests PRIVATE embody_ws_test_client embody_server_core embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(upload_tests embody-server)
+gtest_discover_tests(upload_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
 add_executable(security_tests security_test.cpp)
 target_link_libraries(security_tests PRIVATE embody_ws_test_client embody_server_core embody_test_support
   GTest::gtest_main nlohmann_json::nlohmann_json)

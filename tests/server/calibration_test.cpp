@@ -41,10 +41,12 @@ uint32_t join(WsClient& c, uint16_t port, const std::string& name, const std::st
 }
 
 // Sends `c` a T pose and reads back one message: the entries of the snapshot it was (none when it
-// was no snapshot or none came within 20 ms; snapshots come 72 a second, so this paces a loop).
+// was no snapshot). Snapshots come 72 a second, so this paces a loop. The wait is long: a read
+// that times out cancels the socket, and Beast fails the stream for good (on a loaded machine a
+// 20 ms wait timed out and the next send threw "Operation canceled").
 std::vector<p::SnapshotEntry> pose_and_read(WsClient& c, uint16_t seq, float eye, float spread) {
   c.send_binary(p::encode_pose(t_pose(seq, eye, spread)));
-  auto m = c.read(20ms);
+  auto m = c.read(1s);
   if (!m || !m->binary) return {};
   auto snapshot = p::decode_snapshot(m->bytes());
   return snapshot ? snapshot->entries : std::vector<p::SnapshotEntry>{};

@@ -16,14 +16,15 @@ using namespace embody;
 using namespace embody::server;
 
 void BM_RoomTick(benchmark::State& state) {
-  static AvatarRegistry registry = AvatarRegistry::load(test::source_dir() / "assets" / "avatars", 20u << 20);
+  static std::unique_ptr<AvatarRegistry> loaded = AvatarRegistry::load(test::source_dir() / "assets" / "avatars", 20u << 20);
+  static const std::vector<const Avatar*> avatars = loaded->list();
   const size_t n = static_cast<size_t>(state.range(0));
   std::vector<std::unique_ptr<User>> users;
   std::vector<User*> ptrs;
   for (size_t i = 0; i < n; ++i) {
     auto u = std::make_unique<User>();
     u->id = static_cast<uint32_t>(i + 1);
-    u->avatar.store(registry.avatars()[i % registry.avatars().size()].get());
+    u->avatar.store(avatars[i % avatars.size()]);
     ptrs.push_back(u.get());
     users.push_back(std::move(u));
   }

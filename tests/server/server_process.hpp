@@ -71,6 +71,8 @@ class ServerProcess {
                                      "--assets", (source_dir() / "assets").string(),
                                      "--threads", "2", "--log-level", "debug"};
     argv.insert(argv.end(), server_argv.begin(), server_argv.end());
+    // What the server keeps (uploads) goes to this test's folder unless the test names one.
+    if (std::find(args.begin(), args.end(), "--data") == args.end()) args.insert(args.end(), {"--data", (dir_ / "data").string()});
     argv.insert(argv.end(), args.begin(), args.end());
     std::vector<char*> cargv;
     for (auto& a : argv) cargv.push_back(a.data());

@@ -78,6 +78,45 @@ HttpResult http_get(uint16_t port, const std::string& target, const std::string&
   return out;
 }
 
+HttpResult http_post(uint16_t port, const HttpPost& post) {
+  namespace http = beast::http;
+  net::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(post.timeout);
+  stream.connect(loopback(port));
+  http::request<http::string_body> req{http::verb::post, post.target, 11};
+  req.set(http::field::host, "127.0.0.1");
+  if (!post.content_type.empty()) req.set(http::field::content_type, post.content_type);
+  for (const auto& [k, v] : post.headers) req.set(k, v);
+  if (!post.chunked) {
+    req.body() = post.body;
+    req.prepare_payload();
+    http::write(stream, req);
+  } else {
+    req.chunked(true);
+    http::request_serializer<http::string_body> sr{req};
+    http::write_header(stream, sr);
+    beast::error_code ec;  // the server may answer (413) and stop reading before the last chunk
+    for (size_t at = 0; at < post.body.size() && !ec; at += 65536) {
+      const std::string_view piece = std::string_view(post.body).substr(at, 65536);
+      net::write(stream, http::make_chunk(net::const_buffer(piece.data(), piece.size())), ec);
+    }
+    if (!ec) net::write(stream, http::make_chunk_last(), ec);
+  }
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(64 << 20);
+  http::read(stream, buffer, parser);
+  auto res = parser.release();
+  HttpResult out;
+  out.status = static_cast<int>(res.result_int());
+  out.content_type = std::string(res[http::field::content_type]);
+  out.body = std::move(res.body());
+  beast::error_code ec;
+  stream.socket().shutdown(tcp::socket::shutdown_both, ec);
+  return out;
+}
+
 HttpResult https_get(uint16_t port, const std::string& target, const std::string& ca_file) {
   net::io_context ioc;
   auto ctx = client_context(ca_file);
@@ -169,7 +208,8 @@ std::optional<WsMessage> WsClient::read(std::chrono::milliseconds timeout) {
   impl_->ioc.restart();
   impl_->ioc.run_for(timeout);
   if (!done) {
-    // Abandon the read: cancel it and let the handler run so the stream stays usable.
+    // Abandon the read: cancel it and let the handler run. Beast marks the stream failed on the
+    // cancel, so a later write throws "Operation canceled": wait long enough for what must come.
     impl_->with([](auto& ws) { beast::get_lowest_layer(ws).cancel(); });
     impl_->ioc.restart();
     impl_->ioc.run_for(std::chrono::milliseconds(500));

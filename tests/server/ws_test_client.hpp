@@ -28,6 +28,15 @@ struct HttpResult {
 };
 
 HttpResult http_get(uint16_t port, const std::string& target, const std::string& origin = "");
+// A POST of `body` with `content_type` (empty: no such header) and extra header lines; chunked:
+// the body as chunks of 64 KB without a Content-Length. Waits up to `timeout` for the answer.
+struct HttpPost {
+  std::string target, content_type, body;
+  std::vector<std::pair<std::string, std::string>> headers;
+  bool chunked = false;
+  std::chrono::milliseconds timeout = std::chrono::seconds(30);
+};
+HttpResult http_post(uint16_t port, const HttpPost& post);
 // The same over TLS, trusting only the certificate in `ca_file` and checking that it names
 // localhost (as a browser would); throws when the handshake or the check fails.
 HttpResult https_get(uint16_t port, const std::string& target, const std::string& ca_file);

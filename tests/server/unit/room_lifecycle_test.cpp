@@ -23,8 +23,8 @@ using namespace std::chrono_literals;
 namespace net = boost::asio;
 
 const AvatarRegistry& avatars() {
-  static AvatarRegistry registry = AvatarRegistry::load(test::source_dir() / "assets" / "avatars", 20u << 20);
-  return registry;
+  static std::unique_ptr<AvatarRegistry> registry = AvatarRegistry::load(test::source_dir() / "assets" / "avatars", 20u << 20);
+  return *registry;
 }
 
 // Records what a room tells it. Thread-safe: the room calls it from its strand.
@@ -95,14 +95,14 @@ std::shared_ptr<User> make_user(uint32_t id) {
   auto u = std::make_shared<User>();
   u->id = id;
   u->name = "u" + std::to_string(id);
-  u->avatar.store(avatars().avatars().front().get());
+  u->avatar.store(avatars().list().front());
   return u;
 }
 
 class RoomLifecycle : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_FALSE(avatars().avatars().empty());
+    ASSERT_GT(avatars().size(), 0u);
     for (int i = 0; i < 2; ++i) threads_.emplace_back([this] { ioc_.run(); });
   }
   void TearDown() override {

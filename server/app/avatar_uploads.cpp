@@ -1,0 +1,309 @@
+#include "app/avatar_uploads.hpp"
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+#include <vector>
+
+#include <embody/avatar/gltf_loader.hpp>
+
+#include "app/avatar_registry.hpp"
+#include "app/content_hash.hpp"
+#include "app/metrics.hpp"
+
+namespace embody::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr size_t kIdHexDigits = 24;  // 96 bits of SHA-256
+
+std::string error_body(const std::string& code, const std::string& message) {
+  return nlohmann::json{{"code", code}, {"message", message}}.dump();
+}
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+// What the first bytes say the file is: a GLB (a VRM when its JSON names the VRM extension), a
+// .gltf (a JSON object), or neither (empty).
+std::string model_extension(const std::vector<unsigned char>& bytes) {
+  if (bytes.size() >= 20 && std::memcmp(bytes.data(), "glTF", 4) == 0) {
+    uint32_t json_length = 0;
+    std::memcpy(&json_length, bytes.data() + 12, 4);
+    const size_t n = std::min<size_t>(json_length, bytes.size() - 20);
+    const std::string_view json(reinterpret_cast<const char*>(bytes.data() + 20), n);
+    const bool vrm = json.find("\"VRM\"") != std::string_view::npos || json.find("\"VRMC_vrm\"") != std::string_view::npos;
+    return vrm ? ".vrm" : ".glb";
+  }
+  size_t first = 0;
+  while (first < bytes.size() && std::isspace(bytes[first])) ++first;
+  if (first < bytes.size() && bytes[first] == '{') return ".gltf";
+  return "";
+}
+
+std::optional<std::vector<unsigned char>> read_file(const fs::path& path, size_t limit) {
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (ec || size > limit) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<unsigned char> bytes(size);
+  if (!in || (size && !in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size))))
+    return std::nullopt;
+  return bytes;
+}
+
+// A display name from ?name=: printable, at most 64 bytes, never empty.
+std::string clean_name(const std::string& wanted, const std::string& id) {
+  std::string name;
+  for (char c : wanted)
+    if (static_cast<unsigned char>(c) >= 0x20 && c != 0x7f && name.size() < 64) name += c;
+  while (!name.empty() && name.back() == ' ') name.pop_back();
+  return name.empty() ? "uploaded " + id.substr(0, 8) : name;
+}
+
+// What the classifier made of it, for the uploader to read (README, "Bring your own avatar"):
+// the loader's and classifier's warnings, what was looked for and not found, each found slot's
+// confidence, the rest pose and how sure the facing is.
+void add_report(const Avatar& a, nlohmann::json& entry) {
+  std::vector<std::string> warnings = a.skeleton.warnings;
+  warnings.insert(warnings.end(), a.humanoid.warnings.begin(), a.humanoid.warnings.end());
+  nlohmann::json confidence = nlohmann::json::object();
+  for (size_t i = 0; i < kSlotCount; ++i)
+    if (a.humanoid.nodes[i] >= 0) confidence[std::string(slot_name(slot_at(i)))] = a.humanoid.evidence[i].confidence;
+  entry["report"] = {{"warnings", warnings},
+                     {"not_found", a.humanoid.not_found},
+                     {"confidence", confidence},
+                     {"pose", a.humanoid.pose},
+                     {"facing_confidence", a.humanoid.sides.confidence}};
+}
+
+int64_t unix_now() {
+  return std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+bool upload_type_allowed(std::string_view content_type) {
+  const std::string t = lower(content_type.substr(0, content_type.find(';')));
+  std::string_view v = t;
+  while (!v.empty() && v.back() == ' ') v.remove_suffix(1);
+  return v == "model/gltf-binary" || v == "model/gltf+json" || v == "application/octet-stream" || v == "model/vrm";
+}
+
+AvatarUploads::AvatarUploads(AvatarRegistry& registry, Metrics& metrics, UploadSettings settings)
+    : registry_(registry), metrics_(metrics), settings_(std::move(settings)) {
+  std::error_code ec;
+  fs::create_directories(settings_.dir / "incoming", ec);
+  if (ec) spdlog::error("uploads: cannot create {}: {}", (settings_.dir / "incoming").string(), ec.message());
+  // Bodies a stopped server was receiving are of no use to anyone.
+  for (const auto& e : fs::directory_iterator(settings_.dir / "incoming", ec)) fs::remove(e.path(), ec);
+  worker_ = std::thread([this] { run(); });
+}
+
+AvatarUploads::~AvatarUploads() { stop(); }
+
+void AvatarUploads::stop() {
+  std::deque<Job> left;
+  {
+    std::lock_guard lock(jobs_mutex_);
+    stopping_ = true;
+    left.swap(jobs_);
+  }
+  jobs_cv_.notify_all();
+  if (worker_.joinable()) worker_.join();
+  for (auto& job : left) {
+    std::error_code ec;
+    fs::remove(job.request.body_file, ec);
+    job.done(refuse(503, "stopping", "the server is stopping; upload again"));
+  }
+}
+
+size_t AvatarUploads::load_kept() {
+  size_t kept = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(settings_.dir, ec)) {
+    if (e.path().extension() != ".json") continue;
+    std::ifstream in(e.path());
+    auto meta = nlohmann::json::parse(in, nullptr, false);
+    const std::string id = e.path().stem().string();
+    if (!meta.is_object() || !meta.contains("file") || !meta["file"].is_string()) {
+      spdlog::warn("uploads: {} is not an upload's record; skipped", e.path().string());
+      continue;
+    }
+    const fs::path file = settings_.dir / fs::path(meta["file"].get<std::string>()).filename();
+    auto bytes = read_file(file, settings_.max_bytes);
+    if (!bytes) {
+      spdlog::warn("uploads: {} is missing or over max-avatar-bytes; skipped", file.string());
+      continue;
+    }
+    LoadOptions options;
+    options.max_bytes = settings_.max_bytes;
+    options.max_nodes = settings_.max_nodes, options.max_accessors = settings_.max_accessors, options.max_meshes = settings_.max_meshes;
+    BuiltAvatar built;
+    try {
+      built = build_avatar(load_skeleton_from_memory(*bytes, file.filename().string(), "", options), file, id);
+    } catch (const AvatarLoadError& err) {
+      built.reason = err.what();
+    }
+    if (!built.avatar) {
+      spdlog::warn("uploads: {} no longer loads ({}); skipped", file.string(), built.reason);
+      continue;
+    }
+    built.avatar->uploaded = true;
+    built.avatar->name = meta.value("name", built.avatar->name);
+    built.avatar->license = "uploaded by a user";
+    built.avatar->uploaded_at = meta.value("uploaded_at", int64_t{0});
+    if (registry_.add(std::move(built.avatar))) ++kept;
+  }
+  return kept;
+}
+
+std::optional<UploadReply> AvatarUploads::admit(std::string_view content_type, std::optional<uint64_t> content_length,
+                                                const std::string& address, double now) {
+  if (!upload_type_allowed(content_type))
+    return refuse(415, "unsupported_type",
+                  "Content-Type '" + std::string(content_type) +
+                      "' is not an avatar: send model/gltf-binary (.glb, .vrm), model/gltf+json (a .gltf with its "
+                      "buffers embedded) or application/octet-stream");
+  if (content_length && *content_length > settings_.max_bytes)
+    return refuse(413, "too_large",
+                  "the file is " + std::to_string(*content_length) + " bytes, over max-avatar-bytes (" +
+                      std::to_string(settings_.max_bytes) + ")");
+  std::lock_guard lock(rates_mutex_);
+  if (rates_.size() > 10000) rates_.clear();  // a bound on the table, not on anyone's rate for long
+  const double burst = std::max(1.0, settings_.per_minute);
+  auto [it, fresh] = rates_.try_emplace(address, settings_.per_minute / 60.0, burst);
+  if (!it->second.take(now))
+    return refuse(429, "too_many_uploads",
+                  "at most " + std::to_string(static_cast<int>(burst)) + " uploads a minute from one address; wait a little");
+  return std::nullopt;
+}
+
+fs::path AvatarUploads::incoming_path() {
+  return settings_.dir / "incoming" / ("body-" + std::to_string(incoming_counter_.fetch_add(1)) + "-" + std::to_string(unix_now()));
+}
+
+UploadReply AvatarUploads::refuse(unsigned status, const std::string& code, const std::string& message) {
+  metrics_.count_upload_refused(code);
+  return {status, error_body(code, message)};
+}
+
+void AvatarUploads::submit(UploadRequest request, std::function<void(UploadReply)> done) {
+  {
+    std::lock_guard lock(jobs_mutex_);
+    if (!stopping_ && jobs_.size() < settings_.queue) {
+      jobs_.push_back({std::move(request), std::move(done)});
+      jobs_cv_.notify_one();
+      return;
+    }
+  }
+  std::error_code ec;
+  fs::remove(request.body_file, ec);
+  done(refuse(503, "busy", "too many uploads are being checked; upload again in a moment"));
+}
+
+void AvatarUploads::run() {
+  for (;;) {
+    Job job;
+    {
+      std::unique_lock lock(jobs_mutex_);
+      jobs_cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
+      if (stopping_) return;
+      job = std::move(jobs_.front());
+      jobs_.pop_front();
+    }
+    const auto start = std::chrono::steady_clock::now();
+    UploadReply reply = process(job.request);
+    std::error_code ec;
+    fs::remove(job.request.body_file, ec);  // moved into place on success: nothing left to remove
+    spdlog::info("upload: {} in {:.0f} ms", reply.status,
+                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    job.done(std::move(reply));
+  }
+}
+
+UploadReply AvatarUploads::process(const UploadRequest& request) {
+  auto bytes = read_file(request.body_file, settings_.max_bytes);
+  if (!bytes) return refuse(413, "too_large", "the file is over max-avatar-bytes (" + std::to_string(settings_.max_bytes) + ")");
+  if (bytes->empty()) return refuse(422, "bad_model", "the request has no body: send the model file as the body");
+  const std::string extension = model_extension(*bytes);
+  if (extension.empty()) return refuse(422, "bad_model", "not a glTF file (neither GLB magic nor a JSON object)");
+  const std::string id = sha256_hex(*bytes).substr(0, kIdHexDigits);
+  if (const Avatar* known = registry_.find(id)) {
+    nlohmann::json entry = catalog_entry(*known);
+    add_report(*known, entry);
+    return {200, entry.dump()};
+  }
+
+  LoadOptions options;
+  options.max_bytes = settings_.max_bytes;
+  options.max_nodes = settings_.max_nodes, options.max_accessors = settings_.max_accessors, options.max_meshes = settings_.max_meshes;
+  const std::string name = clean_name(request.name, id);
+  Skeleton skeleton;
+  try {
+    // No base folder: an uploaded .gltf must carry its buffers inside; it may not name files here.
+    skeleton = load_skeleton_from_memory(*bytes, "the upload", "", options);
+  } catch (const AvatarLoadError& e) {
+    return refuse(422, "bad_model", e.what());
+  }
+  const fs::path file = settings_.dir / (id + extension);
+  BuiltAvatar built = build_avatar(std::move(skeleton), file, id);
+  if (!built.avatar) return refuse(422, built.refusal == BuiltAvatar::Refusal::not_humanoid ? "not_humanoid" : "bad_model", built.reason);
+  built.avatar->uploaded = true;
+  built.avatar->name = name;
+  built.avatar->license = "uploaded by a user";
+  built.avatar->uploaded_at = unix_now();
+
+  evict_to_make_room();
+  std::error_code ec;
+  fs::rename(request.body_file, file, ec);
+  if (ec) return refuse(500, "storage", "the upload could not be kept: " + ec.message());
+  const nlohmann::json meta = {{"file", file.filename().string()}, {"name", name}, {"uploaded_at", built.avatar->uploaded_at},
+                               {"bytes", bytes->size()}};
+  {
+    const fs::path tmp = settings_.dir / (id + ".json.tmp");
+    std::ofstream(tmp) << meta.dump() << "\n";
+    fs::rename(tmp, settings_.dir / (id + ".json"), ec);  // whole or not at all
+  }
+  nlohmann::json entry = catalog_entry(*built.avatar);
+  add_report(*built.avatar, entry);
+  spdlog::info("upload: avatar '{}' ({}, {} bytes, {} body slots) as {}", name, extension, bytes->size(),
+               built.avatar->bone_count, id);
+  if (!registry_.add(std::move(built.avatar))) return {200, catalog_entry(*registry_.find(id)).dump()};
+  metrics_.avatars_uploaded.fetch_add(1, std::memory_order_relaxed);
+  metrics_.avatars.store(static_cast<int64_t>(registry_.size()));
+  return {201, entry.dump()};
+}
+
+// Past max-uploads, the oldest upload no one wears goes (its files too).
+void AvatarUploads::evict_to_make_room() {
+  for (;;) {
+    std::vector<const Avatar*> uploads;
+    for (const Avatar* a : registry_.list())
+      if (a->uploaded) uploads.push_back(a);
+    if (uploads.size() < settings_.max_uploads) return;
+    std::sort(uploads.begin(), uploads.end(), [](const Avatar* a, const Avatar* b) { return a->uploaded_at < b->uploaded_at; });
+    bool evicted = false;
+    for (const Avatar* a : uploads) {
+      const std::string id = a->id;
+      const fs::path file = a->file;
+      if (!registry_.retire(id)) continue;
+      std::error_code ec;
+      fs::remove(file, ec);
+      fs::remove(settings_.dir / (id + ".json"), ec);
+      spdlog::info("uploads: evicted '{}' (max-uploads {})", id, settings_.max_uploads);
+      evicted = true;
+      break;
+    }
+    if (!evicted) return;  // every upload is worn: keep them all, one over the bound
+  }
+}
+
+}  // namespace embody::server

@@ -1,0 +1,105 @@
+// Avatars users bring: POST /api/avatars (README, "Bring your own avatar"). The HTTP side checks
+// what the request's header says (admit: type, declared size, the sender's rate), streams the body
+// into a file under <data>/avatars/incoming with the size limit, then hands it here. One upload
+// thread of its own loads and classifies each file in turn, with limits on the model's nodes,
+// accessors and meshes: a hostile file costs its sender's upload time and nobody's tick or I/O.
+// Accepted files are kept under <data>/avatars as <id>.<glb|vrm|gltf> with <id>.json beside them
+// (name, time) and listed again at the next start. The id is the content's SHA-256 (24 hex
+// digits), so the same file uploaded twice is one avatar.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <filesystem>
+#include <functional>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <thread>
+#include <unordered_map>
+
+#include "session/token_bucket.hpp"
+
+namespace embody::server {
+
+class AvatarRegistry;
+struct Metrics;
+
+struct UploadSettings {
+  std::filesystem::path dir;            // <data>/avatars
+  size_t max_bytes = 20u << 20;         // max-avatar-bytes
+  size_t max_uploads = 200;             // uploaded avatars kept (the oldest not worn go first)
+  double per_minute = 6;                // uploads per minute from one address (as many at once)
+  size_t max_nodes = 5000, max_accessors = 20000, max_meshes = 2000;
+  size_t queue = 8;                     // uploads waiting for the upload thread (busy past it)
+};
+
+// What a request gets back: a status, and a JSON body (the catalog entry, or {code, message}).
+struct UploadReply {
+  unsigned status = 201;
+  std::string body;
+};
+
+struct UploadRequest {
+  std::filesystem::path body_file;      // the body as received (moved into place or removed)
+  std::string name;                     // ?name= (decoded), may be empty
+};
+
+// The media types an upload may declare: a GLB or VRM, a .gltf with its buffers embedded, or
+// bytes whose first ones tell which.
+bool upload_type_allowed(std::string_view content_type);
+
+class AvatarUploads {
+ public:
+  AvatarUploads(AvatarRegistry& registry, Metrics& metrics, UploadSettings settings);
+  ~AvatarUploads();  // stop()
+  // Finishes the upload in hand and refuses the queued ones (503 stopping); later submits are
+  // refused at once. Before the io_context their replies are posted to goes.
+  void stop();
+  AvatarUploads(const AvatarUploads&) = delete;
+  AvatarUploads& operator=(const AvatarUploads&) = delete;
+
+  // At start: lists the uploads kept under dir again. Returns how many; logs those that fail.
+  size_t load_kept();
+
+  // The checks made before any body byte is read (an I/O thread): the type (415), the declared
+  // size (413), the sender's rate (429). nullopt: read the body.
+  std::optional<UploadReply> admit(std::string_view content_type, std::optional<uint64_t> content_length,
+                                   const std::string& address, double now);
+  // A fresh path for a body being received (under dir/incoming).
+  std::filesystem::path incoming_path();
+  // Queues the received body for the upload thread; `done` is called there with the reply (or
+  // at once, on this thread, when the queue is full).
+  void submit(UploadRequest request, std::function<void(UploadReply)> done);
+  // A refusal with its code and message, counted in /metrics by code.
+  UploadReply refuse(unsigned status, const std::string& code, const std::string& message);
+
+  const UploadSettings& settings() const { return settings_; }
+
+ private:
+  struct Job {
+    UploadRequest request;
+    std::function<void(UploadReply)> done;
+  };
+  void run();
+  UploadReply process(const UploadRequest& request);
+  void evict_to_make_room();
+
+  AvatarRegistry& registry_;
+  Metrics& metrics_;
+  const UploadSettings settings_;
+
+  std::mutex jobs_mutex_;
+  std::condition_variable jobs_cv_;
+  std::deque<Job> jobs_;
+  bool stopping_ = false;
+
+  std::mutex rates_mutex_;
+  std::unordered_map<std::string, TokenBucket> rates_;
+  std::atomic<uint64_t> incoming_counter_{0};
+  std::thread worker_;  // last: starts once the rest is built
+};
+
+}  // namespace embody::server
