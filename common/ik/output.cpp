@@ -20,17 +20,21 @@ void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
   out.root_rotation = glm::normalize(w.yaw * rig.body.align);
   const size_t hips = index(Slot::hips);
   // Root on the floor, horizontally under where the rest hips would be.
-  vec3 rest_hips = w.yaw * (rig.slots.rest_pos[hips] * w.scale);
+  vec3 rest_hips = yaw_rotate(w.yaw, rig.slots.rest_pos[hips] * w.scale);
   out.root_position = vec3(w.p[hips].x - rest_hips.x, -rig.body.floor_y * w.scale, w.p[hips].z - rest_hips.z);
   vec3 model = conj(out.root_rotation) * ((w.p[hips] - out.root_position) / w.scale);
   out.hips_translation = vec3(rig.body.hips_parent_inverse * glm::vec4(model, 1.0f));
   // Posed world rotation of slot s: G_s * A_s with G_s = D_s * yaw and A_s its rest rotation;
   // its glTF parent's: G_p * P_s (the parent slot's G; intermediate nodes are rigid). Without a
   // mirror the local rotation is conj(G_p * P_s) * (G_s * A_s), since A_s = P_s * rest_local.
-  // When the glTF parent is the parent slot's own node, P_s = A_p: its posed rotation is reused.
-  std::array<quat, kBodySlotCount> h;
+  // When the glTF parent is the parent slot's own node, P_s = A_p: its posed rotation is reused;
+  // otherwise the parent slot's G is (computed once per slot, not once per child).
+  std::array<quat, kBodySlotCount> g, h;
   for (size_t s = 0; s < kBodySlotCount; ++s)
-    if (rig.slots.node[s] >= 0) h[s] = qmul(qmul(w.d[s], w.yaw), rig.slots.rest_rot[s]);
+    if (rig.slots.node[s] >= 0) {
+      g[s] = qmul_yaw(w.d[s], w.yaw);
+      h[s] = qmul(g[s], rig.slots.rest_rot[s]);
+    }
   for (size_t s = 0; s < kBodySlotCount; ++s) {
     if (rig.slots.node[s] < 0) {
       out.local_rotation[s] = quat(1, 0, 0, 0);
@@ -40,7 +44,7 @@ void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
     quat l;
     if (!rig.slots.parent_reflect[s]) {
       const quat parent = ps >= 0 && rig.slots.parent_is_slot[s] ? h[ps]
-                                                           : qmul(ps >= 0 ? qmul(w.d[ps], w.yaw) : w.yaw, rig.slots.parent_rot[s]);
+                                                           : qmul(ps >= 0 ? g[ps] : w.yaw, rig.slots.parent_rot[s]);
       l = qmul_conj(parent, h[s]);
     } else {
       // Seen through a mirrored parent the relative turn is reflected (F q F, F = diag(-1, 1, 1)).

@@ -19,7 +19,7 @@ inline constexpr float kPi = 3.14159265358979f;
 // The pose being built: per slot the joint position (room, metres) and the world-space delta
 // rotation D from the rest pose placed at yaw (so the posed world rotation is D * yaw * rest).
 struct WorkPose {
-  quat yaw{1, 0, 0, 0};   // placement yaw (room)
+  quat yaw{1, 0, 0, 0};   // placement yaw (room): about +Y only (yaw_quat), as yaw_rotate / qmul_yaw need
   float scale = 1.0f;
   std::array<vec3, kBodySlotCount> p{};
   std::array<quat, kBodySlotCount> d{};
@@ -82,6 +82,31 @@ inline quat qmul(const quat& a, const quat& b) {
 }
 #endif
 inline quat qmul_conj(const quat& a, const quat& b) { return qmul(quat(a.w, -a.x, -a.y, -a.z), b); }
+// q * yaw for a yaw quaternion (x = z = 0, as yaw_quat makes it): every component of the product
+// has only two non-zero terms, so this rounds exactly as qmul(q, yaw) does, at a fraction of the work.
+inline quat qmul_yaw(const quat& q, const quat& yaw) {
+#if defined(__SSE2__)
+  // x, y, z, w = q * c + (q.z, q.w, q.x, q.y) * (-s, s, s, -s)
+  const __m128 Q = _mm_loadu_ps(&q.x);
+  const __m128 c = _mm_set1_ps(yaw.w), s = _mm_set_ps(-yaw.y, yaw.y, yaw.y, -yaw.y);
+  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(_mm_shuffle_ps(Q, Q, _MM_SHUFFLE(1, 0, 3, 2)), s));
+  quat out;
+  _mm_storeu_ps(&out.x, r);
+  return out;
+#else
+  const float c = yaw.w, s = yaw.y;
+  return quat(q.w * c - q.y * s, q.x * c - q.z * s, q.y * c + q.w * s, q.z * c + q.x * s);
+#endif
+}
+// yaw * v for a yaw quaternion: GLM's rotation (v + 2 (w uv + uuv), uv = cross(q.xyz, v), uuv =
+// cross(q.xyz, uv)) with the terms that are zero left out: the same operations on the same values,
+// so the same result, for a quarter of the work. The solver turns many rest vectors by the yaw.
+inline vec3 yaw_rotate(const quat& yaw, const vec3& v) {
+  const float s = yaw.y, c = yaw.w;
+  const float uv_x = s * v.z, uv_z = -(v.x * s);
+  const float uuv_x = s * uv_z, uuv_z = -(uv_x * s);
+  return vec3(v.x + (uv_x * c + uuv_x) * 2.0f, v.y, v.z + (uv_z * c + uuv_z) * 2.0f);
+}
 // Normalised linear blend of two rotations (shortest way): slerp's path without its trig; for
 // blending weights, where constant angular speed does not matter.
 inline quat nlerp(const quat& a, quat b, float t) {
@@ -104,7 +129,7 @@ inline float smootherstep01(float t) {
 inline vec3 rest_offset(const IkRig& rig, const WorkPose& w, size_t s) {
   int ps = rig.slots.parent[s];
   vec3 v = ps >= 0 ? rig.slots.rest_pos[s] - rig.slots.rest_pos[ps] : vec3(0.0f);
-  return w.yaw * (v * w.scale);
+  return yaw_rotate(w.yaw, v * w.scale);
 }
 // Forward kinematics of one slot from its parent slot's position and delta.
 inline void place(const IkRig& rig, WorkPose& w, size_t s) {
