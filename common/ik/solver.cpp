@@ -102,7 +102,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   const quat d_hand = glm::normalize(target.rotation * conj(w.yaw * rig.sides[side].hand_frame));
   const int chest = rig.slots.parent[rig.slots.node[sh] >= 0 ? sh : ua];
   const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
-  const vec3 out_side = w.yaw * vec3(side == 0 ? -1.0f : 1.0f, 0, 0);
+  const vec3 out_side = yaw_rotate(w.yaw, vec3(side == 0 ? -1.0f : 1.0f, 0, 0));
 
   // 1. Clavicle: raised / pulled toward far targets.
   if (rig.slots.node[sh] >= 0) {
@@ -142,9 +142,9 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
   // 3. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
   //    space; smoothed over time.
-  const vec3 f0 = rig.slots.bone_dir[la];
-  const vec3 elbow_from_hand = target.position - d_hand * (w.yaw * f0) * b;
-  vec3 chest_pole = d_chest * (w.yaw * glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f)));
+  const vec3 f0 = yaw_rotate(w.yaw, rig.slots.bone_dir[la]);  // the rest forearm, placed
+  const vec3 elbow_from_hand = target.position - d_hand * f0 * b;
+  vec3 chest_pole = d_chest * yaw_rotate(w.yaw, glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f)));
   vec3 hand_pole = elbow_from_hand - u;
   float hl = glm::length(hand_pole);
   vec3 pole = (hl > 1e-6f ? hand_pole / hl : chest_pole) + kT.pole_chest_weight * chest_pole;
@@ -165,14 +165,14 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
   // 4. Two bones with the arm's lengths.
   TwoBoneResult r = solve_two_bone(u, target.position, a, b, hs.pole, out_side, kT.arm_soft);
-  const vec3 hinge0 = w.yaw * rig.sides[side].elbow_hinge;
+  const vec3 hinge0 = yaw_rotate(w.yaw, rig.sides[side].elbow_hinge);
   const vec3 upper_dir = (r.mid - u) / a, lower_dir = (r.end - r.mid) / b;
-  w.d[ua] = align_frames(w.yaw * rig.slots.bone_dir[ua], hinge0, upper_dir, r.hinge);
-  quat d_lower = rig.sides[side].arm_planar ? turn_about_hinge(w.d[ua], w.yaw * f0, lower_dir, r.hinge)
-                                       : align_frames(w.yaw * f0, hinge0, lower_dir, r.hinge);
+  w.d[ua] = align_frames(yaw_rotate(w.yaw, rig.slots.bone_dir[ua]), hinge0, upper_dir, r.hinge);
+  quat d_lower = rig.sides[side].arm_planar ? turn_about_hinge(w.d[ua], f0, lower_dir, r.hinge)
+                                       : align_frames(f0, hinge0, lower_dir, r.hinge);
   // Forearm takes part of the hand's twist about the forearm axis.
   quat rel = conj(d_lower) * d_hand;
-  quat tw = twist_about(rel, w.yaw * f0);
+  quat tw = twist_about(rel, f0);
   w.d[la] = glm::normalize(d_lower * nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist));
   w.p[la] = r.mid;
   // 5. Hand: the controller's orientation through the hand's own axes.
@@ -381,14 +381,15 @@ void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foo
   const float a = rig.sides[side].thigh * w.scale, b = rig.sides[side].shin * w.scale;
   inherit(rig, w, ul);
   place(rig, w, ul);
-  const quat d_foot = glm::normalize(yaw_quat(foot.planted_yaw) * conj(w.yaw));
-  vec3 knee_pole = d_foot * (w.yaw * vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f));
-  TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, w.yaw * vec3(0, 0, -1), kT.leg_soft);
+  const quat d_foot = glm::normalize(qmul_yaw(yaw_quat(foot.planted_yaw), conj(w.yaw)));
+  vec3 knee_pole = d_foot * yaw_rotate(w.yaw, vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f));
+  TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, yaw_rotate(w.yaw, vec3(0, 0, -1)), kT.leg_soft);
   // The knee's hinge: the bend axis of the solved plane (the shin bends backward).
-  const vec3 hinge0 = w.yaw * rig.sides[side].knee_hinge;
-  w.d[ul] = align_frames(w.yaw * rig.slots.bone_dir[ul], hinge0, (r.mid - w.p[ul]) / a, r.hinge);
-  w.d[ll] = rig.sides[side].leg_planar ? turn_about_hinge(w.d[ul], w.yaw * rig.slots.bone_dir[ll], (r.end - r.mid) / b, r.hinge)
-                                  : align_frames(w.yaw * rig.slots.bone_dir[ll], hinge0, (r.end - r.mid) / b, r.hinge);
+  const vec3 hinge0 = yaw_rotate(w.yaw, rig.sides[side].knee_hinge);
+  const vec3 shin0 = yaw_rotate(w.yaw, rig.slots.bone_dir[ll]);
+  w.d[ul] = align_frames(yaw_rotate(w.yaw, rig.slots.bone_dir[ul]), hinge0, (r.mid - w.p[ul]) / a, r.hinge);
+  w.d[ll] = rig.sides[side].leg_planar ? turn_about_hinge(w.d[ul], shin0, (r.end - r.mid) / b, r.hinge)
+                                  : align_frames(shin0, hinge0, (r.end - r.mid) / b, r.hinge);
   w.p[ll] = r.mid;
   w.p[ft] = r.end;
   w.d[ft] = d_foot;
