@@ -17,7 +17,7 @@ inline quat reflect_x(const quat& q) { return quat(q.w, q.x, -q.y, -q.z); }
 void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
   out.scale = w.scale;
   out.arm_stretch = w.arm_stretch;
-  out.root_rotation = glm::normalize(w.yaw * rig.body.align);
+  out.root_rotation = glm::normalize(yaw_qmul(w.yaw, rig.body.align));
   const size_t hips = index(Slot::hips);
   // Root on the floor, horizontally under where the rest hips would be.
   vec3 rest_hips = yaw_rotate(w.yaw, rig.slots.rest_pos[hips] * w.scale);
@@ -74,8 +74,8 @@ HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, cons
   if (pose.valid) {
     hs.ever_valid = true;
     hs.lost_for = 0.0f;
-    hs.held_position = conj(head_yaw) * (pose.position - head_joint);
-    hs.held_rotation = conj(head_yaw) * pose.rotation;
+    hs.held_position = yaw_rotate(conj(head_yaw), pose.position - head_joint);
+    hs.held_rotation = yaw_qmul(conj(head_yaw), pose.rotation);
     t.position = pose.position;
     t.rotation = pose.rotation;
     t.tracked = true;
@@ -92,8 +92,8 @@ HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, cons
   float w = hs.ever_valid ? smoothstep01((hs.lost_for - kHold) / kRelax) : 1.0f;
   // Held: where it was relative to the head (it follows the user walking and turning);
   // relaxed: hanging at the body's side.
-  t.position = head_joint + glm::mix(head_yaw * hs.held_position, body_yaw * relaxed_pos, w);
-  t.rotation = glm::normalize(glm::slerp(head_yaw * hs.held_rotation, body_yaw * relaxed_rot, w));
+  t.position = head_joint + glm::mix(yaw_rotate(head_yaw, hs.held_position), yaw_rotate(body_yaw, relaxed_pos), w);
+  t.rotation = glm::normalize(glm::slerp(yaw_qmul(head_yaw, hs.held_rotation), yaw_qmul(body_yaw, relaxed_rot), w));
   return t;
 }
 

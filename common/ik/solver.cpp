@@ -99,7 +99,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
                la = side_index(Slot::leftLowerArm, side), ha = side_index(Slot::leftHand, side);
   const float upper = rig.sides[side].upper_arm * w.scale, fore = rig.sides[side].forearm * w.scale;
   float a = upper * hs.arm_fit, b = fore * hs.arm_fit;
-  const quat d_hand = glm::normalize(target.rotation * conj(w.yaw * rig.sides[side].hand_frame));
+  const quat d_hand = glm::normalize(target.rotation * conj(yaw_qmul(w.yaw, rig.sides[side].hand_frame)));
   const int chest = rig.slots.parent[rig.slots.node[sh] >= 0 ? sh : ua];
   const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
   const vec3 out_side = yaw_rotate(w.yaw, vec3(side == 0 ? -1.0f : 1.0f, 0, 0));
@@ -211,7 +211,7 @@ Gait gait_now(const IkRig& rig, const WorkPose& w, const vec3& head, const IkSta
   for (int s = 0; s < 2; ++s) {
     vec3 stance = rig.sides[s].stance * w.scale;
     stance.x *= width;
-    g.desired[s] = support + w.yaw * stance;
+    g.desired[s] = support + yaw_rotate(w.yaw, stance);
     g.desired[s].y = rig.sides[s].ankle_height * w.scale;
   }
   return g;
@@ -330,7 +330,7 @@ float step_urge(const IkRig& rig, const WorkPose& w, const Gait& g, const IkStat
   if (glm::length(f.planted - w.p[side_index(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);
   if (s != st.last_step) e *= 1.15f;  // alternate feet when both want to go
   if (g.speed > kT.sway_min_speed) {
-    const float toward = glm::dot(st.head_velocity, w.yaw * vec3(s == 0 ? -1.0f : 1.0f, 0, 0));
+    const float toward = glm::dot(st.head_velocity, yaw_rotate(w.yaw, vec3(s == 0 ? -1.0f : 1.0f, 0, 0)));
     if (toward > kT.sway_min_velocity) e *= 0.5f;
   }
   return e;
@@ -434,7 +434,7 @@ float hand_twist(const IkRig& rig, const TrackingFrame& tf, const vec3& head_t, 
   if (!tf.left.valid || !tf.right.valid) return 0.0f;
   const float still = 1.0f - smoothstep01((speed - kT.hand_twist_walk_start) / (kT.hand_twist_walk_full - kT.hand_twist_walk_start));
   if (still <= 0.0f) return 0.0f;
-  const vec3 forward = yaw * vec3(0, 0, -1);
+  const vec3 forward = yaw_rotate(yaw, vec3(0, 0, -1));
   const float ahead = glm::dot(tf.left.position - head_t, forward) - glm::dot(tf.right.position - head_t, forward);
   const float width = glm::length(rig.slots.rest_pos[index(Slot::leftUpperArm)] - rig.slots.rest_pos[index(Slot::rightUpperArm)]) * s;
   if (!(width > 1e-6f)) return 0.0f;
@@ -487,7 +487,7 @@ float spine_lean(const IkRig& rig, float s, float want) {
 //     bone taking its share by a normalised blend of the whole turn; a missing chest moves with
 //     the spine.
 void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float hand_twist, float lean) {
-  const vec3 right = w.yaw * vec3(1, 0, 0);
+  const vec3 right = yaw_rotate(w.yaw, vec3(1, 0, 0));
   const quat lean_all = glm::angleAxis(-lean, right);
   const quat identity(1, 0, 0, 0);
   const size_t chain[4] = {index(Slot::hips), index(Slot::spine), index(Slot::chest), index(Slot::neck)};
@@ -495,7 +495,7 @@ void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float hand_twist,
     size_t sl = chain[k];
     if (rig.slots.node[sl] < 0) continue;
     const quat twist = yaw_quat(kT.twist_share[k] * head_rel + kT.hand_twist_share[k] * hand_twist);
-    w.d[sl] = glm::normalize(twist * nlerp(identity, lean_all, kT.lean_share[k]));
+    w.d[sl] = glm::normalize(yaw_qmul(twist, nlerp(identity, lean_all, kT.lean_share[k])));
   }
   if (rig.slots.node[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
 }
@@ -508,7 +508,7 @@ void turn_neck_and_head(const IkRig& rig, WorkPose& w, const quat& d_head) {
   quat d_upper = rig.slots.node[chest] >= 0 ? w.d[chest] : w.d[spine];
   if (rig.slots.node[neck] >= 0) {
     const quat pitch_up(std::cos(0.5f * kT.neutral_gaze_pitch), std::sin(0.5f * kT.neutral_gaze_pitch), 0.0f, 0.0f);
-    const quat d_head_neutral = qmul(d_head, qmul(qmul(w.yaw, pitch_up), conj(w.yaw)));
+    const quat d_head_neutral = qmul(d_head, qmul_yaw(yaw_qmul(w.yaw, pitch_up), conj(w.yaw)));
     w.d[neck] = glm::normalize(nlerp(d_upper, d_head_neutral, kT.neck_share));
   }
   w.d[index(Slot::head)] = d_head;
@@ -578,7 +578,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   follow_heading(st, heading_target(rig, tf, head_t, head_yaw, s), head_yaw, dt);
   const float yaw = st.body_yaw;
   w.yaw = yaw_quat(yaw);
-  const quat d_head = glm::normalize(hmd_q * conj(w.yaw));
+  const quat d_head = glm::normalize(qmul_yaw(hmd_q, conj(w.yaw)));
 
   // 3. Torso: the hips' height from the crouch / stoop share, the lean from the spine's geometry.
   const float lean = spine_lean(rig, s, spine_rise(rig, hmd_q, head_t, s));

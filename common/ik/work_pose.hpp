@@ -62,15 +62,19 @@ inline quat conj(const quat& q) { return quat(q.w, -q.x, -q.y, -q.z); }
 #if defined(__SSE2__)
 static_assert(offsetof(quat, x) == 0 && offsetof(quat, w) == 3 * sizeof(float) && sizeof(quat) == 4 * sizeof(float),
               "GLM quaternion layout is x, y, z, w");
+// A lane permutation of v. pshufd, not shufps: it writes a new register instead of overwriting its
+// source, which saves a copy per shuffle (SSE2 has no three-operand shufps); the bits only move.
+template <int kImm>
+inline __m128 permute(__m128 v) { return _mm_castsi128_ps(_mm_shuffle_epi32(_mm_castps_si128(v), kImm)); }
 inline quat qmul(const quat& a, const quat& b) {
   const __m128 A = _mm_loadu_ps(&a.x), B = _mm_loadu_ps(&b.x);
   const __m128 s1 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, int(0x80000000), 0));          // + - + -
   const __m128 s2 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), int(0x80000000), 0, 0));          // + + - -
   const __m128 s3 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, 0, int(0x80000000)));          // - + + -
-  __m128 r = _mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(3, 3, 3, 3)), B);
-  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(0, 0, 0, 0)), _mm_shuffle_ps(B, B, _MM_SHUFFLE(0, 1, 2, 3))), s1));
-  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(1, 1, 1, 1)), _mm_shuffle_ps(B, B, _MM_SHUFFLE(1, 0, 3, 2))), s2));
-  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(_mm_shuffle_ps(A, A, _MM_SHUFFLE(2, 2, 2, 2)), _mm_shuffle_ps(B, B, _MM_SHUFFLE(2, 3, 0, 1))), s3));
+  __m128 r = _mm_mul_ps(permute<_MM_SHUFFLE(3, 3, 3, 3)>(A), B);
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute<_MM_SHUFFLE(0, 0, 0, 0)>(A), permute<_MM_SHUFFLE(0, 1, 2, 3)>(B)), s1));
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute<_MM_SHUFFLE(1, 1, 1, 1)>(A), permute<_MM_SHUFFLE(1, 0, 3, 2)>(B)), s2));
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute<_MM_SHUFFLE(2, 2, 2, 2)>(A), permute<_MM_SHUFFLE(2, 3, 0, 1)>(B)), s3));
   quat out;
   _mm_storeu_ps(&out.x, r);
   return out;
@@ -89,13 +93,28 @@ inline quat qmul_yaw(const quat& q, const quat& yaw) {
   // x, y, z, w = q * c + (q.z, q.w, q.x, q.y) * (-s, s, s, -s)
   const __m128 Q = _mm_loadu_ps(&q.x);
   const __m128 c = _mm_set1_ps(yaw.w), s = _mm_set_ps(-yaw.y, yaw.y, yaw.y, -yaw.y);
-  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(_mm_shuffle_ps(Q, Q, _MM_SHUFFLE(1, 0, 3, 2)), s));
+  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(permute<_MM_SHUFFLE(1, 0, 3, 2)>(Q), s));
   quat out;
   _mm_storeu_ps(&out.x, r);
   return out;
 #else
   const float c = yaw.w, s = yaw.y;
   return quat(q.w * c - q.y * s, q.x * c - q.z * s, q.y * c + q.w * s, q.z * c + q.x * s);
+#endif
+}
+// yaw * q, the same way (two non-zero terms per component: the same rounding as the full product).
+inline quat yaw_qmul(const quat& yaw, const quat& q) {
+#if defined(__SSE2__)
+  // x, y, z, w = q * c + (q.z, q.w, q.x, q.y) * (s, s, -s, -s)
+  const __m128 Q = _mm_loadu_ps(&q.x);
+  const __m128 c = _mm_set1_ps(yaw.w), s = _mm_set_ps(-yaw.y, -yaw.y, yaw.y, yaw.y);
+  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(permute<_MM_SHUFFLE(1, 0, 3, 2)>(Q), s));
+  quat out;
+  _mm_storeu_ps(&out.x, r);
+  return out;
+#else
+  const float c = yaw.w, s = yaw.y;
+  return quat(q.w * c - q.y * s, q.x * c + q.z * s, q.y * c + q.w * s, q.z * c - q.x * s);
 #endif
 }
 // yaw * v for a yaw quaternion: GLM's rotation (v + 2 (w uv + uuv), uv = cross(q.xyz, v), uuv =
