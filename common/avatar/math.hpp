@@ -2,6 +2,9 @@
 #pragma once
 
 #include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
 
@@ -34,6 +37,34 @@ Transform decompose(const mat4& m);
 
 inline vec3 transform_point(const mat4& m, const vec3& p) { return vec3(m * glm::vec4(p, 1.0f)); }
 inline vec3 transform_dir(const mat4& m, const vec3& d) { return vec3(m * glm::vec4(d, 0.0f)); }
+
+#if defined(__SSE2__)
+// A lane permutation of v (_MM_SHUFFLE order). pshufd, not shufps: it writes a new register
+// instead of overwriting its source, which saves a copy per shuffle; the bits only move.
+template <int kImm>
+inline __m128 permute_lanes(__m128 v) { return _mm_castsi128_ps(_mm_shuffle_epi32(_mm_castps_si128(v), kImm)); }
+#endif
+
+// q * v: GLM's rotation, v + 2 (w uv + uuv) with uv = cross(q.xyz, v) and uuv = cross(q.xyz, uv),
+// lane-parallel on x86-64: each component goes through the same operations as in GLM's scalar
+// code (the same result) in about half the instructions. The IK solver turns many vectors.
+inline vec3 quat_rotate(const quat& q, const vec3& v) {
+#if defined(__SSE2__)
+  static_assert(sizeof(quat) == 4 * sizeof(float), "GLM quaternion layout is x, y, z, w");
+  constexpr int yzx = _MM_SHUFFLE(3, 0, 2, 1), zxy = _MM_SHUFFLE(3, 1, 0, 2), www = _MM_SHUFFLE(3, 3, 3, 3);
+  const __m128 Q = _mm_loadu_ps(&q.x), V = _mm_setr_ps(v.x, v.y, v.z, 0.0f);
+  const __m128 q_yzx = permute_lanes<yzx>(Q), q_zxy = permute_lanes<zxy>(Q);
+  // cross(a, b) = (a.y b.z - b.y a.z, a.z b.x - b.z a.x, a.x b.y - b.x a.y), as GLM writes it
+  const __m128 uv = _mm_sub_ps(_mm_mul_ps(q_yzx, permute_lanes<zxy>(V)), _mm_mul_ps(permute_lanes<yzx>(V), q_zxy));
+  const __m128 uuv = _mm_sub_ps(_mm_mul_ps(q_yzx, permute_lanes<zxy>(uv)), _mm_mul_ps(permute_lanes<yzx>(uv), q_zxy));
+  const __m128 r = _mm_add_ps(V, _mm_mul_ps(_mm_add_ps(_mm_mul_ps(uv, permute_lanes<www>(Q)), uuv), _mm_set1_ps(2.0f)));
+  alignas(16) float out[4];
+  _mm_store_ps(out, r);
+  return vec3(out[0], out[1], out[2]);
+#else
+  return q * v;
+#endif
+}
 
 // The shortest rotation that turns unit vector `from` onto unit vector `to`.
 quat rotation_between(const vec3& from, const vec3& to);

@@ -108,7 +108,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   if (rig.slots.node[sh] >= 0) {
     inherit(rig, w, sh);
     place(rig, w, sh);
-    vec3 u0 = w.p[sh] + w.d[sh] * rest_offset(rig, w, ua);
+    vec3 u0 = w.p[sh] + quat_rotate(w.d[sh], rest_offset(rig, w, ua));
     float reach = glm::length(target.position - u0) / (a + b);
     float k = std::clamp((reach - kT.clavicle_start) / 0.5f, 0.0f, 1.0f);
     if (k > 0.0f) {
@@ -143,8 +143,8 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   // 3. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
   //    space; smoothed over time.
   const vec3 f0 = yaw_rotate(w.yaw, rig.slots.bone_dir[la]);  // the rest forearm, placed
-  const vec3 elbow_from_hand = target.position - d_hand * f0 * b;
-  vec3 chest_pole = d_chest * yaw_rotate(w.yaw, glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f)));
+  const vec3 elbow_from_hand = target.position - quat_rotate(d_hand, f0) * b;
+  vec3 chest_pole = quat_rotate(d_chest, yaw_rotate(w.yaw, glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f))));
   vec3 hand_pole = elbow_from_hand - u;
   float hl = glm::length(hand_pole);
   vec3 pole = (hl > 1e-6f ? hand_pole / hl : chest_pole) + kT.pole_chest_weight * chest_pole;
@@ -382,7 +382,7 @@ void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foo
   inherit(rig, w, ul);
   place(rig, w, ul);
   const quat d_foot = glm::normalize(qmul_yaw(yaw_quat(foot.planted_yaw), conj(w.yaw)));
-  vec3 knee_pole = d_foot * yaw_rotate(w.yaw, vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f));
+  vec3 knee_pole = quat_rotate(d_foot, yaw_rotate(w.yaw, vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f)));
   TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, yaw_rotate(w.yaw, vec3(0, 0, -1)), kT.leg_soft);
   // The knee's hinge: the bend axis of the solved plane (the shin bends backward).
   const vec3 hinge0 = yaw_rotate(w.yaw, rig.sides[side].knee_hinge);
@@ -450,7 +450,7 @@ float spine_rise(const IkRig& rig, const quat& hmd_q, const vec3& head_t, float 
   const float hips_stand = rig.body.hips_stand * s;
   const float head_stand = hips_stand + (rig.slots.rest_pos[head].y - rig.slots.rest_pos[hips].y) * s;
   const float top_y = head_t.y - (rig.slots.rest_pos[head].y - rig.slots.rest_pos[top].y) * s;
-  const float pitch = std::asin(std::clamp(-(hmd_q * vec3(0, 0, -1)).y, -1.0f, 1.0f));
+  const float pitch = std::asin(std::clamp(-quat_rotate(hmd_q, vec3(0, 0, -1)).y, -1.0f, 1.0f));
   const float stoop = smoothstep01((pitch - kT.stoop_pitch_start) / (kT.stoop_pitch_full - kT.stoop_pitch_start));
   const float crouch_share = kT.crouch_share_level + (kT.crouch_share_looking_down - kT.crouch_share_level) * stoop;
   const float drop = std::max(0.0f, head_stand - head_t.y);
@@ -534,7 +534,7 @@ vec3 shoulder_joint(const IkRig& rig, const WorkPose& w, int side) {
   const int p = rig.slots.parent[clavicle ? sh : ua];
   if (p < 0) return w.p[ua];
   const vec3 offset = clavicle ? rest_offset(rig, w, sh) + rest_offset(rig, w, ua) : rest_offset(rig, w, ua);
-  return w.p[p] + w.d[p] * offset;
+  return w.p[p] + quat_rotate(w.d[p], offset);
 }
 
 // 4e. How far the tracked controllers lie beyond the fully stretched arms from where this torso
@@ -571,7 +571,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   const quat hmd_q = st.head.rotation;
 
   // 1. Head joint from the headset (the eyes sit at a fixed offset in the head).
-  const vec3 head_t = st.head.position - hmd_q * (rig.body.eye_offset * s);
+  const vec3 head_t = st.head.position - quat_rotate(hmd_q, rig.body.eye_offset * s);
   const float head_yaw = view_yaw(hmd_q);
 
   // 2. Body heading: the head's, biased toward the hands, with a dead zone, clamped to the head.

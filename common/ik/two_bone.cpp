@@ -55,7 +55,7 @@ quat align_frames(const vec3& dir0, const vec3& hinge0, const vec3& dir1, const 
 }
 
 quat turn_about_hinge(const quat& upper, const vec3& dir0, const vec3& dir1, const vec3& hinge) {
-  const vec3 v = upper * dir0;
+  const vec3 v = quat_rotate(upper, dir0);
   const float c = std::clamp(glm::dot(v, dir1), -1.0f, 1.0f);
   const float sn = glm::dot(glm::cross(v, dir1), hinge);
   const float hw = std::sqrt(0.5f * (1.0f + c));

@@ -51,7 +51,7 @@ inline float wrap_angle(float a) {
 inline quat yaw_quat(float y) { return quat(std::cos(0.5f * y), 0.0f, std::sin(0.5f * y), 0.0f); }
 // Heading of a viewer rotation (yaw about +Y; 0 looks toward -Z), robust looking straight down/up.
 inline float view_yaw(const quat& q) {
-  vec3 f = q * vec3(0, 0, -1), u = q * vec3(0, 1, 0);
+  vec3 f = quat_rotate(q, vec3(0, 0, -1)), u = quat_rotate(q, vec3(0, 1, 0));
   vec3 v = f - u * f.y;
   if (v.x * v.x + v.z * v.z < 1e-12f) return 0.0f;
   return std::atan2(-v.x, -v.z);
@@ -62,19 +62,15 @@ inline quat conj(const quat& q) { return quat(q.w, -q.x, -q.y, -q.z); }
 #if defined(__SSE2__)
 static_assert(offsetof(quat, x) == 0 && offsetof(quat, w) == 3 * sizeof(float) && sizeof(quat) == 4 * sizeof(float),
               "GLM quaternion layout is x, y, z, w");
-// A lane permutation of v. pshufd, not shufps: it writes a new register instead of overwriting its
-// source, which saves a copy per shuffle (SSE2 has no three-operand shufps); the bits only move.
-template <int kImm>
-inline __m128 permute(__m128 v) { return _mm_castsi128_ps(_mm_shuffle_epi32(_mm_castps_si128(v), kImm)); }
 inline quat qmul(const quat& a, const quat& b) {
   const __m128 A = _mm_loadu_ps(&a.x), B = _mm_loadu_ps(&b.x);
   const __m128 s1 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, int(0x80000000), 0));          // + - + -
   const __m128 s2 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), int(0x80000000), 0, 0));          // + + - -
   const __m128 s3 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, 0, int(0x80000000)));          // - + + -
-  __m128 r = _mm_mul_ps(permute<_MM_SHUFFLE(3, 3, 3, 3)>(A), B);
-  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute<_MM_SHUFFLE(0, 0, 0, 0)>(A), permute<_MM_SHUFFLE(0, 1, 2, 3)>(B)), s1));
-  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute<_MM_SHUFFLE(1, 1, 1, 1)>(A), permute<_MM_SHUFFLE(1, 0, 3, 2)>(B)), s2));
-  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute<_MM_SHUFFLE(2, 2, 2, 2)>(A), permute<_MM_SHUFFLE(2, 3, 0, 1)>(B)), s3));
+  __m128 r = _mm_mul_ps(permute_lanes<_MM_SHUFFLE(3, 3, 3, 3)>(A), B);
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute_lanes<_MM_SHUFFLE(0, 0, 0, 0)>(A), permute_lanes<_MM_SHUFFLE(0, 1, 2, 3)>(B)), s1));
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute_lanes<_MM_SHUFFLE(1, 1, 1, 1)>(A), permute_lanes<_MM_SHUFFLE(1, 0, 3, 2)>(B)), s2));
+  r = _mm_add_ps(r, _mm_xor_ps(_mm_mul_ps(permute_lanes<_MM_SHUFFLE(2, 2, 2, 2)>(A), permute_lanes<_MM_SHUFFLE(2, 3, 0, 1)>(B)), s3));
   quat out;
   _mm_storeu_ps(&out.x, r);
   return out;
@@ -93,7 +89,7 @@ inline quat qmul_yaw(const quat& q, const quat& yaw) {
   // x, y, z, w = q * c + (q.z, q.w, q.x, q.y) * (-s, s, s, -s)
   const __m128 Q = _mm_loadu_ps(&q.x);
   const __m128 c = _mm_set1_ps(yaw.w), s = _mm_set_ps(-yaw.y, yaw.y, yaw.y, -yaw.y);
-  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(permute<_MM_SHUFFLE(1, 0, 3, 2)>(Q), s));
+  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(permute_lanes<_MM_SHUFFLE(1, 0, 3, 2)>(Q), s));
   quat out;
   _mm_storeu_ps(&out.x, r);
   return out;
@@ -108,7 +104,7 @@ inline quat yaw_qmul(const quat& yaw, const quat& q) {
   // x, y, z, w = q * c + (q.z, q.w, q.x, q.y) * (s, s, -s, -s)
   const __m128 Q = _mm_loadu_ps(&q.x);
   const __m128 c = _mm_set1_ps(yaw.w), s = _mm_set_ps(-yaw.y, -yaw.y, yaw.y, yaw.y);
-  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(permute<_MM_SHUFFLE(1, 0, 3, 2)>(Q), s));
+  const __m128 r = _mm_add_ps(_mm_mul_ps(Q, c), _mm_mul_ps(permute_lanes<_MM_SHUFFLE(1, 0, 3, 2)>(Q), s));
   quat out;
   _mm_storeu_ps(&out.x, r);
   return out;
@@ -154,7 +150,7 @@ inline vec3 rest_offset(const IkRig& rig, const WorkPose& w, size_t s) {
 inline void place(const IkRig& rig, WorkPose& w, size_t s) {
   int ps = rig.slots.parent[s];
   if (ps < 0) return;
-  w.p[s] = w.p[ps] + w.d[ps] * rest_offset(rig, w, s);
+  w.p[s] = w.p[ps] + quat_rotate(w.d[ps], rest_offset(rig, w, s));
 }
 // Delta inherited from the parent slot (a slot that is not posed moves rigidly with its parent).
 inline void inherit(const IkRig& rig, WorkPose& w, size_t s) {
