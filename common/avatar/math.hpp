@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -13,6 +14,10 @@ namespace embody {
 using vec3 = glm::vec3;
 using quat = glm::quat;
 using mat4 = glm::mat4;
+#if defined(__SSE2__)
+static_assert(offsetof(quat, x) == 0 && offsetof(quat, w) == 3 * sizeof(float) && sizeof(quat) == 4 * sizeof(float),
+              "GLM quaternion layout is x, y, z, w (the SSE helpers below load it as one vector)");
+#endif
 
 // glTF stores quaternions as x, y, z, w; GLM's constructor takes w first. Build them by name.
 inline quat quat_xyzw(float x, float y, float z, float w) { return quat(w, x, y, z); }
@@ -20,7 +25,14 @@ inline quat quat_xyzw(float x, float y, float z, float w) { return quat(w, x, y,
 inline bool is_finite(float v) { return std::isfinite(v); }
 inline bool is_finite(const vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 inline bool is_finite(const quat& q) {
+#if defined(__SSE2__)
+  // x - x is 0 for a finite x and NaN for an infinite or NaN one: four components in one test
+  // (the solver checks every output rotation this way, each tick).
+  const __m128 v = _mm_loadu_ps(&q.x);
+  return _mm_movemask_ps(_mm_cmpeq_ps(_mm_sub_ps(v, v), _mm_setzero_ps())) == 0xF;
+#else
   return std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z) && std::isfinite(q.w);
+#endif
 }
 
 // Local rest transform in glTF's order: local = T * R * S.
@@ -50,7 +62,6 @@ inline __m128 permute_lanes(__m128 v) { return _mm_castsi128_ps(_mm_shuffle_epi3
 // code (the same result) in about half the instructions. The IK solver turns many vectors.
 inline vec3 quat_rotate(const quat& q, const vec3& v) {
 #if defined(__SSE2__)
-  static_assert(sizeof(quat) == 4 * sizeof(float), "GLM quaternion layout is x, y, z, w");
   constexpr int yzx = _MM_SHUFFLE(3, 0, 2, 1), zxy = _MM_SHUFFLE(3, 1, 0, 2), www = _MM_SHUFFLE(3, 3, 3, 3);
   const __m128 Q = _mm_loadu_ps(&q.x), V = _mm_setr_ps(v.x, v.y, v.z, 0.0f);
   const __m128 q_yzx = permute_lanes<yzx>(Q), q_zxy = permute_lanes<zxy>(Q);

@@ -58,10 +58,8 @@ inline float view_yaw(const quat& q) {
 }
 inline quat conj(const quat& q) { return quat(q.w, -q.x, -q.y, -q.z); }
 // Hamilton products a * b and conj(a) * b. SSE on x86-64 (GLM keeps quaternions as x, y, z, w;
-// checked below), plain floats elsewhere. write_output does three per slot.
+// checked in avatar/math.hpp), plain floats elsewhere. write_output does two per slot.
 #if defined(__SSE2__)
-static_assert(offsetof(quat, x) == 0 && offsetof(quat, w) == 3 * sizeof(float) && sizeof(quat) == 4 * sizeof(float),
-              "GLM quaternion layout is x, y, z, w");
 inline quat qmul(const quat& a, const quat& b) {
   const __m128 A = _mm_loadu_ps(&a.x), B = _mm_loadu_ps(&b.x);
   const __m128 s1 = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, int(0x80000000), 0));          // + - + -
