@@ -52,9 +52,7 @@ void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
       quat rp = w.yaw * rig.slots.parent_rot[s];
       l = reflect_x(conj(rp) * q * rp) * rig.slots.rest_local_rot[s];
     }
-    float n = rsqrt_near_one(l.w * l.w + l.x * l.x + l.y * l.y + l.z * l.z);
-    if (l.w < 0.0f) n = -n;
-    out.local_rotation[s] = quat(l.w * n, l.x * n, l.y * n, l.z * n);
+    out.local_rotation[s] = unit_w_positive(l);
   }
 }
 

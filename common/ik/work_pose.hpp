@@ -41,6 +41,26 @@ inline float rsqrt_near_one(float x) {
 #endif
 }
 
+// l / |l| for a quaternion of length near 1, turned to w >= 0 (the output convention). The squares
+// are summed in the order w, x, y, z on every path (the same rounding as the scalar code was).
+inline quat unit_w_positive(const quat& l) {
+#if defined(__SSE2__)
+  const __m128 L = _mm_loadu_ps(&l.x), sq = _mm_mul_ps(L, L);
+  __m128 sum = _mm_add_ss(permute_lanes<_MM_SHUFFLE(3, 3, 3, 3)>(sq), sq);
+  sum = _mm_add_ss(sum, permute_lanes<_MM_SHUFFLE(1, 1, 1, 1)>(sq));
+  sum = _mm_add_ss(sum, permute_lanes<_MM_SHUFFLE(2, 2, 2, 2)>(sq));
+  float n = rsqrt_near_one(_mm_cvtss_f32(sum));
+  if (l.w < 0.0f) n = -n;
+  quat out;
+  _mm_storeu_ps(&out.x, _mm_mul_ps(L, _mm_set1_ps(n)));
+  return out;
+#else
+  float n = rsqrt_near_one(l.w * l.w + l.x * l.x + l.y * l.y + l.z * l.z);
+  if (l.w < 0.0f) n = -n;
+  return quat(l.w * n, l.x * n, l.y * n, l.z * n);
+#endif
+}
+
 inline float wrap_angle(float a) {
   // Nearly every angle is already within a turn or two: no library call for those.
   if (a > kPi) a -= 2.0f * kPi;
