@@ -77,6 +77,27 @@ inline vec3 quat_rotate(const quat& q, const vec3& v) {
 #endif
 }
 
+// a * b: GLM's Hamilton product, lane-parallel on x86-64 with each component's terms added in
+// GLM's order (the same result) in under half the instructions.
+inline quat quat_mul(const quat& a, const quat& b) {
+#if defined(__SSE2__)
+  // w = aw bw - ax bx - ay by - az bz     x = aw bx + ax bw + ay bz - az by
+  // y = aw by + ay bw + az bx - ax bz     z = aw bz + az bw + ax by - ay bx
+  const __m128 A = _mm_loadu_ps(&a.x), B = _mm_loadu_ps(&b.x);
+  const __m128 minus_w = _mm_castsi128_ps(_mm_set_epi32(int(0x80000000), 0, 0, 0));
+  const __m128 t1 = _mm_mul_ps(permute_lanes<_MM_SHUFFLE(3, 3, 3, 3)>(A), B);
+  const __m128 t2 = _mm_mul_ps(permute_lanes<_MM_SHUFFLE(0, 2, 1, 0)>(A), permute_lanes<_MM_SHUFFLE(0, 3, 3, 3)>(B));
+  const __m128 t3 = _mm_mul_ps(permute_lanes<_MM_SHUFFLE(1, 0, 2, 1)>(A), permute_lanes<_MM_SHUFFLE(1, 1, 0, 2)>(B));
+  const __m128 t4 = _mm_mul_ps(permute_lanes<_MM_SHUFFLE(2, 1, 0, 2)>(A), permute_lanes<_MM_SHUFFLE(2, 0, 2, 1)>(B));
+  const __m128 r = _mm_sub_ps(_mm_add_ps(_mm_add_ps(t1, _mm_xor_ps(t2, minus_w)), _mm_xor_ps(t3, minus_w)), t4);
+  quat out;
+  _mm_storeu_ps(&out.x, r);
+  return out;
+#else
+  return a * b;
+#endif
+}
+
 // The shortest rotation that turns unit vector `from` onto unit vector `to`.
 quat rotation_between(const vec3& from, const vec3& to);
 

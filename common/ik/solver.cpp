@@ -99,7 +99,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
                la = side_index(Slot::leftLowerArm, side), ha = side_index(Slot::leftHand, side);
   const float upper = rig.sides[side].upper_arm * w.scale, fore = rig.sides[side].forearm * w.scale;
   float a = upper * hs.arm_fit, b = fore * hs.arm_fit;
-  const quat d_hand = glm::normalize(target.rotation * conj(yaw_qmul(w.yaw, rig.sides[side].hand_frame)));
+  const quat d_hand = glm::normalize(quat_mul(target.rotation, conj(yaw_qmul(w.yaw, rig.sides[side].hand_frame))));
   const int chest = rig.slots.parent[rig.slots.node[sh] >= 0 ? sh : ua];
   const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
   const vec3 out_side = yaw_rotate(w.yaw, vec3(side == 0 ? -1.0f : 1.0f, 0, 0));
@@ -126,7 +126,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
         const float share = 0.3f + (kT.clavicle_share_beyond - 0.3f) * beyond;
         const float most = kT.clavicle_max + (kT.clavicle_max_beyond - kT.clavicle_max) * beyond;
         float want = std::min(angle * share * k, most * k);
-        if (angle > 1e-5f) w.d[sh] = glm::normalize(nlerp(quat(1, 0, 0, 0), q, want / angle) * w.d[sh]);
+        if (angle > 1e-5f) w.d[sh] = glm::normalize(quat_mul(nlerp(quat(1, 0, 0, 0), q, want / angle), w.d[sh]));
       }
     }
   }
@@ -171,9 +171,9 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   quat d_lower = rig.sides[side].arm_planar ? turn_about_hinge(w.d[ua], f0, lower_dir, r.hinge)
                                        : align_frames(f0, hinge0, lower_dir, r.hinge);
   // Forearm takes part of the hand's twist about the forearm axis.
-  quat rel = conj(d_lower) * d_hand;
+  quat rel = quat_mul(conj(d_lower), d_hand);
   quat tw = twist_about(rel, f0);
-  w.d[la] = glm::normalize(d_lower * nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist));
+  w.d[la] = glm::normalize(quat_mul(d_lower, nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist)));
   w.p[la] = r.mid;
   // 5. Hand: the controller's orientation through the hand's own axes.
   w.d[ha] = d_hand;

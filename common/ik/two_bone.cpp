@@ -62,7 +62,7 @@ quat turn_about_hinge(const quat& upper, const vec3& dir0, const vec3& dir1, con
   float hs = std::sqrt(0.5f * (1.0f - c));
   if (sn < 0.0f) hs = -hs;
   const quat turn(hw, hinge.x * hs, hinge.y * hs, hinge.z * hs);
-  return turn * upper;
+  return quat_mul(turn, upper);
 }
 
 quat twist_about(const quat& q, const vec3& axis) {
