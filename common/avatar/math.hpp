@@ -98,6 +98,23 @@ inline quat quat_mul(const quat& a, const quat& b) {
 #endif
 }
 
+// glm::normalize(q), lane-parallel: |q|^2 summed as GLM does ((w² + x²) + (y² + z²)), the same
+// identity for a zero quaternion, the same result.
+inline quat quat_normalize(const quat& q) {
+#if defined(__SSE2__)
+  const __m128 Q = _mm_loadu_ps(&q.x), sq = _mm_mul_ps(Q, Q);
+  const __m128 wx = _mm_add_ss(permute_lanes<_MM_SHUFFLE(3, 3, 3, 3)>(sq), sq);
+  const __m128 yz = _mm_add_ss(permute_lanes<_MM_SHUFFLE(1, 1, 1, 1)>(sq), permute_lanes<_MM_SHUFFLE(2, 2, 2, 2)>(sq));
+  const float len = _mm_cvtss_f32(_mm_sqrt_ss(_mm_add_ss(wx, yz)));
+  if (len <= 0.0f) return quat(1, 0, 0, 0);
+  quat out;
+  _mm_storeu_ps(&out.x, _mm_mul_ps(Q, _mm_set1_ps(1.0f / len)));
+  return out;
+#else
+  return glm::normalize(q);
+#endif
+}
+
 // The shortest rotation that turns unit vector `from` onto unit vector `to`.
 quat rotation_between(const vec3& from, const vec3& to);
 

@@ -17,7 +17,7 @@ inline quat reflect_x(const quat& q) { return quat(q.w, q.x, -q.y, -q.z); }
 void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
   out.scale = w.scale;
   out.arm_stretch = w.arm_stretch;
-  out.root_rotation = glm::normalize(yaw_qmul(w.yaw, rig.body.align));
+  out.root_rotation = quat_normalize(yaw_qmul(w.yaw, rig.body.align));
   const size_t hips = index(Slot::hips);
   // Root on the floor, horizontally under where the rest hips would be.
   vec3 rest_hips = yaw_rotate(w.yaw, rig.slots.rest_pos[hips] * w.scale);

@@ -99,7 +99,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
                la = side_index(Slot::leftLowerArm, side), ha = side_index(Slot::leftHand, side);
   const float upper = rig.sides[side].upper_arm * w.scale, fore = rig.sides[side].forearm * w.scale;
   float a = upper * hs.arm_fit, b = fore * hs.arm_fit;
-  const quat d_hand = glm::normalize(quat_mul(target.rotation, conj(yaw_qmul(w.yaw, rig.sides[side].hand_frame))));
+  const quat d_hand = quat_normalize(quat_mul(target.rotation, conj(yaw_qmul(w.yaw, rig.sides[side].hand_frame))));
   const int chest = rig.slots.parent[rig.slots.node[sh] >= 0 ? sh : ua];
   const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
   const vec3 out_side = yaw_rotate(w.yaw, vec3(side == 0 ? -1.0f : 1.0f, 0, 0));
@@ -126,7 +126,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
         const float share = 0.3f + (kT.clavicle_share_beyond - 0.3f) * beyond;
         const float most = kT.clavicle_max + (kT.clavicle_max_beyond - kT.clavicle_max) * beyond;
         float want = std::min(angle * share * k, most * k);
-        if (angle > 1e-5f) w.d[sh] = glm::normalize(quat_mul(nlerp(quat(1, 0, 0, 0), q, want / angle), w.d[sh]));
+        if (angle > 1e-5f) w.d[sh] = quat_normalize(quat_mul(nlerp(quat(1, 0, 0, 0), q, want / angle), w.d[sh]));
       }
     }
   }
@@ -173,7 +173,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
   // Forearm takes part of the hand's twist about the forearm axis.
   quat rel = quat_mul(conj(d_lower), d_hand);
   quat tw = twist_about(rel, f0);
-  w.d[la] = glm::normalize(quat_mul(d_lower, nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist)));
+  w.d[la] = quat_normalize(quat_mul(d_lower, nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist)));
   w.p[la] = r.mid;
   // 5. Hand: the controller's orientation through the hand's own axes.
   w.d[ha] = d_hand;
@@ -381,7 +381,7 @@ void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foo
   const float a = rig.sides[side].thigh * w.scale, b = rig.sides[side].shin * w.scale;
   inherit(rig, w, ul);
   place(rig, w, ul);
-  const quat d_foot = glm::normalize(qmul_yaw(yaw_quat(foot.planted_yaw), conj(w.yaw)));
+  const quat d_foot = quat_normalize(qmul_yaw(yaw_quat(foot.planted_yaw), conj(w.yaw)));
   vec3 knee_pole = quat_rotate(d_foot, yaw_rotate(w.yaw, vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f)));
   TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, yaw_rotate(w.yaw, vec3(0, 0, -1)), kT.leg_soft);
   // The knee's hinge: the bend axis of the solved plane (the shin bends backward).
@@ -495,7 +495,7 @@ void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float hand_twist,
     size_t sl = chain[k];
     if (rig.slots.node[sl] < 0) continue;
     const quat twist = yaw_quat(kT.twist_share[k] * head_rel + kT.hand_twist_share[k] * hand_twist);
-    w.d[sl] = glm::normalize(yaw_qmul(twist, nlerp(identity, lean_all, kT.lean_share[k])));
+    w.d[sl] = quat_normalize(yaw_qmul(twist, nlerp(identity, lean_all, kT.lean_share[k])));
   }
   if (rig.slots.node[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
 }
@@ -578,7 +578,7 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   follow_heading(st, heading_target(rig, tf, head_t, head_yaw, s), head_yaw, dt);
   const float yaw = st.body_yaw;
   w.yaw = yaw_quat(yaw);
-  const quat d_head = glm::normalize(qmul_yaw(hmd_q, conj(w.yaw)));
+  const quat d_head = quat_normalize(qmul_yaw(hmd_q, conj(w.yaw)));
 
   // 3. Torso: the hips' height from the crouch / stoop share, the lean from the spine's geometry.
   const float lean = spine_lean(rig, s, spine_rise(rig, hmd_q, head_t, s));

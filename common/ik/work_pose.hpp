@@ -145,7 +145,7 @@ inline vec3 yaw_rotate(const quat& yaw, const vec3& v) {
 inline quat nlerp(const quat& a, quat b, float t) {
   if (glm::dot(a, b) < 0.0f) b = quat(-b.w, -b.x, -b.y, -b.z);
   quat q(a.w + (b.w - a.w) * t, a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t, a.z + (b.z - a.z) * t);
-  return glm::normalize(q);
+  return quat_normalize(q);
 }
 // 1 - exp(-dt / tau) without exp: the same first-order filter gain, exact as dt -> 0.
 inline float filter_gain(float dt, float tau) { return dt / (tau + dt); }
