@@ -17,20 +17,24 @@ inline quat reflect_x(const quat& q) { return quat(q.w, q.x, -q.y, -q.z); }
 void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
   out.scale = w.scale;
   out.arm_stretch = w.arm_stretch;
-  out.root_rotation = glm::normalize(w.yaw * rig.body.align);
+  out.root_rotation = quat_normalize(yaw_qmul(w.yaw, rig.body.align));
   const size_t hips = index(Slot::hips);
   // Root on the floor, horizontally under where the rest hips would be.
-  vec3 rest_hips = w.yaw * (rig.slots.rest_pos[hips] * w.scale);
+  vec3 rest_hips = yaw_rotate(w.yaw, rig.slots.rest_pos[hips] * w.scale);
   out.root_position = vec3(w.p[hips].x - rest_hips.x, -rig.body.floor_y * w.scale, w.p[hips].z - rest_hips.z);
   vec3 model = conj(out.root_rotation) * ((w.p[hips] - out.root_position) / w.scale);
   out.hips_translation = vec3(rig.body.hips_parent_inverse * glm::vec4(model, 1.0f));
   // Posed world rotation of slot s: G_s * A_s with G_s = D_s * yaw and A_s its rest rotation;
   // its glTF parent's: G_p * P_s (the parent slot's G; intermediate nodes are rigid). Without a
   // mirror the local rotation is conj(G_p * P_s) * (G_s * A_s), since A_s = P_s * rest_local.
-  // When the glTF parent is the parent slot's own node, P_s = A_p: its posed rotation is reused.
-  std::array<quat, kBodySlotCount> h;
+  // When the glTF parent is the parent slot's own node, P_s = A_p: its posed rotation is reused;
+  // otherwise the parent slot's G is (computed once per slot, not once per child).
+  std::array<quat, kBodySlotCount> g, h;
   for (size_t s = 0; s < kBodySlotCount; ++s)
-    if (rig.slots.node[s] >= 0) h[s] = qmul(qmul(w.d[s], w.yaw), rig.slots.rest_rot[s]);
+    if (rig.slots.node[s] >= 0) {
+      g[s] = qmul_yaw(w.d[s], w.yaw);
+      h[s] = qmul(g[s], rig.slots.rest_rot[s]);
+    }
   for (size_t s = 0; s < kBodySlotCount; ++s) {
     if (rig.slots.node[s] < 0) {
       out.local_rotation[s] = quat(1, 0, 0, 0);
@@ -40,7 +44,7 @@ void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
     quat l;
     if (!rig.slots.parent_reflect[s]) {
       const quat parent = ps >= 0 && rig.slots.parent_is_slot[s] ? h[ps]
-                                                           : qmul(ps >= 0 ? qmul(w.d[ps], w.yaw) : w.yaw, rig.slots.parent_rot[s]);
+                                                           : qmul(ps >= 0 ? g[ps] : w.yaw, rig.slots.parent_rot[s]);
       l = qmul_conj(parent, h[s]);
     } else {
       // Seen through a mirrored parent the relative turn is reflected (F q F, F = diag(-1, 1, 1)).
@@ -48,9 +52,7 @@ void write_output(const IkRig& rig, const WorkPose& w, IkOutput& out) {
       quat rp = w.yaw * rig.slots.parent_rot[s];
       l = reflect_x(conj(rp) * q * rp) * rig.slots.rest_local_rot[s];
     }
-    float n = rsqrt_near_one(l.w * l.w + l.x * l.x + l.y * l.y + l.z * l.z);
-    if (l.w < 0.0f) n = -n;
-    out.local_rotation[s] = quat(l.w * n, l.x * n, l.y * n, l.z * n);
+    out.local_rotation[s] = unit_w_positive(l);
   }
 }
 
@@ -70,8 +72,8 @@ HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, cons
   if (pose.valid) {
     hs.ever_valid = true;
     hs.lost_for = 0.0f;
-    hs.held_position = conj(head_yaw) * (pose.position - head_joint);
-    hs.held_rotation = conj(head_yaw) * pose.rotation;
+    hs.held_position = yaw_rotate(conj(head_yaw), pose.position - head_joint);
+    hs.held_rotation = yaw_qmul(conj(head_yaw), pose.rotation);
     t.position = pose.position;
     t.rotation = pose.rotation;
     t.tracked = true;
@@ -88,8 +90,8 @@ HandTarget hand_target(const IkRig& rig, int side, const TrackedPose& pose, cons
   float w = hs.ever_valid ? smoothstep01((hs.lost_for - kHold) / kRelax) : 1.0f;
   // Held: where it was relative to the head (it follows the user walking and turning);
   // relaxed: hanging at the body's side.
-  t.position = head_joint + glm::mix(head_yaw * hs.held_position, body_yaw * relaxed_pos, w);
-  t.rotation = glm::normalize(glm::slerp(head_yaw * hs.held_rotation, body_yaw * relaxed_rot, w));
+  t.position = head_joint + glm::mix(yaw_rotate(head_yaw, hs.held_position), yaw_rotate(body_yaw, relaxed_pos), w);
+  t.rotation = glm::normalize(glm::slerp(yaw_qmul(head_yaw, hs.held_rotation), yaw_qmul(body_yaw, relaxed_rot), w));
   return t;
 }
 

@@ -99,16 +99,16 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
                la = side_index(Slot::leftLowerArm, side), ha = side_index(Slot::leftHand, side);
   const float upper = rig.sides[side].upper_arm * w.scale, fore = rig.sides[side].forearm * w.scale;
   float a = upper * hs.arm_fit, b = fore * hs.arm_fit;
-  const quat d_hand = glm::normalize(target.rotation * conj(w.yaw * rig.sides[side].hand_frame));
+  const quat d_hand = quat_normalize(quat_mul(target.rotation, conj(yaw_qmul(w.yaw, rig.sides[side].hand_frame))));
   const int chest = rig.slots.parent[rig.slots.node[sh] >= 0 ? sh : ua];
   const quat d_chest = chest >= 0 ? w.d[chest] : quat(1, 0, 0, 0);
-  const vec3 out_side = w.yaw * vec3(side == 0 ? -1.0f : 1.0f, 0, 0);
+  const vec3 out_side = yaw_rotate(w.yaw, vec3(side == 0 ? -1.0f : 1.0f, 0, 0));
 
   // 1. Clavicle: raised / pulled toward far targets.
   if (rig.slots.node[sh] >= 0) {
     inherit(rig, w, sh);
     place(rig, w, sh);
-    vec3 u0 = w.p[sh] + w.d[sh] * rest_offset(rig, w, ua);
+    vec3 u0 = w.p[sh] + quat_rotate(w.d[sh], rest_offset(rig, w, ua));
     float reach = glm::length(target.position - u0) / (a + b);
     float k = std::clamp((reach - kT.clavicle_start) / 0.5f, 0.0f, 1.0f);
     if (k > 0.0f) {
@@ -126,7 +126,7 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
         const float share = 0.3f + (kT.clavicle_share_beyond - 0.3f) * beyond;
         const float most = kT.clavicle_max + (kT.clavicle_max_beyond - kT.clavicle_max) * beyond;
         float want = std::min(angle * share * k, most * k);
-        if (angle > 1e-5f) w.d[sh] = glm::normalize(nlerp(quat(1, 0, 0, 0), q, want / angle) * w.d[sh]);
+        if (angle > 1e-5f) w.d[sh] = quat_normalize(quat_mul(nlerp(quat(1, 0, 0, 0), q, want / angle), w.d[sh]));
       }
     }
   }
@@ -142,9 +142,9 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
   // 3. Elbow pole: the forearm continuing the hand (wrist neutral), plus down-and-back in chest
   //    space; smoothed over time.
-  const vec3 f0 = rig.slots.bone_dir[la];
-  const vec3 elbow_from_hand = target.position - d_hand * (w.yaw * f0) * b;
-  vec3 chest_pole = d_chest * (w.yaw * glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f)));
+  const vec3 f0 = yaw_rotate(w.yaw, rig.slots.bone_dir[la]);  // the rest forearm, placed
+  const vec3 elbow_from_hand = target.position - quat_rotate(d_hand, f0) * b;
+  vec3 chest_pole = quat_rotate(d_chest, yaw_rotate(w.yaw, glm::normalize(vec3(side == 0 ? -0.3f : 0.3f, -1.0f, 0.5f))));
   vec3 hand_pole = elbow_from_hand - u;
   float hl = glm::length(hand_pole);
   vec3 pole = (hl > 1e-6f ? hand_pole / hl : chest_pole) + kT.pole_chest_weight * chest_pole;
@@ -165,15 +165,15 @@ void solve_arm(const IkRig& rig, WorkPose& w, int side, const HandTarget& target
 
   // 4. Two bones with the arm's lengths.
   TwoBoneResult r = solve_two_bone(u, target.position, a, b, hs.pole, out_side, kT.arm_soft);
-  const vec3 hinge0 = w.yaw * rig.sides[side].elbow_hinge;
+  const vec3 hinge0 = yaw_rotate(w.yaw, rig.sides[side].elbow_hinge);
   const vec3 upper_dir = (r.mid - u) / a, lower_dir = (r.end - r.mid) / b;
-  w.d[ua] = align_frames(w.yaw * rig.slots.bone_dir[ua], hinge0, upper_dir, r.hinge);
-  quat d_lower = rig.sides[side].arm_planar ? turn_about_hinge(w.d[ua], w.yaw * f0, lower_dir, r.hinge)
-                                       : align_frames(w.yaw * f0, hinge0, lower_dir, r.hinge);
+  w.d[ua] = align_frames(yaw_rotate(w.yaw, rig.slots.bone_dir[ua]), hinge0, upper_dir, r.hinge);
+  quat d_lower = rig.sides[side].arm_planar ? turn_about_hinge(w.d[ua], f0, lower_dir, r.hinge)
+                                       : align_frames(f0, hinge0, lower_dir, r.hinge);
   // Forearm takes part of the hand's twist about the forearm axis.
-  quat rel = conj(d_lower) * d_hand;
-  quat tw = twist_about(rel, w.yaw * f0);
-  w.d[la] = glm::normalize(d_lower * nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist));
+  quat rel = quat_mul(conj(d_lower), d_hand);
+  quat tw = twist_about(rel, f0);
+  w.d[la] = quat_normalize(quat_mul(d_lower, nlerp(quat(1, 0, 0, 0), tw, kT.forearm_twist)));
   w.p[la] = r.mid;
   // 5. Hand: the controller's orientation through the hand's own axes.
   w.d[ha] = d_hand;
@@ -211,7 +211,7 @@ Gait gait_now(const IkRig& rig, const WorkPose& w, const vec3& head, const IkSta
   for (int s = 0; s < 2; ++s) {
     vec3 stance = rig.sides[s].stance * w.scale;
     stance.x *= width;
-    g.desired[s] = support + w.yaw * stance;
+    g.desired[s] = support + yaw_rotate(w.yaw, stance);
     g.desired[s].y = rig.sides[s].ankle_height * w.scale;
   }
   return g;
@@ -333,7 +333,7 @@ float step_urge(const IkRig& rig, const WorkPose& w, const Gait& g, const IkStat
   if (glm::length(f.planted - w.p[side_index(Slot::leftUpperLeg, s)]) > 1.05f * reach) e = std::max(e, 1.0f);
   if (s != st.last_step) e *= 1.15f;  // alternate feet when both want to go
   if (g.speed > kT.sway_min_speed) {
-    const float toward = glm::dot(st.head_velocity, w.yaw * vec3(s == 0 ? -1.0f : 1.0f, 0, 0));
+    const float toward = glm::dot(st.head_velocity, yaw_rotate(w.yaw, vec3(s == 0 ? -1.0f : 1.0f, 0, 0)));
     if (toward > kT.sway_min_velocity) e *= 0.5f;
   }
   return e;
@@ -384,14 +384,15 @@ void solve_leg(const IkRig& rig, WorkPose& w, int side, const IkState::Foot& foo
   const float a = rig.sides[side].thigh * w.scale, b = rig.sides[side].shin * w.scale;
   inherit(rig, w, ul);
   place(rig, w, ul);
-  const quat d_foot = glm::normalize(yaw_quat(foot.planted_yaw) * conj(w.yaw));
-  vec3 knee_pole = d_foot * (w.yaw * vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f));
-  TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, w.yaw * vec3(0, 0, -1), kT.leg_soft);
+  const quat d_foot = quat_normalize(qmul_yaw(yaw_quat(foot.planted_yaw), conj(w.yaw)));
+  vec3 knee_pole = quat_rotate(d_foot, yaw_rotate(w.yaw, vec3(side == 0 ? -0.1f : 0.1f, 0.0f, -1.0f)));
+  TwoBoneResult r = solve_two_bone(w.p[ul], foot.planted, a, b, knee_pole, yaw_rotate(w.yaw, vec3(0, 0, -1)), kT.leg_soft);
   // The knee's hinge: the bend axis of the solved plane (the shin bends backward).
-  const vec3 hinge0 = w.yaw * rig.sides[side].knee_hinge;
-  w.d[ul] = align_frames(w.yaw * rig.slots.bone_dir[ul], hinge0, (r.mid - w.p[ul]) / a, r.hinge);
-  w.d[ll] = rig.sides[side].leg_planar ? turn_about_hinge(w.d[ul], w.yaw * rig.slots.bone_dir[ll], (r.end - r.mid) / b, r.hinge)
-                                  : align_frames(w.yaw * rig.slots.bone_dir[ll], hinge0, (r.end - r.mid) / b, r.hinge);
+  const vec3 hinge0 = yaw_rotate(w.yaw, rig.sides[side].knee_hinge);
+  const vec3 shin0 = yaw_rotate(w.yaw, rig.slots.bone_dir[ll]);
+  w.d[ul] = align_frames(yaw_rotate(w.yaw, rig.slots.bone_dir[ul]), hinge0, (r.mid - w.p[ul]) / a, r.hinge);
+  w.d[ll] = rig.sides[side].leg_planar ? turn_about_hinge(w.d[ul], shin0, (r.end - r.mid) / b, r.hinge)
+                                  : align_frames(shin0, hinge0, (r.end - r.mid) / b, r.hinge);
   w.p[ll] = r.mid;
   w.p[ft] = r.end;
   w.d[ft] = d_foot;
@@ -436,7 +437,7 @@ float hand_twist(const IkRig& rig, const TrackingFrame& tf, const vec3& head_t, 
   if (!tf.left.valid || !tf.right.valid) return 0.0f;
   const float still = 1.0f - smoothstep01((speed - kT.hand_twist_walk_start) / (kT.hand_twist_walk_full - kT.hand_twist_walk_start));
   if (still <= 0.0f) return 0.0f;
-  const vec3 forward = yaw * vec3(0, 0, -1);
+  const vec3 forward = yaw_rotate(yaw, vec3(0, 0, -1));
   const float ahead = glm::dot(tf.left.position - head_t, forward) - glm::dot(tf.right.position - head_t, forward);
   const float width = glm::length(rig.slots.rest_pos[index(Slot::leftUpperArm)] - rig.slots.rest_pos[index(Slot::rightUpperArm)]) * s;
   if (!(width > 1e-6f)) return 0.0f;
@@ -452,7 +453,7 @@ float spine_rise(const IkRig& rig, const quat& hmd_q, const vec3& head_t, float 
   const float hips_stand = rig.body.hips_stand * s;
   const float head_stand = hips_stand + (rig.slots.rest_pos[head].y - rig.slots.rest_pos[hips].y) * s;
   const float top_y = head_t.y - (rig.slots.rest_pos[head].y - rig.slots.rest_pos[top].y) * s;
-  const float pitch = std::asin(std::clamp(-(hmd_q * vec3(0, 0, -1)).y, -1.0f, 1.0f));
+  const float pitch = std::asin(std::clamp(-quat_rotate(hmd_q, vec3(0, 0, -1)).y, -1.0f, 1.0f));
   const float stoop = smoothstep01((pitch - kT.stoop_pitch_start) / (kT.stoop_pitch_full - kT.stoop_pitch_start));
   const float crouch_share = kT.crouch_share_level + (kT.crouch_share_looking_down - kT.crouch_share_level) * stoop;
   const float drop = std::max(0.0f, head_stand - head_t.y);
@@ -489,7 +490,7 @@ float spine_lean(const IkRig& rig, float s, float want) {
 //     bone taking its share by a normalised blend of the whole turn; a missing chest moves with
 //     the spine.
 void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float hand_twist, float lean) {
-  const vec3 right = w.yaw * vec3(1, 0, 0);
+  const vec3 right = yaw_rotate(w.yaw, vec3(1, 0, 0));
   const quat lean_all = glm::angleAxis(-lean, right);
   const quat identity(1, 0, 0, 0);
   const size_t chain[4] = {index(Slot::hips), index(Slot::spine), index(Slot::chest), index(Slot::neck)};
@@ -497,7 +498,7 @@ void bend_spine(const IkRig& rig, WorkPose& w, float head_rel, float hand_twist,
     size_t sl = chain[k];
     if (rig.slots.node[sl] < 0) continue;
     const quat twist = yaw_quat(kT.twist_share[k] * head_rel + kT.hand_twist_share[k] * hand_twist);
-    w.d[sl] = glm::normalize(twist * nlerp(identity, lean_all, kT.lean_share[k]));
+    w.d[sl] = quat_normalize(yaw_qmul(twist, nlerp(identity, lean_all, kT.lean_share[k])));
   }
   if (rig.slots.node[index(Slot::chest)] < 0) w.d[index(Slot::chest)] = w.d[index(Slot::spine)];
 }
@@ -510,7 +511,7 @@ void turn_neck_and_head(const IkRig& rig, WorkPose& w, const quat& d_head) {
   quat d_upper = rig.slots.node[chest] >= 0 ? w.d[chest] : w.d[spine];
   if (rig.slots.node[neck] >= 0) {
     const quat pitch_up(std::cos(0.5f * kT.neutral_gaze_pitch), std::sin(0.5f * kT.neutral_gaze_pitch), 0.0f, 0.0f);
-    const quat d_head_neutral = qmul(d_head, qmul(qmul(w.yaw, pitch_up), conj(w.yaw)));
+    const quat d_head_neutral = qmul(d_head, qmul_yaw(yaw_qmul(w.yaw, pitch_up), conj(w.yaw)));
     w.d[neck] = glm::normalize(nlerp(d_upper, d_head_neutral, kT.neck_share));
   }
   w.d[index(Slot::head)] = d_head;
@@ -536,7 +537,7 @@ vec3 shoulder_joint(const IkRig& rig, const WorkPose& w, int side) {
   const int p = rig.slots.parent[clavicle ? sh : ua];
   if (p < 0) return w.p[ua];
   const vec3 offset = clavicle ? rest_offset(rig, w, sh) + rest_offset(rig, w, ua) : rest_offset(rig, w, ua);
-  return w.p[p] + w.d[p] * offset;
+  return w.p[p] + quat_rotate(w.d[p], offset);
 }
 
 // 4e. How far the tracked controllers lie beyond the fully stretched arms from where this torso
@@ -573,14 +574,14 @@ void solve_full(const IkRig& rig, const TrackingFrame& tf, IkState& st, float dt
   const quat hmd_q = st.head.rotation;
 
   // 1. Head joint from the headset (the eyes sit at a fixed offset in the head).
-  const vec3 head_t = st.head.position - hmd_q * (rig.body.eye_offset * s);
+  const vec3 head_t = st.head.position - quat_rotate(hmd_q, rig.body.eye_offset * s);
   const float head_yaw = view_yaw(hmd_q);
 
   // 2. Body heading: the head's, biased toward the hands, with a dead zone, clamped to the head.
   follow_heading(st, heading_target(rig, tf, head_t, head_yaw, s), head_yaw, dt);
   const float yaw = st.body_yaw;
   w.yaw = yaw_quat(yaw);
-  const quat d_head = glm::normalize(hmd_q * conj(w.yaw));
+  const quat d_head = quat_normalize(qmul_yaw(hmd_q, conj(w.yaw)));
 
   // 3. Torso: the hips' height from the crouch / stoop share, the lean from the spine's geometry.
   const float lean = spine_lean(rig, s, spine_rise(rig, hmd_q, head_t, s));
