@@ -36,6 +36,9 @@ template <class Stream>
 void HttpSession<Stream>::do_read() {
   header_parser_.emplace();
   header_parser_->header_limit(8 * 1024);
+  // No body limit on the header alone (Beast's default, 1 MiB, refused a declared 2.8 MB upload
+  // before its route was known): each route sets its own once the body parser takes over.
+  header_parser_->body_limit(boost::none);
   beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(30));
   http::async_read_header(stream_, buffer_, *header_parser_,
                           beast::bind_front_handler(&HttpSession::on_header, this->shared_from_this()));

@@ -131,6 +131,12 @@ TEST_F(UploadTest, GlbVrmAndEmbeddedGltfAreListedServedAndWorn) {
   HttpResult file = http_get(port, entry["url"].get<std::string>());
   EXPECT_EQ(file.status, 200);
   EXPECT_EQ(file.body, glb);
+  // Over Beast's default body limit (1 MiB), sent as curl sends it (Expect: 100-continue): the
+  // header alone once refused it with an empty reply.
+  HttpPost big{"/api/avatars", "model/gltf-binary", read_bytes(corpus() / "mixamo_base_godotdemo.glb"), {{"Expect", "100-continue"}}};
+  ASSERT_GT(big.body.size(), 1u << 21);
+  HttpResult big_reply = http_post(port, big);
+  EXPECT_EQ(big_reply.status, 201) << big_reply.body;
   // A VRM (as bytes of unknown type) and a .gltf with its buffers inside.
   HttpResult vrm = upload(port, read_bytes(corpus() / "godette.vrm"), "application/octet-stream");
   ASSERT_EQ(vrm.status, 201) << vrm.body;
@@ -144,7 +150,7 @@ TEST_F(UploadTest, GlbVrmAndEmbeddedGltfAreListedServedAndWorn) {
   for (const auto& a : catalog) ids.insert(a["id"].get<std::string>());
   EXPECT_TRUE(ids.count(id) && ids.count(vrm_id) && ids.count(gltf_entry["id"].get<std::string>()));
   EXPECT_TRUE(ids.count("embody_mixamo_t")) << "the bundled avatars stay";
-  EXPECT_EQ(metric(port, "embody_avatars_uploaded_total"), 3.0);
+  EXPECT_EQ(metric(port, "embody_avatars_uploaded_total"), 4.0);
   worn_and_seen(port, id, "upload-room");
 }
 

@@ -104,10 +104,13 @@ HttpResult http_post(uint16_t port, const HttpPost& post) {
     if (!ec) net::write(stream, http::make_chunk_last(), ec);
   }
   beast::flat_buffer buffer;
-  http::response_parser<http::string_body> parser;
-  parser.body_limit(64 << 20);
-  http::read(stream, buffer, parser);
-  auto res = parser.release();
+  std::optional<http::response_parser<http::string_body>> parser;
+  do {  // an interim 100 Continue (the request said Expect: 100-continue) comes before the answer
+    parser.emplace();
+    parser->body_limit(64 << 20);
+    http::read(stream, buffer, *parser);
+  } while (parser->get().result() == http::status::continue_);
+  auto res = parser->release();
   HttpResult out;
   out.status = static_cast<int>(res.result_int());
   out.content_type = std::string(res[http::field::content_type]);
