@@ -39,5 +39,14 @@ if (!server || !existsSync(server)) {
   console.error(`embody-server not found at ${server} (EMBODY_SERVER_BIN): build the embody-server target first`);
   process.exit(1);
 }
+// Files a test needs beyond the browser: the upload test uploads avatars of the shared corpus
+// (EMBODY_CORPUS, else ../shared/corpus beside the repository; README "Tests").
+const corpus = process.env.EMBODY_CORPUS || path.resolve(repo, '../shared/corpus');
+const needs = {
+  'upload.test.mjs': ['avatars/kaykit_knight.glb', 'avatars/khr_fox_negative_bevy.glb'],
+};
+for (const f of needs[file] ?? []) {
+  if (!existsSync(path.join(corpus, f))) skip(`${path.join(corpus, f)} is missing (the shared corpus; set EMBODY_CORPUS)`);
+}
 const r = spawnSync(process.execPath, ['--test', '--test-reporter=spec', path.join(here, file)], { stdio: 'inherit', env: process.env });
 process.exit(r.status ?? 1);

@@ -10,19 +10,54 @@ import { curlsFromButtons } from './hand-curls.js';
 const FINGERS = ['Thumb', 'Index', 'Middle', 'Ring', 'Little'];
 const FINGER_NAMES = ['thumb', 'index', 'middle', 'ring', 'little'];
 
-export class AvatarLibrary {
-  constructor(catalog) {
+export class AvatarLibrary extends EventTarget {
+  // fetchCatalog: () => Promise<catalog array>, to find avatars uploaded after the page loaded.
+  constructor(catalog, { fetchCatalog = null } = {}) {
+    super();
     this.catalog = new Map(catalog.map((a) => [a.id, a]));
     this.loading = new Map();
+    this.lookups = new Map();  // unknown id -> {done}, one catalog fetch each
+    this.fetchCatalog = fetchCatalog;
     this.loader = new GLTFLoader();
   }
 
+  // The first bundled avatar: someone's upload (the catalog lists them too) is nobody's default.
   get defaultId() {
+    for (const a of this.catalog.values()) if (!a.uploaded) return a.id;
     return this.catalog.keys().next().value;
   }
 
   info(id) {
     return this.catalog.get(id) ?? this.catalog.get(this.defaultId);
+  }
+
+  // A catalog entry new to this page (an upload's answer, or a re-fetched catalog's): an 'added'
+  // event with {detail: entry} so that the avatar lists can grow.
+  add(entry) {
+    if (!entry?.id || this.catalog.has(entry.id)) return false;
+    const { report, ...info } = entry;  // the report is the uploader's, not the catalog's
+    this.catalog.set(info.id, info);
+    this.dispatchEvent(new CustomEvent('added', { detail: info }));
+    return true;
+  }
+
+  // An id that is not in the catalog, usually a peer wearing an avatar uploaded after this page
+  // loaded: re-fetch the catalog once for it, however often it is asked (every snapshot asks).
+  // -> 'known' | 'pending' (then() runs when the fetch is done) | 'missing' (asked, not there).
+  lookup(id, then = () => {}) {
+    if (this.catalog.has(id)) return 'known';
+    let l = this.lookups.get(id);
+    if (!l) {
+      l = { done: !this.fetchCatalog };
+      this.lookups.set(id, l);
+      if (this.fetchCatalog) {
+        this.fetchCatalog()
+          .then((list) => { for (const e of list) this.add(e); })
+          .catch((e) => console.warn(`embody: catalog re-fetch for ${id} failed`, e))
+          .finally(() => { l.done = true; then(); });
+      }
+    }
+    return this.catalog.has(id) ? 'known' : l.done ? 'missing' : 'pending';
   }
 
   // -> Promise<{info, scene, nodeIndex: Map<Object3D, number>}>, cached per avatar id.

@@ -1,23 +1,38 @@
-// The join screen: name, room, an avatar from the catalog with a turning preview.
+// The join screen: name, room, an avatar from the catalog with a turning preview, or one's own
+// avatar uploaded from a file, previewed with the bones the server recognised and its report.
 import * as THREE from 'three';
+import { uploadAvatar, describeReport } from './avatar-upload.js';
+import { BoneMarkers, MARKER_COLOURS } from './bone-markers.js';
 
 export class JoinScreen {
-  constructor({ form, library, defaults, onJoin }) {
+  // token: the page's access token (?token=), which an upload needs on a server with --auth-secret.
+  constructor({ form, library, defaults, onJoin, token = null }) {
     this.form = form;
     this.library = library;
     this.onJoin = onJoin;
+    this.token = token;
     this.name = form.querySelector('#join-name');
     this.room = form.querySelector('#join-room');
     this.avatar = form.querySelector('#join-avatar');
     this.license = form.querySelector('#join-license');
     this.messageEl = form.querySelector('#join-message');
     this.canvas = form.querySelector('#preview');
-    for (const info of library.catalog.values()) {
-      const o = document.createElement('option');
-      o.value = info.id;
-      o.textContent = info.name || info.id;
-      this.avatar.append(o);
-    }
+    this.uploadButton = form.querySelector('#upload-button');
+    this.fileInput = form.querySelector('#upload-file');
+    this.reportEl = form.querySelector('#upload-report');
+    for (const info of library.catalog.values()) this.addOption(info);
+    library.addEventListener('added', (ev) => this.addOption(ev.detail));
+    // The reports of this page's uploads by avatar id (the catalog does not keep them).
+    this.reports = new Map();
+    // For tests and for people debugging (window.embody.upload).
+    this.upload = { status: 'idle', id: null, code: null, message: null, httpStatus: null, file: null, bytes: null,
+      uploadMs: null, previewMs: null, markers: null, summary: null };
+    this.uploadButton.addEventListener('click', () => this.fileInput.click());
+    this.fileInput.addEventListener('change', () => {
+      const file = this.fileInput.files?.[0];
+      this.fileInput.value = '';  // the same file again is a new choice
+      if (file) this.uploadFile(file);
+    });
     this.name.value = defaults.name ?? '';
     this.room.value = defaults.room ?? 'lobby';
     if (defaults.avatar && library.catalog.has(defaults.avatar)) this.avatar.value = defaults.avatar;
@@ -33,6 +48,47 @@ export class JoinScreen {
     });
     this.renderer = null;
     this.current = null;
+    this.markers = null;
+    this.turning = true;
+    this.facingYaw = 0;
+  }
+
+  addOption(info) {
+    if ([...this.avatar.options].some((o) => o.value === info.id)) return;
+    const o = document.createElement('option');
+    o.value = info.id;
+    o.textContent = info.uploaded ? `${info.name || info.id} (uploaded)` : info.name || info.id;
+    this.avatar.append(o);
+  }
+
+  // Uploads a file chosen with "Use your own avatar"; on success the avatar joins the catalog, is
+  // selected and previewed with its markers and report; a refusal shows the server's reason.
+  async uploadFile(file) {
+    this.upload = { ...this.upload, status: 'uploading', id: null, code: null, message: null, httpStatus: null,
+      file: file.name, bytes: file.size, uploadMs: null, previewMs: null, markers: null, summary: null };
+    this.message(`Uploading ${file.name} (${Math.ceil(file.size / 1024)} kB)...`);
+    this.uploadButton.disabled = true;
+    const r = await uploadAvatar(file, { token: this.token });
+    this.uploadButton.disabled = false;
+    this.upload.httpStatus = r.status;
+    this.upload.uploadMs = Math.round(r.ms);
+    if (!r.ok) {
+      Object.assign(this.upload, { status: 'refused', code: r.code, message: r.message });
+      this.message(`Not accepted: ${r.message} (${r.code})`);
+      return;
+    }
+    const entry = r.entry;
+    this.library.add(entry);
+    const report = describeReport(entry);
+    this.reports.set(entry.id, report);
+    Object.assign(this.upload, { id: entry.id, summary: report.summary });
+    this.message('');
+    this.avatar.value = entry.id;
+    const t0 = performance.now();
+    await this.preview(entry.id);
+    if (this.upload.id !== entry.id) return;  // another upload came meanwhile
+    this.upload.previewMs = Math.round(performance.now() - t0);
+    if (this.current?.id === entry.id) this.upload.status = 'ready';
   }
 
   show(message = '') {
@@ -70,7 +126,10 @@ export class JoinScreen {
     this.camera = camera;
     this.renderer = renderer;
     renderer.setAnimationLoop((t) => {
-      if (this.current) this.current.root.rotation.y = t * 0.0006;
+      // Turning from facing the camera (the catalog's forward); held a little past it when a test
+      // wants a still picture (window.embody.previewTurning = false).
+      if (this.current) this.current.root.rotation.y = this.facingYaw + (this.turning ? t * 0.0006 : 0.45);
+      this.markers?.update();
       renderer.render(scene, camera);
     });
   }
@@ -81,21 +140,114 @@ export class JoinScreen {
     this.renderer.dispose();
     this.renderer = null;
     this.current = null;
+    this.markers = null;
+    this.turning = true;
+    this.facingYaw = 0;
+  }
+
+  addOption(info) {
+    if ([...this.avatar.options].some((o) => o.value === info.id)) return;
+    const o = document.createElement('option');
+    o.value = info.id;
+    o.textContent = info.uploaded ? `${info.name || info.id} (uploaded)` : info.name || info.id;
+    this.avatar.append(o);
+  }
+
+  // Uploads a file chosen with "Use your own avatar"; on success the avatar joins the catalog, is
+  // selected and previewed with its markers and report; a refusal shows the server's reason.
+  async uploadFile(file) {
+    this.upload = { ...this.upload, status: 'uploading', id: null, code: null, message: null, httpStatus: null,
+      file: file.name, bytes: file.size, uploadMs: null, previewMs: null, markers: null, summary: null };
+    this.message(`Uploading ${file.name} (${Math.ceil(file.size / 1024)} kB)...`);
+    this.uploadButton.disabled = true;
+    const r = await uploadAvatar(file, { token: this.token });
+    this.uploadButton.disabled = false;
+    this.upload.httpStatus = r.status;
+    this.upload.uploadMs = Math.round(r.ms);
+    if (!r.ok) {
+      Object.assign(this.upload, { status: 'refused', code: r.code, message: r.message });
+      this.message(`Not accepted: ${r.message} (${r.code})`);
+      return;
+    }
+    const entry = r.entry;
+    this.library.add(entry);
+    const report = describeReport(entry);
+    this.reports.set(entry.id, report);
+    Object.assign(this.upload, { id: entry.id, summary: report.summary });
+    this.message('');
+    this.avatar.value = entry.id;
+    const t0 = performance.now();
+    await this.preview(entry.id);
+    if (this.upload.id !== entry.id) return;  // another upload came meanwhile
+    this.upload.previewMs = Math.round(performance.now() - t0);
+    if (this.current?.id === entry.id) this.upload.status = 'ready';
   }
 
   async preview(id) {
     const info = this.library.info(id);
     this.license.textContent = info ? `${info.id} · ${info.license ?? 'licence unknown'} · ${(info.height ?? 0).toFixed(2)} m` : '';
+    this.showReport(this.reports.get(id) ?? null);
     try {
       const avatar = await this.library.instantiate(id);
       if (!this.renderer || this.avatar.value !== id) return;
       if (this.current) this.current.dispose();
+      this.markers?.dispose();
+      this.markers = null;
       // Normalise to 1.75 m so that every model fills the preview the same way.
       avatar.root.scale.setScalar(1.75 / (info.height || 1.75));
+      const f = info.forward ?? [0, 0, 1];
+      this.facingYaw = -Math.atan2(f[0], f[2]);  // the model's forward turned to +z, the camera
       this.scene.add(avatar.root);
       this.current = avatar;
+      // An uploaded avatar shows what the server recognised; the bundled ones need no proof.
+      if (info.uploaded) {
+        this.markers = new BoneMarkers(avatar);
+        this.markers.update();
+        this.scene.add(this.markers.group);
+        if (this.upload.id === id) this.upload.markers = { ...this.markers.counts };
+      }
     } catch (e) {
       this.message(`Could not load ${id}: ${e.message}`);
     }
+  }
+
+  // The upload's report in words beside the preview (hidden for avatars this page did not upload).
+  showReport(report) {
+    const el = this.reportEl;
+    this.form.classList.toggle('with-report', !!report);
+    el.hidden = !report;
+    el.replaceChildren();
+    if (!report) return;
+    const p = (text, cls) => {
+      const e = document.createElement('p');
+      if (cls) e.className = cls;
+      if (text) e.textContent = text;
+      el.append(e);
+      return e;
+    };
+    const legend = p('', 'legend');
+    for (const [side, colour] of Object.entries(MARKER_COLOURS)) {
+      const dot = document.createElement('span');
+      dot.className = 'dot';
+      dot.style.background = `#${colour.toString(16).padStart(6, '0')}`;
+      legend.append(dot, ` ${side} `);
+    }
+    p(report.summary, 'summary');
+    const extra = [report.pose && `rest pose ${report.pose}`,
+      report.facing !== null && `facing ${Math.round(report.facing * 100)} % sure`].filter(Boolean);
+    if (extra.length) p(extra.join(' · '));
+    const list = (title, items) => {
+      if (!items.length) return;
+      p(title, 'heading');
+      const ul = document.createElement('ul');
+      for (const item of items) {
+        const li = document.createElement('li');
+        li.textContent = item;
+        ul.append(li);
+      }
+      el.append(ul);
+    };
+    list(`Not found (${report.notFound.length}):`, report.notFound);
+    list(`Warnings (${report.warnings.length}):`, report.warnings);
   }
 }

@@ -70,6 +70,10 @@ function userRecord(id) {
 }
 
 function ensureInstance(u) {
+  // A peer in an avatar uploaded after this page loaded: the catalog is asked again (once for that
+  // id), and its model loads then; until then nothing is drawn rather than the wrong body (the
+  // snapshots carry the new avatar's bone layout). Not in the new catalog either: the default.
+  if (u.avatar && library.lookup(u.avatar, () => { if (room.users.get(u.id) === u) ensureInstance(u); }) === 'pending') return;
   const want = library.info(u.avatar)?.id;
   if (!want || u.instance?.id === want || u.loadingAvatar === want) return;
   u.loadingAvatar = want;
@@ -450,11 +454,24 @@ window.embody = {
     return { phase: calibration.phase, sent: calibrationSent && { ...calibrationSent }, overlay: calibrationOverlay.visible };
   },
   get peers() { return [...room.peers.values()].map((p) => ({ ...p })); },
+  // The join screen's upload: {status: idle | uploading | ready | refused, id, code, message,
+  // httpStatus, file, bytes, uploadMs, previewMs, markers: {left, right, centre}, summary}.
+  get upload() {
+    const u = joinScreen?.upload;
+    return u ? { ...u, markers: u.markers && { ...u.markers } } : { status: 'idle' };
+  },
+  // Whether the join screen's preview turns (tests hold it still for a screenshot).
+  get previewTurning() { return joinScreen?.turning ?? true; },
+  set previewTurning(on) { if (joinScreen) joinScreen.turning = !!on; },
+  // Avatar ids this page asked the server's catalog about again (each once), and the catalog's ids.
+  get catalogLookups() { return library ? [...library.lookups.keys()] : []; },
+  get catalog() { return library ? [...library.catalog.keys()] : []; },
   get avatars() {
     const out = {};
     for (const u of room.users.values()) {
       out[u.id] = {
         id: u.id, name: u.name, avatar: u.avatar, self: u.self, loaded: !!u.instance,
+        model: u.instance?.id ?? null,  // the avatar whose model is drawn (the default for an unknown id)
         visible: !!u.instance?.root.visible, tick: u.latestTick, ack_seq: u.latest?.ack_seq ?? null,
         flags: u.latest?.flags ?? null, root_position: u.latest?.root_position ?? null,
         scale: u.latest?.scale ?? null, bones: bonesBySlot(u),
@@ -467,8 +484,10 @@ window.embody = {
   },
   // Everything above as one plain object (page.evaluate returns it whole).
   state() {
-    const { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, calibration: c, peers, avatars } = this;
-    return { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, calibration: c, peers, avatars };
+    const { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, calibration: c, peers, avatars,
+      upload, catalogLookups, catalog: cat } = this;
+    return { status: s, id, room: r, tickRate, latencyMs, mode, frameRate, xrSupported, mirror: m, lastError, calibration: c, peers, avatars,
+      upload, catalogLookups, catalog: cat };
   },
   // World point -> CSS pixels in the current view (null when behind the camera).
   project(p) {
@@ -483,24 +502,30 @@ window.embody = {
 
 // ---- start ----
 
+async function fetchCatalog() {
+  const r = await fetch('/api/avatars');
+  if (!r.ok) throw new Error(`HTTP ${r.status}`);
+  return r.json();
+}
+
 async function main() {
   let catalog;
   try {
-    const r = await fetch('/api/avatars');
-    if (!r.ok) throw new Error(`HTTP ${r.status}`);
-    catalog = await r.json();
+    catalog = await fetchCatalog();
   } catch (e) {
     status.set('error', `error: cannot load the avatar catalog (${e.message})`);
     return;
   }
-  library = new AvatarLibrary(catalog);
+  library = new AvatarLibrary(catalog, { fetchCatalog });
   const sel = $('hud-avatar');
-  for (const info of catalog) {
+  const addOption = (info) => {
     const o = document.createElement('option');
     o.value = info.id;
-    o.textContent = info.name || info.id;
+    o.textContent = info.uploaded ? `${info.name || info.id} (uploaded)` : info.name || info.id;
     sel.append(o);
-  }
+  };
+  for (const info of catalog) addOption(info);
+  library.addEventListener('added', (ev) => addOption(ev.detail));
   sel.addEventListener('change', () => connection?.setAvatar(sel.value));
   xr.probe().then((ok) => { $('enter-vr').hidden = !ok; });
   $('help').hidden = false;
@@ -512,7 +537,7 @@ async function main() {
     room: params.get('room') ?? saved.room ?? 'lobby',
     avatar: params.get('avatar') ?? saved.avatar ?? pickAvatar(catalog, params.get('name') ?? ''),
   };
-  joinScreen = new JoinScreen({ form: $('join'), library, defaults, onJoin: join });
+  joinScreen = new JoinScreen({ form: $('join'), library, defaults, onJoin: join, token: params.get('token') || null });
   if (params.get('room') && params.get('name')) {
     const avatar = params.get('avatar');
     if (avatar && !library.catalog.has(avatar)) status.message(`Unknown avatar "${avatar}": using ${library.defaultId}.`);
@@ -523,11 +548,14 @@ async function main() {
   }
 }
 
-// Without a choice, people get different avatars (stable per name).
+// Without a choice, people get different avatars (stable per name), bundled ones: the catalog
+// lists everybody's uploads too, which are theirs to wear.
 function pickAvatar(catalog, name) {
   let h = 0;
   for (const c of name) h = (h * 31 + c.codePointAt(0)) >>> 0;
-  return catalog[h % catalog.length]?.id;
+  const bundled = catalog.filter((a) => !a.uploaded);
+  const from = bundled.length ? bundled : catalog;
+  return from[h % from.length]?.id;
 }
 
 main();
