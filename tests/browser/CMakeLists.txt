@@ -35,6 +35,9 @@ foreach(_t IN LISTS _browser_tests)
   endif()
 endforeach()
 
+# Two servers, four uploads and three page loads on software GL: more than the others need.
+set_tests_properties(browser_upload PROPERTIES TIMEOUT 200)
+
 # The client's pure modules (snapshot interpolation) under node alone: no browser, no server.
 if(NODE_EXECUTABLE)
   add_test(NAME browser_client_interpolation
@@ -45,6 +48,11 @@ if(NODE_EXECUTABLE)
            COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/hand_curls.test.mjs
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(browser_client_hand_curls PROPERTIES LABELS browser TIMEOUT 30)
+  # The avatar upload's request, refusals and report text (assets/web/js/avatar-upload.js).
+  add_test(NAME browser_client_avatar_upload
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/avatar_upload.test.mjs
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(browser_client_avatar_upload PROPERTIES LABELS browser TIMEOUT 30)
   # The VR calibration step's T detection and its state machine on a clock.
   add_test(NAME browser_client_calibration
            COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/calibration_detect.test.mjs

@@ -7,6 +7,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { createHmac } from 'node:crypto';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { startServer, launchBrowser, waitConnected, waitFor, state, outPath, roomName, sleep, REPO } from './helpers.mjs';
@@ -125,6 +126,41 @@ test('upload: own avatar through the join screen, previewed with its bones, worn
     const roomShot = outPath('upload-room.png');
     await b.screenshot({ path: roomShot });
     console.log(`screenshots: ${previewShot}, ${roomShot}; B is ${sb.id}, A is ${sa.id}`);
+  } finally {
+    await browser.close();
+    await server.stop();
+    rmSync(data, { recursive: true, force: true });
+  }
+});
+
+// An HS256 token as the server checks it (server/session/jwt.cpp): sub, rooms, exp, and upload.
+function token(secret, claims) {
+  const b64 = (x) => Buffer.from(JSON.stringify(x)).toString('base64url');
+  const input = `${b64({ alg: 'HS256', typ: 'JWT' })}.${b64({ sub: 'ari', rooms: ['*'], exp: Math.floor(Date.now() / 1000) + 600, ...claims })}`;
+  return `${input}.${createHmac('sha256', secret).update(input).digest('base64url')}`;
+}
+
+test('upload with --auth-secret: the page\'s ?token= goes with it', { timeout: 90000 }, async () => {
+  const data = mkdtempSync(path.join(tmpdir(), 'embody-upload-data-'));
+  const secret = 'upload-test-secret';
+  const server = await startServer({ args: ['--data', data, '--auth-secret', secret] });
+  const browser = await launchBrowser();
+  try {
+    const page = await browser.newPage();
+    // A token without the upload claim: the server's 403 on the join screen.
+    await page.goto(`${server.url}/?name=Ari&token=${token(secret, {})}`);
+    await page.waitForSelector('#join:not([hidden])');
+    await chooseThroughButton(page, KNIGHT);
+    const refused = await waitFor(() => upload(page).then((u) => (u.status === 'refused' ? u : null)), { timeout: 20000, what: 'the 403' });
+    assert.deepEqual([refused.httpStatus, refused.code], [403, 'forbidden']);
+    assert.match(await page.textContent('#join-message'), /does not allow uploading.*\(forbidden\)/);
+    // With "upload": true it is accepted.
+    await page.goto(`${server.url}/?name=Ari&token=${token(secret, { upload: true })}`);
+    await page.waitForSelector('#join:not([hidden])');
+    await chooseThroughButton(page, KNIGHT);
+    const up = await waitFor(() => upload(page).then((u) => (u.status === 'ready' || u.status === 'refused' ? u : null)), { timeout: 40000, what: 'the upload' });
+    assert.equal(up.status, 'ready', up.message ?? '');
+    assert.equal(up.httpStatus, 201);
   } finally {
     await browser.close();
     await server.stop();

@@ -49,8 +49,10 @@ export const SLOT_GROUPS = [
 ];
 
 // Which side of the body a slot is on, for the markers' colours: left, right or centre (the
-// torso, and the face's jaw and eyes should a server ever send them).
+// torso and the head, the face's jaw and eyes with it should a server ever send them: a pair of
+// eyes sits on the centre line as far as arms and legs are concerned).
 export function slotSide(slot) {
+  if (/^(jaw|eyes?|(left|right)Eye)$/.test(slot)) return 'centre';
   if (/^left/.test(slot)) return 'left';
   if (/^right/.test(slot)) return 'right';
   return 'centre';
