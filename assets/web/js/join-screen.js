@@ -85,10 +85,13 @@ export class JoinScreen {
     this.message('');
     this.avatar.value = entry.id;
     const t0 = performance.now();
-    await this.preview(entry.id);
+    const error = await this.preview(entry.id);
     if (this.upload.id !== entry.id) return;  // another upload came meanwhile
     this.upload.previewMs = Math.round(performance.now() - t0);
-    if (this.current?.id === entry.id) this.upload.status = 'ready';
+    // Accepted by the server but not drawable here (three.js refused the model): say so, as a
+    // refusal of this browser's, so the user does not join in a body no one will see.
+    if (error) Object.assign(this.upload, { status: 'refused', code: 'load_failed', message: error.message });
+    else this.upload.status = 'ready';
   }
 
   show(message = '') {
@@ -177,12 +180,16 @@ export class JoinScreen {
     this.message('');
     this.avatar.value = entry.id;
     const t0 = performance.now();
-    await this.preview(entry.id);
+    const error = await this.preview(entry.id);
     if (this.upload.id !== entry.id) return;  // another upload came meanwhile
     this.upload.previewMs = Math.round(performance.now() - t0);
-    if (this.current?.id === entry.id) this.upload.status = 'ready';
+    // Accepted by the server but not drawable here (three.js refused the model): say so, as a
+    // refusal of this browser's, so the user does not join in a body no one will see.
+    if (error) Object.assign(this.upload, { status: 'refused', code: 'load_failed', message: error.message });
+    else this.upload.status = 'ready';
   }
 
+  // -> null, or the error that kept the model from loading (shown in the message area).
   async preview(id) {
     const info = this.library.info(id);
     this.license.textContent = info ? `${info.id} · ${info.license ?? 'licence unknown'} · ${(info.height ?? 0).toFixed(2)} m` : '';
@@ -206,8 +213,10 @@ export class JoinScreen {
         this.scene.add(this.markers.group);
         if (this.upload.id === id) this.upload.markers = { ...this.markers.counts };
       }
+      return null;
     } catch (e) {
       this.message(`Could not load ${id}: ${e.message}`);
+      return e;
     }
   }
 
@@ -236,9 +245,9 @@ export class JoinScreen {
     const extra = [report.pose && `rest pose ${report.pose}`,
       report.facing !== null && `facing ${Math.round(report.facing * 100)} % sure`].filter(Boolean);
     if (extra.length) p(extra.join(' · '));
-    const list = (title, items) => {
-      if (!items.length) return;
-      p(title, 'heading');
+    const list = (title, items, none) => {
+      if (!items.length) return p(`${title}: ${none}.`, 'heading');
+      p(`${title} (${items.length}):`, 'heading');
       const ul = document.createElement('ul');
       for (const item of items) {
         const li = document.createElement('li');
@@ -247,7 +256,7 @@ export class JoinScreen {
       }
       el.append(ul);
     };
-    list(`Not found (${report.notFound.length}):`, report.notFound);
-    list(`Warnings (${report.warnings.length}):`, report.warnings);
+    list('Not found', report.notFound, 'nothing');
+    list('Warnings', report.warnings, 'none');
   }
 }
