@@ -21,7 +21,9 @@ export async function startServer({ port = 0, args = [] } = {}) {
   if (!existsSync(SERVER_BIN)) throw new Error(`no server binary at ${SERVER_BIN} (set EMBODY_SERVER_BIN)`);
   const dir = mkdtempSync(path.join(tmpdir(), 'embody-browser-'));
   const portFile = path.join(dir, 'port');
-  const proc = spawn(SERVER_BIN, ['--assets', path.join(REPO, 'assets'), '--port', String(port), '--port-file', portFile, ...args],
+  // What the server keeps (uploads) goes to this server's own folder unless the test names one.
+  const data = args.includes('--data') ? [] : ['--data', path.join(dir, 'data')];
+  const proc = spawn(SERVER_BIN, ['--assets', path.join(REPO, 'assets'), '--port', String(port), '--port-file', portFile, ...data, ...args],
     { cwd: REPO, stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   const keep = (d) => { log = (log + d).slice(-20000); };
