@@ -148,47 +148,6 @@ export class JoinScreen {
     this.facingYaw = 0;
   }
 
-  addOption(info) {
-    if ([...this.avatar.options].some((o) => o.value === info.id)) return;
-    const o = document.createElement('option');
-    o.value = info.id;
-    o.textContent = info.uploaded ? `${info.name || info.id} (uploaded)` : info.name || info.id;
-    this.avatar.append(o);
-  }
-
-  // Uploads a file chosen with "Use your own avatar"; on success the avatar joins the catalog, is
-  // selected and previewed with its markers and report; a refusal shows the server's reason.
-  async uploadFile(file) {
-    this.upload = { ...this.upload, status: 'uploading', id: null, code: null, message: null, httpStatus: null,
-      file: file.name, bytes: file.size, uploadMs: null, previewMs: null, markers: null, summary: null };
-    this.message(`Uploading ${file.name} (${Math.ceil(file.size / 1024)} kB)...`);
-    this.uploadButton.disabled = true;
-    const r = await uploadAvatar(file, { token: this.token });
-    this.uploadButton.disabled = false;
-    this.upload.httpStatus = r.status;
-    this.upload.uploadMs = Math.round(r.ms);
-    if (!r.ok) {
-      Object.assign(this.upload, { status: 'refused', code: r.code, message: r.message });
-      this.message(`Not accepted: ${r.message} (${r.code})`);
-      return;
-    }
-    const entry = r.entry;
-    this.library.add(entry);
-    const report = describeReport(entry);
-    this.reports.set(entry.id, report);
-    Object.assign(this.upload, { id: entry.id, summary: report.summary });
-    this.message('');
-    this.avatar.value = entry.id;
-    const t0 = performance.now();
-    const error = await this.preview(entry.id);
-    if (this.upload.id !== entry.id) return;  // another upload came meanwhile
-    this.upload.previewMs = Math.round(performance.now() - t0);
-    // Accepted by the server but not drawable here (three.js refused the model): say so, as a
-    // refusal of this browser's, so the user does not join in a body no one will see.
-    if (error) Object.assign(this.upload, { status: 'refused', code: 'load_failed', message: error.message });
-    else this.upload.status = 'ready';
-  }
-
   // -> null, or the error that kept the model from loading (shown in the message area).
   async preview(id) {
     const info = this.library.info(id);
