@@ -29,7 +29,7 @@ add_library(embody_server_rooms STATIC
 )
 target_link_libraries(embody_server_rooms PUBLIC embody_server_app Boost::headers)
 
-add_library(embody_server_cluster STATIC cluster/cluster_directory.cpp)
+add_library(embody_server_cluster STATIC cluster/cluster_directory.cpp cluster/redis_avatar_store.cpp)
 target_link_libraries(embody_server_cluster PUBLIC embody_server_app PRIVATE PkgConfig::HIREDIS)
 
 add_library(embody_server_session STATIC

@@ -1,6 +1,8 @@
 #include "app/avatar_uploads.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <utility>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -97,8 +99,9 @@ bool upload_type_allowed(std::string_view content_type) {
   return v == "model/gltf-binary" || v == "model/gltf+json" || v == "application/octet-stream" || v == "model/vrm";
 }
 
-AvatarUploads::AvatarUploads(AvatarRegistry& registry, Metrics& metrics, UploadSettings settings)
-    : registry_(registry), metrics_(metrics), settings_(std::move(settings)) {
+AvatarUploads::AvatarUploads(AvatarRegistry& registry, Metrics& metrics, UploadSettings settings,
+                             std::unique_ptr<SharedAvatarStore> shared)
+    : registry_(registry), metrics_(metrics), settings_(std::move(settings)), shared_(std::move(shared)) {
   std::error_code ec;
   fs::create_directories(settings_.dir / "incoming", ec);
   if (ec) spdlog::error("uploads: cannot create {}: {}", (settings_.dir / "incoming").string(), ec.message());
@@ -111,10 +114,12 @@ AvatarUploads::~AvatarUploads() { stop(); }
 
 void AvatarUploads::stop() {
   std::deque<Job> left;
+  std::deque<Fetch> unfetched;
   {
     std::lock_guard lock(jobs_mutex_);
     stopping_ = true;
     left.swap(jobs_);
+    unfetched.swap(fetches_);
   }
   jobs_cv_.notify_all();
   if (worker_.joinable()) worker_.join();
@@ -123,6 +128,8 @@ void AvatarUploads::stop() {
     fs::remove(job.request.body_file, ec);
     job.done(refuse(503, "stopping", "the server is stopping; upload again"));
   }
+  for (auto& f : unfetched)
+    for (auto& done : f.waiting) done(false);
 }
 
 size_t AvatarUploads::load_kept() {
@@ -161,6 +168,11 @@ size_t AvatarUploads::load_kept() {
     built.avatar->license = "uploaded by a user";
     built.avatar->uploaded_at = meta.value("uploaded_at", int64_t{0});
     if (registry_.add(std::move(built.avatar))) ++kept;
+  }
+  if (shared_ && kept) {
+    std::lock_guard lock(jobs_mutex_);
+    share_kept_ = true;
+    jobs_cv_.notify_one();
   }
   return kept;
 }
@@ -209,23 +221,64 @@ void AvatarUploads::submit(UploadRequest request, std::function<void(UploadReply
   done(refuse(503, "busy", "too many uploads are being checked; upload again in a moment"));
 }
 
+void AvatarUploads::fetch(const std::string& id, std::function<void(bool found)> done) {
+  const bool upload_id = id.size() == kIdHexDigits &&
+                         std::all_of(id.begin(), id.end(), [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
+  if (!shared_ || !upload_id) return done(false);
+  {
+    std::lock_guard lock(jobs_mutex_);
+    if (!stopping_) {
+      for (auto& f : fetches_)
+        if (f.id == id) {
+          f.waiting.push_back(std::move(done));
+          return;
+        }
+      if (fetches_.size() < settings_.fetch_queue) {
+        fetches_.push_back({id, {}});
+        fetches_.back().waiting.push_back(std::move(done));
+        jobs_cv_.notify_one();
+        return;
+      }
+    }
+  }
+  done(false);
+}
+
 void AvatarUploads::run() {
   for (;;) {
     Job job;
+    Fetch fetch;
+    bool share = false;
     {
       std::unique_lock lock(jobs_mutex_);
-      jobs_cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
+      jobs_cv_.wait(lock, [&] { return stopping_ || !jobs_.empty() || !fetches_.empty() || share_kept_; });
       if (stopping_) return;
-      job = std::move(jobs_.front());
-      jobs_.pop_front();
+      // A session waits on a fetch (its hello): those go first.
+      if (!fetches_.empty()) {
+        fetch = std::move(fetches_.front());
+        fetches_.pop_front();
+      } else if (!jobs_.empty()) {
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      } else {
+        share = std::exchange(share_kept_, false);
+      }
     }
     const auto start = std::chrono::steady_clock::now();
-    UploadReply reply = process(job.request);
-    std::error_code ec;
-    fs::remove(job.request.body_file, ec);  // moved into place on success: nothing left to remove
-    spdlog::info("upload: {} in {:.0f} ms", reply.status,
-                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-    job.done(std::move(reply));
+    auto elapsed_ms = [&] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count(); };
+    if (share) {
+      share_kept();
+    } else if (!fetch.id.empty()) {
+      const bool found = fetch_now(fetch.id);
+      spdlog::info("avatar store: {} {} in {:.0f} ms", fetch.id, found ? "fetched" : "not to be had", elapsed_ms());
+      for (auto& done : fetch.waiting) done(found);
+    } else {
+      UploadReply reply = process(job.request);
+      std::error_code ec;
+      fs::remove(job.request.body_file, ec);  // moved into place on success: nothing left to remove
+      spdlog::info("upload: {} in {:.0f} ms", reply.status, elapsed_ms());
+      job.done(std::move(reply));
+    }
   }
 }
 
@@ -233,23 +286,34 @@ UploadReply AvatarUploads::process(const UploadRequest& request) {
   auto bytes = read_file(request.body_file, settings_.max_bytes);
   if (!bytes) return refuse(413, "too_large", "the file is over max-avatar-bytes (" + std::to_string(settings_.max_bytes) + ")");
   if (bytes->empty()) return refuse(422, "bad_model", "the request has no body: send the model file as the body");
-  const std::string extension = model_extension(*bytes);
-  if (extension.empty()) return refuse(422, "bad_model", "not a glTF file (neither GLB magic nor a JSON object)");
   const std::string id = sha256_hex(*bytes).substr(0, kIdHexDigits);
   if (const Avatar* known = registry_.find(id)) {
     nlohmann::json entry = catalog_entry(*known);
     add_report(*known, entry);
+    // Costs one round trip when the store has it (the usual case).
+    if (shared_) shared_->put(id, known->name, known->uploaded_at, *bytes);
     return {200, entry.dump()};
   }
+  UploadReply reply = accept(*bytes, id, clean_name(request.name, id), unix_now(), &request.body_file);
+  if (reply.status == 201) {
+    metrics_.avatars_uploaded.fetch_add(1, std::memory_order_relaxed);
+    if (shared_ && !shared_->put(id, registry_.find(id)->name, registry_.find(id)->uploaded_at, *bytes))
+      spdlog::warn("upload: {} is kept on this node only (the cluster's store did not take it)", id);
+  }
+  return reply;
+}
 
+UploadReply AvatarUploads::accept(const std::vector<unsigned char>& bytes, const std::string& id, const std::string& name,
+                                  int64_t uploaded_at, const fs::path* body_file) {
+  const std::string extension = model_extension(bytes);
+  if (extension.empty()) return refuse(422, "bad_model", "not a glTF file (neither GLB magic nor a JSON object)");
   LoadOptions options;
   options.max_bytes = settings_.max_bytes;
   options.max_nodes = settings_.max_nodes, options.max_accessors = settings_.max_accessors, options.max_meshes = settings_.max_meshes;
-  const std::string name = clean_name(request.name, id);
   Skeleton skeleton;
   try {
     // No base folder: an uploaded .gltf must carry its buffers inside; it may not name files here.
-    skeleton = load_skeleton_from_memory(*bytes, "the upload", "", options);
+    skeleton = load_skeleton_from_memory(bytes, "the upload", "", options);
   } catch (const AvatarLoadError& e) {
     return refuse(422, "bad_model", e.what());
   }
@@ -259,14 +323,24 @@ UploadReply AvatarUploads::process(const UploadRequest& request) {
   built.avatar->uploaded = true;
   built.avatar->name = name;
   built.avatar->license = "uploaded by a user";
-  built.avatar->uploaded_at = unix_now();
+  built.avatar->uploaded_at = uploaded_at;
 
   evict_to_make_room();
   std::error_code ec;
-  fs::rename(request.body_file, file, ec);
+  if (body_file) {
+    fs::rename(*body_file, file, ec);
+  } else {
+    const fs::path tmp = settings_.dir / (id + extension + ".tmp");
+    std::ofstream out(tmp, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) ec = std::make_error_code(std::errc::io_error);
+    if (!ec) fs::rename(tmp, file, ec);
+    if (ec) fs::remove(tmp);
+  }
   if (ec) return refuse(500, "storage", "the upload could not be kept: " + ec.message());
-  const nlohmann::json meta = {{"file", file.filename().string()}, {"name", name}, {"uploaded_at", built.avatar->uploaded_at},
-                               {"bytes", bytes->size()}};
+  const nlohmann::json meta = {{"file", file.filename().string()}, {"name", name}, {"uploaded_at", uploaded_at},
+                               {"bytes", bytes.size()}};
   {
     const fs::path tmp = settings_.dir / (id + ".json.tmp");
     std::ofstream(tmp) << meta.dump() << "\n";
@@ -274,12 +348,43 @@ UploadReply AvatarUploads::process(const UploadRequest& request) {
   }
   nlohmann::json entry = catalog_entry(*built.avatar);
   add_report(*built.avatar, entry);
-  spdlog::info("upload: avatar '{}' ({}, {} bytes, {} body slots) as {}", name, extension, bytes->size(),
+  spdlog::info("upload: avatar '{}' ({}, {} bytes, {} body slots) as {}", name, extension, bytes.size(),
                built.avatar->bone_count, id);
   if (!registry_.add(std::move(built.avatar))) return {200, catalog_entry(*registry_.find(id)).dump()};
-  metrics_.avatars_uploaded.fetch_add(1, std::memory_order_relaxed);
   metrics_.avatars.store(static_cast<int64_t>(registry_.size()));
   return {201, entry.dump()};
+}
+
+// An avatar uploaded on another node: taken from the store only if its bytes hash to its id (a
+// store anyone could write to must not be able to swap one avatar for another).
+bool AvatarUploads::fetch_now(const std::string& id) {
+  if (registry_.find(id)) return true;
+  std::optional<SharedAvatar> shared = shared_->get(id);
+  if (!shared) return false;
+  if (shared->bytes.empty() || sha256_hex(shared->bytes).substr(0, kIdHexDigits) != id) {
+    spdlog::warn("avatar store: the bytes under {} do not hash to it; not taken", id);
+    return false;
+  }
+  const UploadReply reply = accept(shared->bytes, id, clean_name(shared->name, id), shared->uploaded_at, nullptr);
+  if (reply.status != 201 && reply.status != 200) {
+    spdlog::warn("avatar store: {} refused here: {}", id, reply.body);
+    return false;
+  }
+  metrics_.avatars_fetched.fetch_add(1, std::memory_order_relaxed);
+  return registry_.find(id) != nullptr;
+}
+
+// The uploads this node kept, into the store where it lacks them (one round trip each when it
+// has them).
+void AvatarUploads::share_kept() {
+  size_t shared = 0, failed = 0;
+  for (const Avatar* a : registry_.list()) {
+    if (!a->uploaded) continue;
+    auto bytes = read_file(a->file, settings_.max_bytes);
+    if (bytes && shared_->put(a->id, a->name, a->uploaded_at, *bytes)) ++shared;
+    else ++failed;
+  }
+  spdlog::info("avatar store: {} kept uploads in the cluster's store, {} not", shared, failed);
 }
 
 // Past max-uploads, the oldest upload no one wears goes (its files too).

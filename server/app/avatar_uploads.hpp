@@ -6,6 +6,11 @@
 // Accepted files are kept under <data>/avatars as <id>.<glb|vrm|gltf> with <id>.json beside them
 // (name, time) and listed again at the next start. The id is the content's SHA-256 (24 hex
 // digits), so the same file uploaded twice is one avatar.
+//
+// In a cluster (a SharedAvatarStore given) each accepted upload also goes to the store, and an
+// avatar a session asks for that this node does not have is fetched from it (fetch): the user
+// uploaded on another node and the room directory sent them here. A fetched file is checked
+// against its id and classified here like an upload.
 #pragma once
 
 #include <condition_variable>
@@ -13,6 +18,8 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
+#include <memory>
+#include <vector>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -20,6 +27,7 @@
 #include <thread>
 #include <unordered_map>
 
+#include "app/shared_avatar_store.hpp"
 #include "session/token_bucket.hpp"
 
 namespace embody::server {
@@ -34,6 +42,7 @@ struct UploadSettings {
   double per_minute = 6;                // uploads per minute from one address (as many at once)
   size_t max_nodes = 5000, max_accessors = 20000, max_meshes = 2000;
   size_t queue = 8;                     // uploads waiting for the upload thread (busy past it)
+  size_t fetch_queue = 16;              // distinct avatars waiting to be fetched from the cluster
 };
 
 // What a request gets back: a status, and a JSON body (the catalog entry, or {code, message}).
@@ -53,7 +62,9 @@ bool upload_type_allowed(std::string_view content_type);
 
 class AvatarUploads {
  public:
-  AvatarUploads(AvatarRegistry& registry, Metrics& metrics, UploadSettings settings);
+  // `shared`: the cluster's store (null on a single node).
+  AvatarUploads(AvatarRegistry& registry, Metrics& metrics, UploadSettings settings,
+                std::unique_ptr<SharedAvatarStore> shared = nullptr);
   ~AvatarUploads();  // stop()
   // Finishes the upload in hand and refuses the queued ones (503 stopping); later submits are
   // refused at once. Before the io_context their replies are posted to goes.
@@ -61,7 +72,9 @@ class AvatarUploads {
   AvatarUploads(const AvatarUploads&) = delete;
   AvatarUploads& operator=(const AvatarUploads&) = delete;
 
-  // At start: lists the uploads kept under dir again. Returns how many; logs those that fail.
+  // At start: lists the uploads kept under dir again. Returns how many; logs those that fail. In
+  // a cluster the upload thread then puts those the store lacks into it (a Redis that restarted
+  // empty, a node that kept uploads from before it joined).
   size_t load_kept();
 
   // The checks made before any body byte is read (an I/O thread): the type (415), the declared
@@ -76,6 +89,13 @@ class AvatarUploads {
   // A refusal with its code and message, counted in /metrics by code.
   UploadReply refuse(unsigned status, const std::string& code, const std::string& message);
 
+  // Asks the cluster's store for an avatar this node does not list; `done(true)` once the
+  // registry has it, `done(false)` when it is not to be had (no store, not an upload's id, not in
+  // the store, a file that fails its checks, the queue full). Runs `done` on the upload thread,
+  // or at once on this one. Asks for one id once however many sessions wait for it.
+  void fetch(const std::string& id, std::function<void(bool found)> done);
+  bool shares() const { return shared_ != nullptr; }
+
   const UploadSettings& settings() const { return settings_; }
 
  private:
@@ -83,8 +103,18 @@ class AvatarUploads {
     UploadRequest request;
     std::function<void(UploadReply)> done;
   };
+  struct Fetch {
+    std::string id;
+    std::vector<std::function<void(bool)>> waiting;
+  };
   void run();
   UploadReply process(const UploadRequest& request);
+  // Classifies `bytes` (id: their hash) and keeps them: moved from `body_file` when given, else
+  // written. 201 with the catalog entry and report, or the refusal.
+  UploadReply accept(const std::vector<unsigned char>& bytes, const std::string& id, const std::string& name,
+                     int64_t uploaded_at, const std::filesystem::path* body_file);
+  bool fetch_now(const std::string& id);
+  void share_kept();
   void evict_to_make_room();
 
   AvatarRegistry& registry_;
@@ -94,7 +124,10 @@ class AvatarUploads {
   std::mutex jobs_mutex_;
   std::condition_variable jobs_cv_;
   std::deque<Job> jobs_;
+  std::deque<Fetch> fetches_;
+  bool share_kept_ = false;  // load_kept asks the upload thread to put them in the store
   bool stopping_ = false;
+  const std::unique_ptr<SharedAvatarStore> shared_;  // upload thread only
 
   std::mutex rates_mutex_;
   std::unordered_map<std::string, TokenBucket> rates_;

@@ -20,6 +20,7 @@
 #include "app/logging.hpp"
 #include "app/metrics.hpp"
 #include "cluster/cluster_directory.hpp"
+#include "cluster/redis_avatar_store.hpp"
 #include "net/connection_limiter.hpp"
 #include "net/http_routes.hpp"
 #include "net/listener.hpp"
@@ -67,6 +68,15 @@ UploadSettings upload_settings(const Config& config, const HttpSite& site) {
   s.max_uploads = config.limits.max_uploads;
   s.per_minute = config.limits.uploads_per_minute;
   return s;
+}
+
+// In a cluster, uploads are shared through the directory's Redis (cluster/redis_avatar_store.hpp
+// says why there). Null on a single node; a malformed --redis is make_cluster's to report.
+std::unique_ptr<SharedAvatarStore> shared_avatar_store(const Config& config) {
+  std::string host;
+  uint16_t port = 0;
+  if (config.redis.empty() || !parse_host_port(config.redis, host, port)) return nullptr;
+  return std::make_unique<RedisAvatarStore>(host, port, config.limits.max_uploads, config.limits.max_avatar_bytes);
 }
 
 // The cluster directory for --redis, or null (a single node). Exits on a malformed address.
@@ -238,7 +248,7 @@ int main(int argc, char** argv) {
   if (!locate_site(assets, site)) return 2;
   std::unique_ptr<AvatarRegistry> avatar_registry = load_avatars(assets / "avatars", config, metrics);
   AvatarRegistry& avatars = *avatar_registry;
-  AvatarUploads uploads(avatars, metrics, upload_settings(config, site));
+  AvatarUploads uploads(avatars, metrics, upload_settings(config, site), shared_avatar_store(config));
   if (size_t kept = uploads.load_kept()) spdlog::info("{} uploaded avatars kept under {}", kept, uploads.settings().dir.string());
   metrics.avatars = static_cast<int64_t>(avatars.size());
 
@@ -259,7 +269,7 @@ int main(int argc, char** argv) {
   site.health = [&] { return health(shutting_down, cluster.get(), avatars, metrics); };
   ConnectionContext ctx{config.limits, config.allowed_origins, metrics, site, limiter,
                         SessionContext{config.limits, config.auth_secret, avatars, rooms, nullptr, metrics, sessions,
-                                       next_user_id, shutting_down}};
+                                       next_user_id, shutting_down, &uploads}};
 
   // 3. Listen, join the cluster (before the first accept), accept.
   std::shared_ptr<Listener> listener = open_listener(ioc, config, ctx, tls);

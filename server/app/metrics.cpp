@@ -63,6 +63,7 @@ std::string Metrics::render() const {
   line(s, "embody_avatars", "gauge", "avatars in the catalog", avatars.load());
   line(s, "embody_avatars_refused", "gauge", "avatar files refused at start", avatars_refused.load());
   line(s, "embody_avatars_uploaded_total", "counter", "avatars uploaded (POST /api/avatars answered 201)", avatars_uploaded.load());
+  line(s, "embody_avatars_fetched_total", "counter", "avatars uploaded on other nodes, taken from the cluster's store", avatars_fetched.load());
   s << "# HELP embody_avatars_refused_total uploads refused, by error code\n# TYPE embody_avatars_refused_total counter\n";
   {
     std::lock_guard lock(errors_mutex_);

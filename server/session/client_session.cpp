@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "app/avatar_registry.hpp"
+#include "app/avatar_uploads.hpp"
 #include "app/config.hpp"
 #include "app/metrics.hpp"
 #include "cluster/cluster_directory.hpp"
@@ -201,9 +202,14 @@ bool ClientSession::admit(InputKind kind) {
   return false;
 }
 
-void ClientSession::handle_hello(const protocol::Hello& hello) {
+void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch) {
+  ++fetch_generation_;  // a fetch for an earlier message is answered to nobody
   const Avatar* avatar = ctx_.avatars.find(hello.avatar);
   if (!avatar) {
+    if (!after_fetch && can_fetch(hello.avatar))
+      return fetch_then(hello.avatar, [hello](ClientSession& self) {
+        if (self.phase_.phase() == Phase::connected) self.handle_hello(hello, true);
+      });
     if (!hello.avatar.empty())
       return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
     avatar = ctx_.avatars.fallback();
@@ -246,11 +252,32 @@ void ClientSession::handle_join(const std::string& room) {
   resolve_room(room);
 }
 
-void ClientSession::handle_set_avatar(const std::string& avatar_id) {
+void ClientSession::handle_set_avatar(const std::string& avatar_id, bool after_fetch) {
+  ++fetch_generation_;
   const Avatar* avatar = ctx_.avatars.find(avatar_id);
+  if (!avatar && !after_fetch && can_fetch(avatar_id))
+    return fetch_then(avatar_id, [avatar_id](ClientSession& self) {
+      const Phase p = self.phase_.phase();
+      if (p != Phase::closing && p != Phase::closed) self.handle_set_avatar(avatar_id, true);
+    });
   if (!avatar || !wear(avatar)) return refuse(make_error(protocol_error::unknown_avatar, "set_avatar.avatar: not in /api/avatars"));
   if (user_) user_->avatar.store(avatar, std::memory_order_release);
   if (phase_.phase() == Phase::in_room) room_->announce_avatar(user_id_, avatar->id);
+}
+
+bool ClientSession::can_fetch(const std::string& avatar_id) const {
+  return ctx_.uploads && ctx_.uploads->shares() && !avatar_id.empty();
+}
+
+void ClientSession::fetch_then(const std::string& avatar_id, std::function<void(ClientSession&)> then) {
+  const uint64_t generation = fetch_generation_;
+  std::weak_ptr<ClientSession> weak = weak_from_this();
+  ctx_.uploads->fetch(avatar_id, [weak, generation, strand = strand_, then = std::move(then)](bool) mutable {
+    net::post(strand, [weak, generation, then = std::move(then)] {
+      auto self = weak.lock();
+      if (self && self->fetch_generation_ == generation) then(*self);
+    });
+  });
 }
 
 void ClientSession::handle_calibrate(double height, std::optional<double> arm_span) {

@@ -17,6 +17,7 @@
 #include <boost/asio/any_io_executor.hpp>
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -73,9 +74,14 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   void post_redirect(const Room* from, std::string url) override;
 
  private:
-  void handle_hello(const protocol::Hello& hello);
+  // after_fetch: the avatar was asked of the cluster's store already (do not ask again).
+  void handle_hello(const protocol::Hello& hello, bool after_fetch = false);
   void handle_join(const std::string& room);
-  void handle_set_avatar(const std::string& avatar_id);
+  void handle_set_avatar(const std::string& avatar_id, bool after_fetch = false);
+  // In a cluster: an avatar id this node does not list may be an upload of another node. Asks
+  // the store (off this strand), then runs `then` here unless the session moved on meanwhile.
+  bool can_fetch(const std::string& avatar_id) const;
+  void fetch_then(const std::string& avatar_id, std::function<void(ClientSession&)> then);
   bool wear(const Avatar* avatar);
   void handle_calibrate(double height, std::optional<double> arm_span);
   void handle_pose(std::span<const uint8_t> frame);
@@ -118,6 +124,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   std::shared_ptr<User> user_;
   uint64_t join_ticket_ = 0;             // the request_join whose answer is awaited
   uint64_t lookup_generation_ = 0;       // the cluster look-up whose answer is awaited
+  uint64_t fetch_generation_ = 0;        // the avatar fetch whose answer is awaited
 
   // Snapshot hand-off from the room's tick (any thread) to the transport (this strand).
   SnapshotSlot snapshot_;

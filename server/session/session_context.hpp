@@ -1,6 +1,7 @@
 // What a client session needs from the rest of the server, and nothing more: limits, the avatar
 // catalog, the rooms, the cluster directory (null on a single node), metrics, the registry that
-// shutdown closes sessions through, and the process-wide id counter and shutdown flag.
+// shutdown closes sessions through, the process-wide id counter and shutdown flag, and the
+// uploads (in a cluster, where an avatar uploaded on another node is fetched from).
 #pragma once
 
 #include <atomic>
@@ -12,6 +13,7 @@ namespace embody::server {
 struct Limits;
 struct Metrics;
 class AvatarRegistry;
+class AvatarUploads;
 class RoomManager;
 class ClusterDirectory;
 class SessionRegistry;
@@ -26,6 +28,7 @@ struct SessionContext {
   SessionRegistry& sessions;
   std::atomic<uint32_t>& next_user_id;
   const std::atomic<bool>& shutting_down;
+  AvatarUploads* uploads = nullptr;          // null: no fetching (tests, or none wired)
 };
 
 }  // namespace embody::server

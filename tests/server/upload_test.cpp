@@ -17,6 +17,7 @@
 #include <embody/protocol/snapshot_frame.hpp>
 #include "session/jwt.hpp"
 #include "client_helpers.hpp"
+#include "upload_helpers.hpp"
 #include "server_process.hpp"
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"
@@ -27,55 +28,6 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-
-std::string read_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-std::string base64(const std::string& in) {
-  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    const uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
-    for (int k = 3; k >= 0; --k) out += kAlphabet[(v >> (6 * k)) & 63];
-  }
-  if (i + 1 == in.size()) {
-    const uint32_t v = uint8_t(in[i]) << 16;
-    out += kAlphabet[(v >> 18) & 63], out += kAlphabet[(v >> 12) & 63], out += "==";
-  } else if (i + 2 == in.size()) {
-    const uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8);
-    out += kAlphabet[(v >> 18) & 63], out += kAlphabet[(v >> 12) & 63], out += kAlphabet[(v >> 6) & 63], out += "=";
-  }
-  return out;
-}
-
-// A .gltf with its one external buffer embedded as a data: URI (what an upload must be).
-std::string embedded_gltf(const fs::path& gltf) {
-  json doc = json::parse(read_bytes(gltf));
-  for (auto& b : doc["buffers"]) {
-    const std::string uri = b["uri"];
-    b["uri"] = "data:application/octet-stream;base64," + base64(read_bytes(gltf.parent_path() / uri));
-  }
-  return doc.dump();
-}
-
-HttpResult upload(uint16_t port, const std::string& body, const std::string& type = "model/gltf-binary",
-                  const std::string& query = "") {
-  return http_post(port, {"/api/avatars" + query, type, body});
-}
-
-std::string code_of(const HttpResult& r) {
-  auto j = json::parse(r.body, nullptr, false);
-  return j.is_object() && j.contains("code") ? j["code"].get<std::string>() : "(no code: " + r.body + ")";
-}
-
-std::string hello_wearing(const std::string& name, const std::string& room, const std::string& avatar) {
-  json h = json::parse(hello(name, room));
-  h["avatar"] = avatar;
-  return h.dump();
-}
 
 // A user wearing `avatar` in `room` is seen by a second user: its entry arrives in B's snapshots.
 void worn_and_seen(uint16_t port, const std::string& avatar, const std::string& room) {
@@ -168,7 +120,7 @@ TEST_F(UploadTest, EachRefusalHasItsStatusCodeAndMessage) {
   EXPECT_EQ(code_of(r), "too_large");
   EXPECT_NE(r.body.find("1000001"), std::string::npos) << r.body;
   // Chunked, with no declared size: refused as the body passes the limit.
-  HttpPost chunked{"/api/avatars", "model/gltf-binary", std::string(3000000, 'x')};
+  HttpPost chunked{"/api/avatars", "model/gltf-binary", std::string(3000000, 'x'), {}};
   chunked.chunked = true;
   r = http_post(port, chunked);
   EXPECT_EQ(r.status, 413);
@@ -308,7 +260,7 @@ TEST_F(UploadTest, HostileUploadsLeaveEveryoneElseServed) {
       net::write(slow, net::buffer("\0", 1), ec);  // one byte every 20 ms
       HttpResult r = upload(port, broken[next++ % broken.size()]);
       if (r.status == 422) ++refused_broken;
-      http_post(port, {"/api/avatars", "model/gltf-binary", std::string(2000, 'g')});
+      http_post(port, {"/api/avatars", "model/gltf-binary", std::string(2000, 'g'), {}});
       std::this_thread::sleep_for(20ms);
     }
   });

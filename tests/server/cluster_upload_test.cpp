@@ -1,0 +1,179 @@
+// Uploads in a cluster (issue 16): an avatar uploaded on node A is worn by a user on node B, whom
+// the room directory put there; it stays wearable after A is gone; B takes from the shared store
+// only bytes that hash to the id asked for. Real nodes, a real redis-server.
+#include <gtest/gtest.h>
+#include <hiredis/hiredis.h>
+
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/snapshot_frame.hpp>
+#include "client_helpers.hpp"
+#include "cluster_helpers.hpp"
+#include "redis_process.hpp"
+#include "server_process.hpp"
+#include "test_paths.hpp"
+#include "upload_helpers.hpp"
+#include "ws_test_client.hpp"
+
+namespace embody::test {
+namespace {
+
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+// The value of a counter in a node's /metrics (-1: not there).
+double metric(uint16_t port, const std::string& name) {
+  std::istringstream lines(http_get(port, "/metrics").body);
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind(name + " ", 0) == 0) return std::stod(line.substr(name.size() + 1));
+  return -1;
+}
+
+// Joins `room` at `port` wearing `avatar`; the welcome, or the error's code as {"code": ...}.
+json hello_at(WsClient& c, uint16_t port, const std::string& name, const std::string& room, const std::string& avatar) {
+  c.connect(port);
+  c.send_text(hello_wearing(name, room, avatar));
+  auto m = c.read_until(
+      [](const WsMessage& m) {
+        if (m.binary) return false;
+        auto t = json::parse(m.data, nullptr, false).value("type", "");
+        return t == "welcome" || t == "error" || t == "redirect";
+      },
+      10s);
+  if (!m) return json{{"type", "nothing"}};
+  return json::parse(m->data);
+}
+
+// B's viewer sees the wearer with a body (its bones arrive in B's snapshots).
+bool seen_with_bones(WsClient& viewer, uint32_t wearer) {
+  return viewer
+      .read_until(
+          [&](const WsMessage& m) {
+            if (!m.binary) return false;
+            auto s = protocol::decode_snapshot(m.bytes());
+            if (!s) return false;
+            for (const auto& e : s->entries)
+              if (e.id == wearer && e.bone_count > 0) return true;
+            return false;
+          },
+          5s)
+      .has_value();
+}
+
+class ClusterUploadTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!redis_available()) GTEST_SKIP() << "redis-server is not installed (apt-get install redis-server)";
+    auto c = corpus_dir();
+    if (!c) GTEST_SKIP() << corpus_missing_message();
+    corpus_ = *c / "avatars";
+    redis_ = std::make_unique<RedisProcess>();
+    for (const char* id : {"node-a", "node-b"})
+      nodes_.push_back(std::make_unique<ServerProcess>(
+          std::vector<std::string>{"--redis", redis_->address(), "--node-id", id, "--lease-ms", "1500"}));
+  }
+  uint16_t a() const { return nodes_[0]->port(); }
+  uint16_t b() const { return nodes_[1]->port(); }
+
+  std::filesystem::path corpus_;
+  std::unique_ptr<RedisProcess> redis_;
+  std::vector<std::unique_ptr<ServerProcess>> nodes_;
+};
+
+TEST_F(ClusterUploadTest, AnAvatarUploadedOnOneNodeIsWornOnTheOther) {
+  const std::string glb = read_bytes(corpus_ / "kaykit_knight.glb");
+  HttpResult up = upload(a(), glb, "model/gltf-binary", "?name=Knight");
+  ASSERT_EQ(up.status, 201u) << up.body;
+  const json entry = json::parse(up.body);
+  const std::string id = entry["id"];
+  const auto shared = redis_keys(redis_->port(), "embody:avatar:*");
+  EXPECT_NE(std::find(shared.begin(), shared.end(), "embody:avatar:" + id), shared.end());
+
+  // A room new to the cluster, asked of B: B owns it, and has never seen the avatar.
+  EXPECT_EQ(http_get(b(), "/avatars/" + id + ".glb").status, 404u);
+  WsClient wearer, viewer;
+  const json w = hello_at(wearer, b(), "wearer", "on-b", id);
+  ASSERT_EQ(w["type"], "welcome") << w.dump() << "\nB's log:\n" << nodes_[1]->log();
+  ASSERT_EQ(redis_get(redis_->port(), "embody:room:on-b"), "node-b");
+  join(viewer, b(), "viewer", "on-b");
+  wearer.send_binary(protocol::encode_pose(standing_pose(1)));
+  EXPECT_TRUE(seen_with_bones(viewer, w["id"]));
+
+  // B serves the file (byte for byte) and lists the avatar under its uploader's name.
+  HttpResult file = http_get(b(), entry["url"].get<std::string>());
+  EXPECT_EQ(file.status, 200u);
+  EXPECT_TRUE(file.body == glb) << "B served " << file.body.size() << " bytes of " << glb.size();
+  bool listed = false;
+  for (const auto& e : json::parse(http_get(b(), "/api/avatars").body))
+    if (e["id"] == id) listed = e["name"] == "Knight";
+  EXPECT_TRUE(listed);
+  EXPECT_EQ(metric(b(), "embody_avatars_fetched_total"), 1);
+  EXPECT_EQ(metric(a(), "embody_avatars_uploaded_total"), 1);
+
+  // set_avatar to another of A's uploads works the same way.
+  HttpResult vrm = upload(a(), read_bytes(corpus_ / "godette.vrm"));
+  ASSERT_EQ(vrm.status, 201u) << vrm.body;
+  const std::string vrm_id = json::parse(vrm.body)["id"];
+  wearer.send_text(json{{"type", "set_avatar"}, {"avatar", vrm_id}}.dump());
+  auto changed = viewer.read_until(
+      [&](const WsMessage& m) {
+        if (m.binary) return false;
+        auto j = json::parse(m.data, nullptr, false);
+        return j.value("type", "") == "peer_avatar" && j.value("avatar", "") == vrm_id;
+      },
+      10s);
+  EXPECT_TRUE(changed) << "B's log:\n" << nodes_[1]->log();
+  EXPECT_EQ(metric(b(), "embody_avatars_fetched_total"), 2);
+}
+
+TEST_F(ClusterUploadTest, AnUploadOutlivesTheNodeThatTookIt) {
+  HttpResult up = upload(a(), read_bytes(corpus_ / "godette.vrm"));
+  ASSERT_EQ(up.status, 201u) << up.body;
+  const std::string id = json::parse(up.body)["id"];
+  nodes_[0].reset();  // A stops; its copy under its --data goes with it
+  WsClient c;
+  const json w = hello_at(c, b(), "late", "after-a", id);
+  ASSERT_EQ(w["type"], "welcome") << w.dump() << "\nB's log:\n" << nodes_[1]->log();
+  WsClient viewer;
+  viewer.connect(b());
+  viewer.send_text(hello("viewer", "after-a"));
+  auto vw = viewer.read_type("welcome", 5s);
+  ASSERT_TRUE(vw);
+  const json peers = json::parse(*vw)["peers"];
+  ASSERT_EQ(peers.size(), 1u);
+  EXPECT_EQ(peers[0]["avatar"], id);
+}
+
+TEST_F(ClusterUploadTest, BytesThatDoNotHashToTheirIdAreNotTaken) {
+  // Someone with access to Redis puts another file under an id: B must not serve it as that id.
+  const std::string glb = read_bytes(corpus_ / "kaykit_knight.glb");
+  const std::string forged = "0123456789abcdef01234567";
+  redisContext* ctx = redisConnect("127.0.0.1", redis_->port());
+  ASSERT_TRUE(ctx && !ctx->err);
+  auto* r = static_cast<redisReply*>(redisCommand(ctx, "HSET embody:avatar:%s name forged uploaded_at 1 bytes %b",
+                                                  forged.c_str(), glb.data(), glb.size()));
+  ASSERT_TRUE(r && r->type == REDIS_REPLY_INTEGER);
+  freeReplyObject(r);
+  redisFree(ctx);
+
+  WsClient c;
+  json e = hello_at(c, b(), "forger", "forged-room", forged);
+  EXPECT_EQ(e["type"], "error");
+  EXPECT_EQ(e.value("code", ""), "unknown_avatar") << e.dump();
+  // An id the store does not have, and a name that is no upload id at all: the same answer.
+  for (const std::string id : {"ffffffffffffffffffffffff", "../../etc/passwd"}) {
+    WsClient d;
+    e = hello_at(d, b(), "guess", "guess-room", id);
+    EXPECT_EQ(e.value("code", ""), "unknown_avatar") << id << ": " << e.dump();
+  }
+  EXPECT_EQ(metric(b(), "embody_avatars_fetched_total"), 0);
+  EXPECT_EQ(http_get(b(), "/avatars/" + forged + ".glb").status, 404u);
+  // B still serves: a user joins with the default avatar.
+  WsClient ok;
+  EXPECT_GT(join(ok, b(), "fine", "guess-room"), 0u);
+}
+
+}  // namespace
+}  // namespace embody::test
