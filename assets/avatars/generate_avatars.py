@@ -7,7 +7,9 @@ Python 3 standard library only. The output is deterministic (same bytes on every
 
 --out defaults to this script's folder (assets/avatars/), --labels to tests/data/avatar_labels/.
 Besides the .glb files it writes avatars.json into --out: the display name and licence of each
-avatar, which the server's avatar catalog reads.
+avatar, which the server's avatar catalog reads, for these and for the CC0 characters bundled
+beside them (BUNDLED below; LICENSE.md says where each came from). The one marked "default" is
+what a user who picks nothing wears.
 
 Every avatar is the same kind of body (a mannequin of capsules: pelvis, waist, chest, neck,
 head with eyes and nose, clavicles, upper arms, forearms, palms, five fingers, thighs, shins,
@@ -735,6 +737,13 @@ def make_avatar(cfg):
 LICENSE = 'CC0-1.0'
 
 
+# CC0 characters copied unchanged into this folder (not generated): stem -> catalog metadata.
+BUNDLED = [
+    dict(stem='quaternius_adventurer', name='Adventurer (Quaternius, CC0)', default=True),
+    dict(stem='kaykit_knight', name='Knight (KayKit by Kay Lousberg, CC0)'),
+]
+
+
 def main(argv):
     here = os.path.dirname(os.path.abspath(__file__))
     out = here
@@ -760,6 +769,10 @@ def main(argv):
             f.write(label)
         catalog[cfg['stem']] = {'name': cfg['title'], 'license': LICENSE}
         print('%s.glb: %d bytes' % (cfg['stem'], len(glb)))
+    for b in BUNDLED:
+        catalog[b['stem']] = {'name': b['name'], 'license': LICENSE}
+        if b.get('default'):
+            catalog[b['stem']]['default'] = True
     # display names and licence for the server's avatar catalog (keys are avatar ids)
     with open(os.path.join(out, 'avatars.json'), 'wb') as f:
         f.write((json.dumps(catalog, indent=2) + '\n').encode('utf-8'))

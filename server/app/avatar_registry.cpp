@@ -133,6 +133,7 @@ nlohmann::json catalog_entry(const Avatar& a) {
                           {"fingers", fingers_json(a.fingers)},
                           {"height", a.skeleton.height}};
   if (a.uploaded) entry["uploaded"] = true;
+  if (a.is_default) entry["default"] = true;
   return entry;
 }
 
@@ -160,12 +161,15 @@ std::unique_ptr<AvatarRegistry> AvatarRegistry::load(const fs::path& dir, size_t
     if (auto m = meta.find(a.id); m != meta.end() && m->is_object()) {
       a.name = m->value("name", a.name);
       a.license = m->value("license", a.license);
+      a.is_default = m->value("default", false) && !reg->fallback_;
+      if (a.is_default) reg->fallback_ = &a;
     }
     reg->by_id_[a.id] = &a;
     reg->avatars_.push_back(std::move(built.avatar));
   }
   std::sort(reg->avatars_.begin(), reg->avatars_.end(), [](const auto& a, const auto& b) { return a->id < b->id; });
-  reg->fallback_ = reg->avatars_.empty() ? nullptr : reg->avatars_.front().get();
+  if (!reg->fallback_ && !reg->avatars_.empty()) reg->fallback_ = reg->avatars_.front().get();
+  if (reg->fallback_) reg->fallback_->is_default = true;
   reg->rebuild_catalog();
   return reg;
 }
@@ -188,7 +192,10 @@ bool AvatarRegistry::add(std::unique_ptr<Avatar> a) {
   by_id_[a->id] = a.get();
   auto at = std::lower_bound(avatars_.begin(), avatars_.end(), a->id, [](const auto& x, const std::string& id) { return x->id < id; });
   avatars_.insert(at, std::move(a));
-  if (!fallback_) fallback_ = avatars_.front().get();
+  if (!fallback_) {
+    fallback_ = avatars_.front().get();
+    fallback_->is_default = true;
+  }
   rebuild_catalog();
   return true;
 }

@@ -34,6 +34,7 @@ struct Avatar {
   std::string url;                      // where clients download it, on this server
   std::vector<std::string> files;       // what /avatars/<id>/<file> may serve (beside `file`)
   bool uploaded = false;                // from POST /api/avatars (kept under --data)
+  bool is_default = false;              // what a client that names no avatar wears
   int64_t uploaded_at = 0;              // seconds since 1970, for uploads
   mutable std::atomic<int> wearers{0};  // sessions wearing it now (an upload no one wears may be evicted)
   Skeleton skeleton;
@@ -66,7 +67,8 @@ class AvatarRegistry {
  public:
   // Loads every .glb/.vrm/.gltf in `dir` (and <sub>/scene.gltf); refuses files over `max_bytes`
   // and non-humanoids, remembering why. Metadata overrides come from `dir`/avatars.json when present:
-  // {"<id>": {"name": "...", "license": "..."}}.
+  // {"<id>": {"name": "...", "license": "...", "default": true}}; the one marked default (else
+  // the first in id order) is what a client that names no avatar wears.
   static std::unique_ptr<AvatarRegistry> load(const std::filesystem::path& dir, size_t max_bytes);
 
   const Avatar* find(const std::string& id) const;
@@ -79,7 +81,8 @@ class AvatarRegistry {
   // Every listed avatar, in id order (a copy of the pointers: they stay valid).
   std::vector<const Avatar*> list() const;
   const std::vector<RefusedAvatar>& refused() const { return refused_; }
-  // The default avatar for a client that names none (the first bundled one in id order), or nullptr.
+  // The default avatar for a client that names none (avatars.json's "default", else the first
+  // bundled one in id order), or nullptr. Its catalog entry says "default": true.
   const Avatar* fallback() const;
   // The JSON array served at /api/avatars (rebuilt when an avatar is added).
   std::shared_ptr<const std::string> catalog_json() const;
@@ -91,7 +94,7 @@ class AvatarRegistry {
   std::vector<std::unique_ptr<Avatar>> avatars_;  // id order
   std::vector<std::unique_ptr<Avatar>> retired_;
   std::map<std::string, const Avatar*> by_id_;
-  const Avatar* fallback_ = nullptr;
+  Avatar* fallback_ = nullptr;
   std::vector<RefusedAvatar> refused_;            // at load; not changed afterwards
   std::shared_ptr<const std::string> catalog_json_;
 };

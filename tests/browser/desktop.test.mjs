@@ -34,7 +34,7 @@ test('desktop mode: join screen, WASD, mouse hand, mirror, refusals', { timeout:
     step('join screen');
     await a.waitForSelector('#join:not([hidden])');
     const options = await a.$$eval('#join-avatar option', (os) => os.map((o) => o.value));
-    assert.deepEqual(options.sort(), ['embody_blender_a', 'embody_compact_zup', 'embody_mixamo_t']);
+    assert.deepEqual(options.sort(), ['embody_blender_a', 'embody_compact_zup', 'embody_mixamo_t', 'kaykit_knight', 'quaternius_adventurer']);
     assert.equal(await a.inputValue('#join-name'), 'Ada', 'the join screen keeps what the link said');
     await a.fill('#join-room', room);
     await a.selectOption('#join-avatar', 'embody_compact_zup');

@@ -1,11 +1,13 @@
-// The avatars the project ships (assets/avatars/, written by generate_avatars.py): they load, have
-// the rig they are meant to have, their labels (tests/data/avatar_labels/) name real joints, and
-// the generator still reproduces the committed files byte for byte.
+// The avatars the project ships (assets/avatars/): the mannequins generate_avatars.py writes load,
+// have the rig they are meant to have, their labels (tests/data/avatar_labels/) name real joints,
+// and the generator still reproduces the committed files byte for byte; the bundled CC0
+// characters are humanoids with their materials and textures, one of them the default.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -16,6 +18,7 @@
 #include <unistd.h>
 
 #include <embody/avatar/gltf_loader.hpp>
+#include <embody/recognize/classifier.hpp>
 #include "test_paths.hpp"
 
 namespace embody {
@@ -38,6 +41,19 @@ const std::vector<Expected>& expected_avatars() {
       {"embody_compact_zup", 51, 1.58f, "hand.l", "hand.r", "hips", "head"},
   };
   return v;
+}
+
+// The CC0 characters copied in unchanged (LICENSE.md says from where).
+const std::vector<std::string>& bundled_characters() {
+  static const std::vector<std::string> v = {"kaykit_knight", "quaternius_adventurer"};
+  return v;
+}
+
+std::vector<std::string> generated_stems() {
+  std::vector<std::string> out;
+  for (const auto& e : expected_avatars()) out.push_back(e.stem);
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 fs::path avatars_dir() { return test::source_dir() / "assets" / "avatars"; }
@@ -64,28 +80,60 @@ std::vector<std::string> glb_stems(const fs::path& dir) {
 
 TEST(DefaultAvatars, EveryShippedFileIsExpected) {
   auto stems = glb_stems(avatars_dir());
-  EXPECT_GE(stems.size(), 2u);
-  std::vector<std::string> want;
-  for (const auto& e : expected_avatars()) want.push_back(e.stem);
+  std::vector<std::string> want = generated_stems();
+  want.insert(want.end(), bundled_characters().begin(), bundled_characters().end());
   std::sort(want.begin(), want.end());
   EXPECT_EQ(stems, want);
-  for (const auto& s : stems) {
+  for (const auto& s : generated_stems()) {
     SCOPED_TRACE(s);
     EXPECT_LT(fs::file_size(avatars_dir() / (s + ".glb")), 300u * 1024u);
     EXPECT_TRUE(fs::exists(labels_dir() / (s + ".json")));
   }
-  EXPECT_TRUE(fs::exists(avatars_dir() / "LICENSE.md"));
+  const std::string license = read_text(avatars_dir() / "LICENSE.md");
+  for (const auto& s : bundled_characters()) {
+    SCOPED_TRACE(s);
+    EXPECT_LT(fs::file_size(avatars_dir() / (s + ".glb")), 2u * 1024u * 1024u);  // the image carries them
+    EXPECT_NE(license.find("`" + s + ".glb`"), std::string::npos) << "LICENSE.md must say where it came from";
+  }
   EXPECT_TRUE(fs::exists(avatars_dir() / "generate_avatars.py"));
-  // The catalog metadata the server reads: a display name and the licence of every avatar.
+  // The catalog metadata the server reads: a display name and the licence of every avatar, and
+  // exactly one default, a character that looks like a person (not a mannequin).
   const auto meta = nlohmann::json::parse(read_text(avatars_dir() / "avatars.json"));
   ASSERT_TRUE(meta.is_object());
   EXPECT_EQ(meta.size(), stems.size());
+  std::vector<std::string> defaults;
   for (const auto& s : stems) {
     SCOPED_TRACE(s);
     ASSERT_TRUE(meta.contains(s));
     EXPECT_EQ(meta[s].value("license", ""), "CC0-1.0");
     EXPECT_FALSE(meta[s].value("name", "").empty());
+    if (meta[s].value("default", false)) defaults.push_back(s);
   }
+  ASSERT_EQ(defaults.size(), 1u);
+  EXPECT_NE(std::find(bundled_characters().begin(), bundled_characters().end(), defaults[0]), bundled_characters().end());
+}
+
+TEST(DefaultAvatars, BundledCharactersAreHumanoidsWithTheirLooks) {
+  for (const auto& s : bundled_characters()) {
+    SCOPED_TRACE(s);
+    Skeleton sk;
+    ASSERT_NO_THROW(sk = load_skeleton((avatars_dir() / (s + ".glb")).string()));
+    const HumanoidMap m = classify(sk);
+    EXPECT_TRUE(m.humanoid) << (m.not_found.empty() ? "" : m.not_found.front());
+    for (Slot slot : {Slot::hips, Slot::head, Slot::leftHand, Slot::rightHand, Slot::leftFoot, Slot::rightFoot})
+      EXPECT_TRUE(m.has(slot)) << slot_name(slot);
+    EXPECT_GT(sk.height, 0.5f);
+  }
+  // Their looks came with them: the knight's texture, the adventurer's coloured materials.
+  auto json_chunk = [](const std::string& glb) {
+    uint32_t n = 0;
+    std::memcpy(&n, glb.data() + 12, 4);
+    return nlohmann::json::parse(glb.substr(20, n));
+  };
+  const auto knight = json_chunk(read_text(avatars_dir() / "kaykit_knight.glb"));
+  EXPECT_GE(knight["images"].size(), 1u);
+  const auto adventurer = json_chunk(read_text(avatars_dir() / "quaternius_adventurer.glb"));
+  EXPECT_GE(adventurer["materials"].size(), 5u);
 }
 
 TEST(DefaultAvatars, LoadWithTheirRig) {
@@ -235,8 +283,8 @@ TEST(DefaultAvatars, GeneratorReproducesCommittedFiles) {
   const std::string cmd = "python3 '" + script.string() + "' --out '" + out.string() + "' --labels '" +
                           (out / "labels").string() + "' > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  EXPECT_EQ(glb_stems(out), glb_stems(avatars_dir()));
-  for (const auto& stem : glb_stems(avatars_dir())) {
+  EXPECT_EQ(glb_stems(out), generated_stems());
+  for (const auto& stem : generated_stems()) {
     SCOPED_TRACE(stem);
     EXPECT_TRUE(read_text(out / (stem + ".glb")) == read_text(avatars_dir() / (stem + ".glb")))
         << "assets/avatars/" << stem << ".glb differs from what generate_avatars.py writes: regenerate and commit";

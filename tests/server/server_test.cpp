@@ -1,6 +1,8 @@
 // Integration tests: a real embody-server process, real WebSocket clients over loopback.
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -95,9 +97,12 @@ TEST_F(ServerTest, HttpEndpoints) {
   for (const auto& a : avatars) {
     EXPECT_TRUE(a["bones"].contains("hips"));
     EXPECT_TRUE(a["bones"].contains("rightHand"));
-    // The finger rig the clients pose hands with: the shipped avatars have five fingers a hand, each
-    // joint one of the avatar's nodes with a unit curl axis; the base joint spreads too.
+    // The finger rig the clients pose hands with: the generated mannequins have five fingers a
+    // hand (the bundled knight has mittens: none), each joint one of the avatar's nodes with a
+    // unit curl axis; the base joint spreads too.
+    const bool mannequin = a["id"].get<std::string>().rfind("embody_", 0) == 0;
     for (const char* side : {"left", "right"}) {
+      if (!mannequin && a["fingers"][side].empty()) continue;
       ASSERT_EQ(a["fingers"][side].size(), 5u) << a["id"] << " " << side;
       EXPECT_EQ(a["fingers"][side][0]["finger"], "thumb");
       for (const auto& f : a["fingers"][side]) {
@@ -218,6 +223,29 @@ TEST_F(ServerTest, SetAvatarAndPing) {
   auto pong = a.read_type("pong");
   ASSERT_TRUE(pong);
   EXPECT_EQ(json::parse(*pong)["t"], 123.5);
+}
+
+// A hello that names no avatar wears the default of assets/avatars/avatars.json (a bundled
+// character, not a mannequin), and the catalog says which one that is.
+TEST_F(ServerTest, AHelloWithoutAnAvatarWearsTheDefault) {
+  std::ifstream meta_file(source_dir() / "assets" / "avatars" / "avatars.json");
+  const json meta = json::parse(meta_file);
+  std::string wanted;
+  for (const auto& [id, m] : meta.items())
+    if (m.value("default", false)) wanted = id;
+  ASSERT_FALSE(wanted.empty());
+  std::vector<std::string> defaults;
+  for (const auto& c : json::parse(http_get(port(), "/api/avatars").body))
+    if (c.value("default", false)) defaults.push_back(c["id"]);
+  EXPECT_EQ(defaults, std::vector<std::string>{wanted});
+
+  WsClient a, b;
+  a.connect(port());
+  a.send_text(hello("plain", "default-room", ""));  // "": the server's default
+  ASSERT_TRUE(a.read_type("welcome"));
+  const json wb = join(b, port(), "b", "default-room");
+  ASSERT_EQ(wb["peers"].size(), 1u);
+  EXPECT_EQ(wb["peers"][0]["avatar"], wanted);
 }
 
 // Every error the server can give, provoked once, while a bystander keeps getting snapshots.

@@ -21,8 +21,10 @@ export class AvatarLibrary extends EventTarget {
     this.loader = new GLTFLoader();
   }
 
-  // The first bundled avatar: someone's upload (the catalog lists them too) is nobody's default.
+  // The server's default (its catalog entry says "default"), else the first bundled avatar:
+  // someone's upload (the catalog lists them too) is nobody's default.
   get defaultId() {
+    for (const a of this.catalog.values()) if (a.default) return a.id;
     for (const a of this.catalog.values()) if (!a.uploaded) return a.id;
     return this.catalog.keys().next().value;
   }

@@ -35,7 +35,8 @@ export class JoinScreen {
     });
     this.name.value = defaults.name ?? '';
     this.room.value = defaults.room ?? 'lobby';
-    if (defaults.avatar && library.catalog.has(defaults.avatar)) this.avatar.value = defaults.avatar;
+    // The server's default avatar (a person, not a test mannequin) unless the page asked for one.
+    this.avatar.value = defaults.avatar && library.catalog.has(defaults.avatar) ? defaults.avatar : library.defaultId;
     this.avatar.addEventListener('change', () => this.preview(this.avatar.value));
     form.addEventListener('submit', (e) => {
       e.preventDefault();
