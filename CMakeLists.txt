@@ -20,11 +20,13 @@ option(EMBODY_SANITIZE "Build with ASan + UBSan" OFF)
 option(EMBODY_TSAN "Build with TSan" OFF)
 option(EMBODY_TESTS "Build tests and benchmarks" ON)
 option(EMBODY_SIM "Build the load simulator embody-sim (tests/sim), tests or not" ON)
-# Sanitizer builds keep line tables only (-g1): their reports need file:line, not variables, and
-# full debug info of the Beast-heavy files is most of their compile time (ws_connection under
-# ASan: 539 s with -g, 391 s with -g1), which CI pays twice.
+# Sanitizer builds keep line tables only (-g1) at -O1, as the sanitizers' own documentation
+# suggests: their reports need file:line, not variables, and optimising and describing the
+# Beast-heavy files is most of their compile time, which CI pays for ASan and TSan both
+# (ws_connection_tls under ASan: 539 s with -O2 -g, 391 s with -O2 -g1 on a loaded machine;
+# 222 s with -O2 -g1 and 137 s with -O1 -g1 on a quieter one).
 if(EMBODY_SANITIZE OR EMBODY_TSAN)
-  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O1 -g1 -DNDEBUG")
 endif()
 if(EMBODY_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -767,7 +767,8 @@ def main(argv):
             f.write(glb)
         with open(os.path.join(labels, cfg['stem'] + '.json'), 'wb') as f:
             f.write(label)
-        catalog[cfg['stem']] = {'name': cfg['title'], 'license': LICENSE}
+        # a test rig: clients offer people the bundled characters first
+        catalog[cfg['stem']] = {'name': cfg['title'], 'license': LICENSE, 'mannequin': True}
         print('%s.glb: %d bytes' % (cfg['stem'], len(glb)))
     for b in BUNDLED:
         catalog[b['stem']] = {'name': b['name'], 'license': LICENSE}

@@ -134,6 +134,7 @@ nlohmann::json catalog_entry(const Avatar& a) {
                           {"height", a.skeleton.height}};
   if (a.uploaded) entry["uploaded"] = true;
   if (a.is_default) entry["default"] = true;
+  if (a.mannequin) entry["mannequin"] = true;
   return entry;
 }
 
@@ -161,6 +162,7 @@ std::unique_ptr<AvatarRegistry> AvatarRegistry::load(const fs::path& dir, size_t
     if (auto m = meta.find(a.id); m != meta.end() && m->is_object()) {
       a.name = m->value("name", a.name);
       a.license = m->value("license", a.license);
+      a.mannequin = m->value("mannequin", false);
       a.is_default = m->value("default", false) && !reg->fallback_;
       if (a.is_default) reg->fallback_ = &a;
     }

@@ -35,6 +35,7 @@ struct Avatar {
   std::vector<std::string> files;       // what /avatars/<id>/<file> may serve (beside `file`)
   bool uploaded = false;                // from POST /api/avatars (kept under --data)
   bool is_default = false;              // what a client that names no avatar wears
+  bool mannequin = false;               // a test rig (avatars.json): offered to people last
   int64_t uploaded_at = 0;              // seconds since 1970, for uploads
   mutable std::atomic<int> wearers{0};  // sessions wearing it now (an upload no one wears may be evicted)
   Skeleton skeleton;
@@ -67,7 +68,7 @@ class AvatarRegistry {
  public:
   // Loads every .glb/.vrm/.gltf in `dir` (and <sub>/scene.gltf); refuses files over `max_bytes`
   // and non-humanoids, remembering why. Metadata overrides come from `dir`/avatars.json when present:
-  // {"<id>": {"name": "...", "license": "...", "default": true}}; the one marked default (else
+  // {"<id>": {"name": "...", "license": "...", "default": true, "mannequin": true}}; the one marked default (else
   // the first in id order) is what a client that names no avatar wears.
   static std::unique_ptr<AvatarRegistry> load(const std::filesystem::path& dir, size_t max_bytes);
 

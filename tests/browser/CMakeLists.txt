@@ -5,7 +5,7 @@
 find_program(NODE_EXECUTABLE node)
 find_program(CHROMIUM_EXECUTABLE NAMES chromium chromium-browser)
 
-set(_browser_tests vr desktop reconnect hands calibration upload)
+set(_browser_tests vr desktop reconnect hands calibration upload people)
 set(_skip_reason "")
 if(NOT NODE_EXECUTABLE)
   set(_skip_reason "node not found (apt-get install nodejs)")

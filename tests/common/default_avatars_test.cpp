@@ -108,6 +108,9 @@ TEST(DefaultAvatars, EveryShippedFileIsExpected) {
     EXPECT_EQ(meta[s].value("license", ""), "CC0-1.0");
     EXPECT_FALSE(meta[s].value("name", "").empty());
     if (meta[s].value("default", false)) defaults.push_back(s);
+    // The mannequins are marked so that clients offer people the characters first.
+    const bool character = std::find(bundled_characters().begin(), bundled_characters().end(), s) != bundled_characters().end();
+    EXPECT_EQ(meta[s].value("mannequin", false), !character);
   }
   ASSERT_EQ(defaults.size(), 1u);
   EXPECT_NE(std::find(bundled_characters().begin(), bundled_characters().end(), defaults[0]), bundled_characters().end());

@@ -323,7 +323,10 @@ TEST(FingerRig, DefaultAvatarsFistPointAndPinch) {
     const Skeleton sk = load_skeleton(file.string());
     const HumanoidMap map = classify(sk);
     ASSERT_TRUE(map.humanoid) << file;
-    EXPECT_FALSE(build_finger_rig(sk, map).sides[1].empty()) << file;
+    // Every hand with fingers gets a rig: the mannequins' all do; the bundled knight has mittens.
+    const bool fingered = map.has(Slot::rightIndex) || map.has(Slot::rightThumb);
+    if (file.stem().string().rfind("embody_", 0) == 0) EXPECT_TRUE(fingered) << file;
+    EXPECT_EQ(!build_finger_rig(sk, map).sides[1].empty(), fingered) << file;
     check_hands(sk, map, fig, file.filename().string());
   }
   fig.print("FingerRig default avatars");

@@ -548,13 +548,14 @@ async function main() {
   }
 }
 
-// Without a choice, people get different avatars (stable per name), bundled ones: the catalog
-// lists everybody's uploads too, which are theirs to wear.
+// Without a choice, people get different avatars (stable per name), bundled characters: the
+// catalog lists everybody's uploads too, which are theirs to wear, and the test mannequins.
 function pickAvatar(catalog, name) {
   let h = 0;
   for (const c of name) h = (h * 31 + c.codePointAt(0)) >>> 0;
+  const characters = catalog.filter((a) => !a.uploaded && !a.mannequin);
   const bundled = catalog.filter((a) => !a.uploaded);
-  const from = bundled.length ? bundled : catalog;
+  const from = characters.length ? characters : bundled.length ? bundled : catalog;
   return from[h % from.length]?.id;
 }
 
