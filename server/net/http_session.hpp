@@ -3,6 +3,9 @@
 // handshake the listener has already done), instantiated for both in http_session.cpp.
 #pragma once
 
+#include <chrono>
+#include <memory>
+
 #include <boost/beast/http.hpp>
 #include <filesystem>
 #include <memory>
@@ -35,6 +38,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
   void write_json(unsigned status, std::string body, bool keep_alive);
   void on_write(bool keep_alive, beast::error_code ec, size_t bytes);
   void do_close();
+  // A lingering close (plain TCP): after our half-close, what the client still sends (the rest
+  // of a body we refused) is read and dropped for a moment. Closing with unread bytes would make
+  // the kernel answer them with a reset, and a reset throws away the refusal the client has not
+  // read yet: it would see "connection reset" instead of 413 too_large.
+  void drain_then_close();
 
   Stream stream_;
   beast::flat_buffer buffer_;
@@ -45,6 +53,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
   std::optional<beast::http::request_parser<beast::http::file_body>> upload_parser_;
   std::filesystem::path upload_file_;
   std::shared_ptr<void> response_;  // keeps the response alive while it is written
+  std::unique_ptr<char[]> drain_buffer_;                // made only when lingering
+  std::chrono::steady_clock::time_point drain_until_;
+  size_t drained_ = 0;
 };
 
 // Defined and instantiated in http_session.cpp.

@@ -21,6 +21,8 @@ namespace embody::server {
 
 namespace http = beast::http;
 
+inline constexpr size_t kDrainChunk = 16 * 1024;
+
 template <class Stream>
 HttpSession<Stream>::HttpSession(Stream&& stream, ConnectionContext ctx, ConnectionSlot slot)
     : stream_(std::move(stream)), ctx_(ctx), slot_(std::move(slot)) {}
@@ -202,6 +204,33 @@ void HttpSession<Stream>::do_close() {
   } else {
     beast::error_code ec;
     stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return;
+    drain_until_ = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    drain_buffer_ = std::make_unique<char[]>(kDrainChunk);
+    drain_then_close();
+  }
+}
+
+template <class Stream>
+void HttpSession<Stream>::drain_then_close() {
+  if constexpr (!std::is_same_v<Stream, TlsStream>) {
+    // Bounded in time and in bytes: a client that keeps sending after 2 s or 64 MiB is cut off.
+    if (drained_ > (64u << 20) || std::chrono::steady_clock::now() >= drain_until_) {
+      beast::error_code ec;
+      stream_.socket().close(ec);
+      return;
+    }
+    stream_.expires_at(drain_until_);
+    stream_.async_read_some(net::buffer(drain_buffer_.get(), kDrainChunk),
+                            [self = this->shared_from_this()](beast::error_code ec, size_t n) {
+                              self->drained_ += n;
+                              if (ec) {  // end of stream (the client is done), the deadline, or an error
+                                beast::error_code ignored;
+                                self->stream_.socket().close(ignored);
+                                return;
+                              }
+                              self->drain_then_close();
+                            });
   }
 }
 

@@ -149,6 +149,33 @@ TEST_F(UploadTest, EachRefusalHasItsStatusCodeAndMessage) {
   EXPECT_EQ(reasons, (std::set<std::string>{"bad_model", "not_humanoid", "too_large", "unsupported_type"}));
 }
 
+// A body refused before it is read (declared too large, or past the limit as it streams): the
+// sender gets its 413 and may finish sending without its connection being reset. Before: the
+// server closed with the body unread, and the kernel answered the bytes still arriving with a
+// reset: the sender's write failed ("Broken pipe", "Connection reset by peer"). A browser that
+// sees the reset while uploading reports a network error, not the 413 (and some systems drop the
+// unread answer on a reset); this test client reads the answer anyway, as curl does.
+TEST_F(UploadTest, ARefusedBodyStillGetsItsAnswer) {
+  ServerProcess server({"--max-avatar-bytes", "1000000", "--uploads-per-minute", "1000"});
+  const std::string big(16u << 20, 'x');
+  int answered = 0, tries = 0;
+  for (bool chunked : {false, true})
+    for (int i = 0; i < 8; ++i, ++tries) {
+      HttpPost post{"/api/avatars", "model/gltf-binary", big, {}};
+      post.chunked = chunked;
+      try {
+        HttpResult r = http_post(server.port(), post);
+        answered += r.status == 413 && code_of(r) == "too_large";
+        if (!chunked) EXPECT_EQ(r.send_error, "") << "declared upload " << i << ": the body was cut off";
+      } catch (const std::exception& e) {
+        ADD_FAILURE() << (chunked ? "chunked" : "declared") << " upload " << i << ": no answer: " << e.what();
+      }
+    }
+  EXPECT_EQ(answered, tries);
+  // The connections were closed after the drain, not left open: the server still takes more.
+  EXPECT_EQ(http_get(server.port(), "/healthz").status, 200);
+}
+
 TEST_F(UploadTest, TooManyUploadsFromOneAddressAre429) {
   ServerProcess server({"--uploads-per-minute", "2"});
   const uint16_t port = server.port();

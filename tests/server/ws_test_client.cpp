@@ -88,20 +88,22 @@ HttpResult http_post(uint16_t port, const HttpPost& post) {
   req.set(http::field::host, "127.0.0.1");
   if (!post.content_type.empty()) req.set(http::field::content_type, post.content_type);
   for (const auto& [k, v] : post.headers) req.set(k, v);
+  // The server may answer (413, 415, 429...) from the header and stop reading: a write that fails
+  // then is not the answer; the response that came before the failure is (as curl reads it).
+  beast::error_code send_ec;
   if (!post.chunked) {
     req.body() = post.body;
     req.prepare_payload();
-    http::write(stream, req);
+    http::write(stream, req, send_ec);
   } else {
     req.chunked(true);
     http::request_serializer<http::string_body> sr{req};
     http::write_header(stream, sr);
-    beast::error_code ec;  // the server may answer (413) and stop reading before the last chunk
-    for (size_t at = 0; at < post.body.size() && !ec; at += 65536) {
+    for (size_t at = 0; at < post.body.size() && !send_ec; at += 65536) {
       const std::string_view piece = std::string_view(post.body).substr(at, 65536);
-      net::write(stream, http::make_chunk(net::const_buffer(piece.data(), piece.size())), ec);
+      net::write(stream, http::make_chunk(net::const_buffer(piece.data(), piece.size())), send_ec);
     }
-    if (!ec) net::write(stream, http::make_chunk_last(), ec);
+    if (!send_ec) net::write(stream, http::make_chunk_last(), send_ec);
   }
   beast::flat_buffer buffer;
   std::optional<http::response_parser<http::string_body>> parser;
@@ -115,6 +117,7 @@ HttpResult http_post(uint16_t port, const HttpPost& post) {
   out.status = static_cast<int>(res.result_int());
   out.content_type = std::string(res[http::field::content_type]);
   out.body = std::move(res.body());
+  if (send_ec) out.send_error = send_ec.message();
   beast::error_code ec;
   stream.socket().shutdown(tcp::socket::shutdown_both, ec);
   return out;

@@ -25,6 +25,7 @@ struct HttpResult {
   int status = 0;
   std::string content_type;
   std::string body;
+  std::string send_error;  // http_post: the request could not be sent whole (the server cut it off)
 };
 
 HttpResult http_get(uint16_t port, const std::string& target, const std::string& origin = "");
