@@ -28,6 +28,37 @@ std::string trim(std::string s) {
   return s;
 }
 
+// Names longer than this are cut (at a UTF-8 boundary): real rigs name bones in a few dozen
+// bytes, and a name goes into the catalog, the report and error messages that others receive.
+constexpr size_t kMaxNameBytes = 128;
+
+std::string shortened_name(const std::string& name) {
+  if (name.size() <= kMaxNameBytes) return name;
+  size_t cut = kMaxNameBytes;
+  while (cut > 0 && (static_cast<unsigned char>(name[cut]) & 0xC0) == 0x80) --cut;  // not inside a character
+  return name.substr(0, cut);
+}
+
+// tinygltf quotes what it could not read (a data: URI whole, say): a message that goes back to
+// whoever sent the file must not carry megabytes of it. Any run of over 120 characters without
+// a space keeps its first 60 and says how long it was.
+std::string clip_long_runs(const std::string& text) {
+  constexpr size_t kLongest = 120, kKept = 60;
+  std::string out;
+  size_t at = 0;
+  while (at < text.size()) {
+    size_t end = text.find_first_of(" \n\t", at);
+    if (end == std::string::npos) end = text.size();
+    if (end - at > kLongest)
+      out.append(text, at, kKept).append("...(" + std::to_string(end - at) + " characters)");
+    else
+      out.append(text, at, end - at);
+    if (end < text.size()) out.push_back(text[end]);
+    at = end + 1;
+  }
+  return out;
+}
+
 // The server never decodes images: accept every image as it is, decoded or not.
 bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int,
                 const unsigned char*, int, void*) {
@@ -142,11 +173,13 @@ void check_finite(const std::vector<double>& values, const std::string& file, co
 void read_nodes(const tinygltf::Model& model, const std::string& file, Skeleton& sk) {
   const int n = static_cast<int>(model.nodes.size());
   sk.nodes.resize(n);
+  int long_names = 0;
   for (int i = 0; i < n; ++i) {
     const auto& src = model.nodes[i];
     auto& node = sk.nodes[i];
     const std::string where = "nodes[" + std::to_string(i) + "]";
-    node.name = src.name;
+    node.name = shortened_name(src.name);
+    long_names += node.name.size() != src.name.size();
     node.mesh = src.mesh;
     node.skin = src.skin;
     check_finite(src.translation, file, where + ".translation");
@@ -183,6 +216,9 @@ void read_nodes(const tinygltf::Model& model, const std::string& file, Skeleton&
       node.children.push_back(c);
     }
   }
+  if (long_names)
+    sk.warnings.push_back(std::to_string(long_names) + " node names over " + std::to_string(kMaxNameBytes) +
+                          " bytes were cut to that length");
   // Single parents only, so a cycle is a loop of parent links: walk each chain at most n steps.
   for (int i = 0; i < n; ++i) {
     int steps = 0;
@@ -208,7 +244,7 @@ void read_skins(const tinygltf::Model& model, const std::string& file, const Mod
     const auto& src = model.skins[s];
     const std::string where = "skins[" + std::to_string(s) + "]";
     SkeletonSkin skin;
-    skin.name = src.name;
+    skin.name = shortened_name(src.name);
     skin.skeleton = src.skeleton;
     for (size_t j = 0; j < src.joints.size(); ++j) {
       int joint = src.joints[j];
@@ -681,8 +717,8 @@ tinygltf::Model parse_model(std::span<const uint8_t> input, bool binary, const s
                          : gltf.LoadASCIIFromString(&model, &err, &warn,
                                                     reinterpret_cast<const char*>(input.data()),
                                                     static_cast<unsigned>(input.size()), base_dir);
-  if (!ok) fail(name, explain_parse_error(trim(err)));
-  if (!warn.empty()) warnings.push_back(trim(warn));
+  if (!ok) fail(name, clip_long_runs(explain_parse_error(trim(err))));
+  if (!warn.empty()) warnings.push_back(clip_long_runs(trim(warn)));
   return model;
 }
 

@@ -544,6 +544,29 @@ TEST(GltfLoaderTest, BrokenPartsRecognitionNeverReadsAreWarnings) {
       << all;
 }
 
+// What a file says goes back to its sender (an upload's report and errors) and to everyone (the
+// catalog's bone names): a name or a quoted data: URI must not carry megabytes of it. Before:
+// node names were kept whole, and tinygltf's error quoted an undecodable data: URI whole.
+TEST(GltfLoaderTest, LongNamesAndQuotedDataAreCut) {
+  json j = appended_bin_json();
+  const std::string head = "Head" + std::string(100000, 'x');
+  j["nodes"][3]["name"] = head;
+  j["nodes"][2]["name"] = "Spine" + std::string(200, 'y') + "\u00e9\u00e9";  // cut between bytes of a character?
+  Skeleton sk = load_skeleton_from_memory(make_glb(j, appended_bin()), "long-names.glb", "");
+  EXPECT_EQ(sk.nodes[3].name, head.substr(0, 128));
+  EXPECT_LE(sk.nodes[2].name.size(), 128u);
+  EXPECT_EQ(sk.nodes[2].name.substr(0, 5), "Spine");
+  EXPECT_EQ(sk.nodes[1].name, "Hips");
+  EXPECT_TRUE(has_warning(sk, "2 node names over 128 bytes were cut to that length")) << testing::PrintToString(sk.warnings);
+
+  json bad = appended_bin_json();
+  bad["buffers"] = json::array({{{"byteLength", 4000000}, {"uri", "data:application/octet-stream;base64," + std::string(500000, 'A') + "!"}}});
+  const std::string text = bad.dump();
+  const std::string err = load_error(std::vector<uint8_t>(text.begin(), text.end()), "bad-uri.gltf");
+  EXPECT_LT(err.size(), 1000u) << err.substr(0, 300);
+  EXPECT_NE(err.find("characters)"), std::string::npos) << err.substr(0, 300);
+}
+
 TEST(GltfLoaderTest, BrokenSkeletonBesideBrokenImagesIsRefused) {
   // The lenience for images must not hide what the skeleton needs.
   json j = broken_extras_json();
