@@ -166,7 +166,9 @@ TEST_F(UploadTest, ARefusedBodyStillGetsItsAnswer) {
       try {
         HttpResult r = http_post(server.port(), post);
         answered += r.status == 413 && code_of(r) == "too_large";
-        if (!chunked) EXPECT_EQ(r.send_error, "") << "declared upload " << i << ": the body was cut off";
+        if (!chunked) {
+          EXPECT_EQ(r.send_error, "") << "declared upload " << i << ": the body was cut off";
+        }
       } catch (const std::exception& e) {
         ADD_FAILURE() << (chunked ? "chunked" : "declared") << " upload " << i << ": no answer: " << e.what();
       }
