@@ -1,5 +1,7 @@
 #include "net/http_routes.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include "app/avatar_registry.hpp"
 #include "app/metrics.hpp"
 #include "net/static_files.hpp"
@@ -60,6 +62,17 @@ Routed health(const HttpRequest& req, const HttpSite& site) {
 
 }  // namespace
 
+std::optional<std::string> catalog_entry_id(const HttpRequest& req) {
+  if (req.method() != http::verb::get && req.method() != http::verb::head) return std::nullopt;
+  std::string_view target = req.target();
+  target = target.substr(0, target.find('?'));
+  constexpr std::string_view kPrefix = "/api/avatars/";
+  if (target.size() <= kPrefix.size() || target.substr(0, kPrefix.size()) != kPrefix) return std::nullopt;
+  auto id = percent_decode(target.substr(kPrefix.size()));
+  if (!id || id->empty() || id->size() > 128 || id->find('/') != std::string::npos) return std::nullopt;
+  return id;
+}
+
 Routed route_http(const HttpRequest& req, const HttpSite& site) {
   site.metrics->http_requests.fetch_add(1, std::memory_order_relaxed);
   if (req.method() != http::verb::get && req.method() != http::verb::head)
@@ -74,6 +87,13 @@ Routed route_http(const HttpRequest& req, const HttpSite& site) {
   if (path == "/healthz") return health(req, site);
   if (path == "/metrics") return text(req, http::status::ok, "text/plain; version=0.0.4", site.metrics->render());
   if (path == "/api/avatars") return text(req, http::status::ok, "application/json", *site.avatars->catalog_json());
+  // One entry: what a page asks for an avatar it does not know (in a cluster the session has
+  // fetched it from the shared store first, when this node lacked it: net/http_session).
+  if (auto id = catalog_entry_id(req)) {
+    if (const Avatar* a = site.avatars->find(*id)) return text(req, http::status::ok, "application/json", catalog_entry(*a).dump());
+    return text(req, http::status::not_found, "application/json",
+                nlohmann::json{{"code", "unknown_avatar"}, {"message", "no avatar of that id here"}}.dump() + "\n");
+  }
   if (path.rfind("/avatars/", 0) == 0) {
     // /avatars/<id> (the model) or /avatars/<id>/<file> (a file the model references: a .gltf's
     // buffers and images). Ids come from the catalog only, files from that avatar's own list only:

@@ -38,6 +38,9 @@ struct Routed {
   std::optional<FileResponse> file;
 };
 
+// The id of GET /api/avatars/<id> (one catalog entry), or nullopt for any other request.
+std::optional<std::string> catalog_entry_id(const HttpRequest& req);
+
 Routed route_http(const HttpRequest& req, const HttpSite& site);
 
 }  // namespace embody::server

@@ -30,6 +30,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
   void do_read();
   void on_header(beast::error_code ec, size_t bytes);
   void on_read(beast::error_code ec, size_t bytes);
+  // Routes a request that is not a WebSocket upgrade and writes the answer.
+  void answer(const beast::http::request<beast::http::string_body>& req);
   // POST /api/avatars (net/http_upload.hpp's rules): the header checked, the body streamed to a
   // file with the size limit, the file handed to the upload thread, its reply written back.
   void begin_upload();

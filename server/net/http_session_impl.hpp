@@ -9,6 +9,7 @@
 #include <chrono>
 #include <type_traits>
 
+#include "app/avatar_registry.hpp"
 #include "app/config.hpp"
 #include "app/metrics.hpp"
 #include "net/http_routes.hpp"
@@ -171,6 +172,21 @@ void HttpSession<Stream>::on_read(beast::error_code ec, size_t) {
       return;
     }
   }
+  // In a cluster, an entry this node lacks may be an upload of another node: fetched from the
+  // shared store (on the upload thread) before it is answered.
+  AvatarUploads* uploads = ctx_.site.uploads;
+  if (auto id = catalog_entry_id(req); id && uploads && uploads->shares() && !ctx_.site.avatars->find(*id)) {
+    auto held = std::make_shared<HttpRequest>(std::move(req));
+    uploads->fetch(*id, [self = this->shared_from_this(), held](bool) {
+      net::post(self->stream_.get_executor(), [self, held] { self->answer(*held); });
+    });
+    return;
+  }
+  answer(req);
+}
+
+template <class Stream>
+void HttpSession<Stream>::answer(const HttpRequest& req) {
   Routed routed = route_http(req, ctx_.site);
   if (routed.text) {
     auto res = std::make_shared<HttpResponse>(std::move(*routed.text));

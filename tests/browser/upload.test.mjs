@@ -2,7 +2,7 @@
 // the join screen's "Use your own avatar" button, sees it turning in the preview with a marker at
 // each recognised bone (left, right and centre in their colours) and the report in words, joins
 // wearing it, and page B, which loaded before the upload, shows A in that avatar (after asking the
-// catalog again, once). A non-humanoid is refused with the server's reason on the join screen.
+// server for that one entry, once). A non-humanoid is refused with the server's reason on the join screen.
 // Needs the shared corpus (run.mjs skips without it).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
@@ -52,7 +52,13 @@ test('upload: own avatar through the join screen, previewed with its bones, worn
     step('B joins before anything is uploaded');
     const b = await browser.newPage();
     let catalogFetchesB = 0;
-    b.on('request', (r) => { if (r.method() === 'GET' && new URL(r.url()).pathname === '/api/avatars') catalogFetchesB++; });
+    const entryFetchesB = [];
+    b.on('request', (r) => {
+      const p = new URL(r.url()).pathname;
+      if (r.method() !== 'GET') return;
+      if (p === '/api/avatars') catalogFetchesB++;
+      else if (p.startsWith('/api/avatars/')) entryFetchesB.push(decodeURIComponent(p.slice('/api/avatars/'.length)));
+    });
     await b.goto(`${server.url}/?room=${room}&name=Bea&avatar=embody_blender_a`);
     const sb = await waitConnected(b);
     assert.equal(catalogFetchesB, 1);
@@ -119,7 +125,8 @@ test('upload: own avatar through the join screen, previewed with its bones, worn
     assert.equal(seenByB.model, up.id, 'the uploaded model is loaded, not the default');
     const sB = await state(b);
     assert.deepEqual(sB.catalogLookups, [up.id], 'B asked about the unknown id');
-    assert.equal(catalogFetchesB, 2, 'the catalog fetched once at load and once for the new id, no more');
+    assert.equal(catalogFetchesB, 1, 'the catalog fetched once, at load');
+    assert.deepEqual(entryFetchesB, [up.id], 'and the new id\'s entry once, no more');
     assert.ok(sB.catalog.includes(up.id));
     assert.ok(await b.$(`#hud-avatar option[value="${up.id}"]`), 'B may now pick it too');
     await sleep(1500);

@@ -128,6 +128,27 @@ TEST_F(ClusterUploadTest, AnAvatarUploadedOnOneNodeIsWornOnTheOther) {
   EXPECT_EQ(metric(b(), "embody_avatars_fetched_total"), 2);
 }
 
+// A page served by a node that neither took the upload nor hosts the room (a third node, say)
+// asks that node for the entry of a peer's avatar: the node fetches it from the store first.
+TEST_F(ClusterUploadTest, ANodeAskedForAnUploadsEntryFetchesIt) {
+  const std::string glb = read_bytes(corpus_ / "kaykit_knight.glb");
+  HttpResult up = upload(a(), glb, "model/gltf-binary", "?name=Knight");
+  ASSERT_EQ(up.status, 201u) << up.body;
+  const json entry = json::parse(up.body);
+  const std::string id = entry["id"];
+  HttpResult got = http_get(b(), "/api/avatars/" + id);
+  ASSERT_EQ(got.status, 200u) << got.body << "\nB's log:\n" << nodes_[1]->log();
+  const json fetched = json::parse(got.body);
+  EXPECT_EQ(fetched["id"], id);
+  EXPECT_EQ(fetched["name"], "Knight");
+  EXPECT_EQ(fetched["bones"], entry["bones"]);
+  EXPECT_TRUE(http_get(b(), fetched["url"].get<std::string>()).body == glb);
+  EXPECT_EQ(metric(b(), "embody_avatars_fetched_total"), 1);
+  HttpResult none = http_get(b(), "/api/avatars/ffffffffffffffffffffffff");
+  EXPECT_EQ(none.status, 404u);
+  EXPECT_EQ(code_of(none), "unknown_avatar");
+}
+
 TEST_F(ClusterUploadTest, AnUploadOutlivesTheNodeThatTookIt) {
   HttpResult up = upload(a(), read_bytes(corpus_ / "godette.vrm"));
   ASSERT_EQ(up.status, 201u) << up.body;

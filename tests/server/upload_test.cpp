@@ -79,6 +79,11 @@ TEST_F(UploadTest, GlbVrmAndEmbeddedGltfAreListedServedAndWorn) {
   HttpResult again = upload(port, glb);
   EXPECT_EQ(again.status, 200) << again.body;
   EXPECT_EQ(json::parse(again.body)["id"], id);
+  // One entry, as a page asks for an avatar it does not know.
+  HttpResult one = http_get(port, "/api/avatars/" + entry["id"].get<std::string>());
+  EXPECT_EQ(one.status, 200);
+  EXPECT_EQ(json::parse(one.body)["bones"], entry["bones"]);
+  EXPECT_EQ(code_of(http_get(port, "/api/avatars/no-such-avatar")), "unknown_avatar");
   // Served as uploaded, listed in the catalog.
   HttpResult file = http_get(port, entry["url"].get<std::string>());
   EXPECT_EQ(file.status, 200);

@@ -11,13 +11,14 @@ const FINGERS = ['Thumb', 'Index', 'Middle', 'Ring', 'Little'];
 const FINGER_NAMES = ['thumb', 'index', 'middle', 'ring', 'little'];
 
 export class AvatarLibrary extends EventTarget {
-  // fetchCatalog: () => Promise<catalog array>, to find avatars uploaded after the page loaded.
-  constructor(catalog, { fetchCatalog = null } = {}) {
+  // fetchEntry: (id) => Promise<catalog entry | null>, to find avatars uploaded after the page
+  // loaded (or, in a cluster, on another node: the server fetches those from the shared store).
+  constructor(catalog, { fetchEntry = null } = {}) {
     super();
     this.catalog = new Map(catalog.map((a) => [a.id, a]));
     this.loading = new Map();
-    this.lookups = new Map();  // unknown id -> {done}, one catalog fetch each
-    this.fetchCatalog = fetchCatalog;
+    this.lookups = new Map();  // unknown id -> {done}, one entry fetch each
+    this.fetchEntry = fetchEntry;
     this.loader = new GLTFLoader();
   }
 
@@ -44,18 +45,18 @@ export class AvatarLibrary extends EventTarget {
   }
 
   // An id that is not in the catalog, usually a peer wearing an avatar uploaded after this page
-  // loaded: re-fetch the catalog once for it, however often it is asked (every snapshot asks).
+  // loaded: ask the server for that entry once, however often it is asked (every snapshot asks).
   // -> 'known' | 'pending' (then() runs when the fetch is done) | 'missing' (asked, not there).
   lookup(id, then = () => {}) {
     if (this.catalog.has(id)) return 'known';
     let l = this.lookups.get(id);
     if (!l) {
-      l = { done: !this.fetchCatalog };
+      l = { done: !this.fetchEntry };
       this.lookups.set(id, l);
-      if (this.fetchCatalog) {
-        this.fetchCatalog()
-          .then((list) => { for (const e of list) this.add(e); })
-          .catch((e) => console.warn(`embody: catalog re-fetch for ${id} failed`, e))
+      if (this.fetchEntry) {
+        this.fetchEntry(id)
+          .then((entry) => { if (entry) this.add(entry); })
+          .catch((e) => console.warn(`embody: catalog entry fetch for ${id} failed`, e))
           .finally(() => { l.done = true; then(); });
       }
     }

@@ -508,6 +508,14 @@ async function fetchCatalog() {
   return r.json();
 }
 
+// One entry, for an avatar this page does not know yet; null when the server has none of that id.
+async function fetchEntry(id) {
+  const r = await fetch(`/api/avatars/${encodeURIComponent(id)}`);
+  if (r.status === 404) return null;
+  if (!r.ok) throw new Error(`HTTP ${r.status}`);
+  return r.json();
+}
+
 async function main() {
   let catalog;
   try {
@@ -516,7 +524,7 @@ async function main() {
     status.set('error', `error: cannot load the avatar catalog (${e.message})`);
     return;
   }
-  library = new AvatarLibrary(catalog, { fetchCatalog });
+  library = new AvatarLibrary(catalog, { fetchEntry });
   const sel = $('hud-avatar');
   const addOption = (info) => {
     const o = document.createElement('option');
