@@ -4,6 +4,7 @@
 #   one node: /healthz, the container's own HEALTHCHECK, static files, a non-root user, a real
 #     WebSocket session from the host (hello, ping, pose -> snapshot, bye), SIGTERM -> close 1001 and exit 0;
 #   EMBODY_* configuration and an avatars folder mounted at /app/assets/avatars;
+#   an upload kept in the /app/data volume: listed and served by a new container on that volume;
 #   a cluster: Redis and two node containers on a podman network; a hello to node 2 for a room that
 #     lives on node 1 gets {"type":"redirect","url":...}, and following it joins the first user;
 #     Redis stopped: nodes degraded but healthy, back to ok when it returns;
@@ -63,6 +64,7 @@ TMP=$(mktemp -d)
 cleanup() {
   for c in "${CONTAINERS[@]}"; do "${PODMAN[@]}" rm -f -t 2 "$c" >/dev/null 2>&1; done
   "${PODMAN[@]}" network rm -f "$NET" >/dev/null 2>&1
+  "${PODMAN[@]}" volume rm -f "$ID-data" >/dev/null 2>&1
   rm -rf "$TMP"
 }
 trap cleanup EXIT
@@ -237,6 +239,26 @@ grep -q '^{"time":.*"msg":"embody-server listening' <<<"$config_log" ||
 log "configured node: EMBODY_PORT/TICK_RATE/LOG_FORMAT applied, mounted avatars folder served ($ids), healthy"
 "${PODMAN[@]}" rm -f -t 10 $ID-config >/dev/null 2>>"$W/podman.err"
 phase config
+
+# ---- uploads kept in the /app/data volume ----
+"${PODMAN[@]}" volume rm -f $ID-data >/dev/null 2>&1
+P5=$(free_port)
+run $ID-up1 $(publish $P5) -v $ID-data:/app/data "$IMAGE" || fail "podman run with a data volume failed"
+h=$(health http://127.0.0.1:$P5 ok 60) || fail "uploads: /healthz never said ok: $h"
+up=$(curl -s -w '\n%{http_code}' -H 'Content-Type: model/gltf-binary' --data-binary @assets/avatars/kaykit_knight.glb \
+  "http://127.0.0.1:$P5/api/avatars?name=Kept")
+[ "$(tail -1 <<<"$up")" = 201 ] || fail "uploads: POST /api/avatars answered $(tail -1 <<<"$up"): $(head -c 300 <<<"$up")"
+up_id=$(head -1 <<<"$up" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+"${PODMAN[@]}" rm -f -t 10 $ID-up1 >/dev/null 2>>"$W/podman.err"
+run $ID-up2 $(publish $P5) -v $ID-data:/app/data "$IMAGE" || fail "podman run of a second container on the data volume failed"
+h=$(health http://127.0.0.1:$P5 ok 60) || fail "uploads: the second container's /healthz never said ok: $h"
+kept=$(curl -s http://127.0.0.1:$P5/api/avatars | python3 -c "import json,sys; print(sum(1 for a in json.load(sys.stdin) if a['id'] == '$up_id' and a.get('name') == 'Kept'))")
+[ "$kept" = 1 ] || fail "uploads: the upload $up_id is not listed by a new container on the same volume"
+code=$(http_code "http://127.0.0.1:$P5/avatars/$up_id"); [ "$code" = 200 ] || fail "uploads: GET /avatars/$up_id answered $code"
+log "uploads: an upload (201, $up_id) is listed and served by a new container on the same /app/data volume"
+"${PODMAN[@]}" rm -f -t 10 $ID-up2 >/dev/null 2>>"$W/podman.err"
+"${PODMAN[@]}" volume rm -f $ID-data >/dev/null 2>&1
+phase uploads
 
 # ---- cluster: Redis and two nodes (on a podman network, or host networking with distinct ports) ----
 N1=$(free_port); N2=$(free_port)
