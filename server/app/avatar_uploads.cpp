@@ -150,23 +150,12 @@ size_t AvatarUploads::load_kept() {
       spdlog::warn("uploads: {} is missing or over max-avatar-bytes; skipped", file.string());
       continue;
     }
-    LoadOptions options;
-    options.max_bytes = settings_.max_bytes;
-    options.max_nodes = settings_.max_nodes, options.max_accessors = settings_.max_accessors, options.max_meshes = settings_.max_meshes;
-    BuiltAvatar built;
-    try {
-      built = build_avatar(load_skeleton_from_memory(*bytes, file.filename().string(), "", options), file, id);
-    } catch (const AvatarLoadError& err) {
-      built.reason = err.what();
-    }
+    BuiltAvatar built = build_upload(*bytes, file.filename().string(), file, id, meta.value("name", id),
+                                     meta.value("uploaded_at", int64_t{0}));
     if (!built.avatar) {
       spdlog::warn("uploads: {} no longer loads ({}); skipped", file.string(), built.reason);
       continue;
     }
-    built.avatar->uploaded = true;
-    built.avatar->name = meta.value("name", built.avatar->name);
-    built.avatar->license = "uploaded by a user";
-    built.avatar->uploaded_at = meta.value("uploaded_at", int64_t{0});
     if (registry_.add(std::move(built.avatar))) ++kept;
   }
   if (shared_ && kept) {
@@ -297,33 +286,42 @@ UploadReply AvatarUploads::process(const UploadRequest& request) {
   UploadReply reply = accept(*bytes, id, clean_name(request.name, id), unix_now(), &request.body_file);
   if (reply.status == 201) {
     metrics_.avatars_uploaded.fetch_add(1, std::memory_order_relaxed);
-    if (shared_ && !shared_->put(id, registry_.find(id)->name, registry_.find(id)->uploaded_at, *bytes))
+    const Avatar* kept = registry_.find(id);
+    if (shared_ && !shared_->put(id, kept->name, kept->uploaded_at, *bytes))
       spdlog::warn("upload: {} is kept on this node only (the cluster's store did not take it)", id);
   }
   return reply;
+}
+
+BuiltAvatar AvatarUploads::build_upload(const std::vector<unsigned char>& bytes, const std::string& source,
+                                        const fs::path& file, const std::string& id, const std::string& name,
+                                        int64_t uploaded_at) const {
+  LoadOptions options;
+  options.max_bytes = settings_.max_bytes;
+  options.max_nodes = settings_.max_nodes, options.max_accessors = settings_.max_accessors, options.max_meshes = settings_.max_meshes;
+  BuiltAvatar built;
+  try {
+    // No base folder: an uploaded .gltf must carry its buffers inside; it may not name files here.
+    built = build_avatar(load_skeleton_from_memory(bytes, source, "", options), file, id);
+  } catch (const AvatarLoadError& e) {
+    built.refusal = BuiltAvatar::Refusal::bad_model;
+    built.reason = e.what();
+  }
+  if (!built.avatar) return built;
+  built.avatar->uploaded = true;
+  built.avatar->name = name;
+  built.avatar->license = "uploaded by a user";
+  built.avatar->uploaded_at = uploaded_at;
+  return built;
 }
 
 UploadReply AvatarUploads::accept(const std::vector<unsigned char>& bytes, const std::string& id, const std::string& name,
                                   int64_t uploaded_at, const fs::path* body_file) {
   const std::string extension = model_extension(bytes);
   if (extension.empty()) return refuse(422, "bad_model", "not a glTF file (neither GLB magic nor a JSON object)");
-  LoadOptions options;
-  options.max_bytes = settings_.max_bytes;
-  options.max_nodes = settings_.max_nodes, options.max_accessors = settings_.max_accessors, options.max_meshes = settings_.max_meshes;
-  Skeleton skeleton;
-  try {
-    // No base folder: an uploaded .gltf must carry its buffers inside; it may not name files here.
-    skeleton = load_skeleton_from_memory(bytes, "the upload", "", options);
-  } catch (const AvatarLoadError& e) {
-    return refuse(422, "bad_model", e.what());
-  }
   const fs::path file = settings_.dir / (id + extension);
-  BuiltAvatar built = build_avatar(std::move(skeleton), file, id);
+  BuiltAvatar built = build_upload(bytes, "the upload", file, id, name, uploaded_at);
   if (!built.avatar) return refuse(422, built.refusal == BuiltAvatar::Refusal::not_humanoid ? "not_humanoid" : "bad_model", built.reason);
-  built.avatar->uploaded = true;
-  built.avatar->name = name;
-  built.avatar->license = "uploaded by a user";
-  built.avatar->uploaded_at = uploaded_at;
 
   evict_to_make_room();
   std::error_code ec;

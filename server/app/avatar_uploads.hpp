@@ -33,6 +33,7 @@
 namespace embody::server {
 
 class AvatarRegistry;
+struct BuiltAvatar;
 struct Metrics;
 
 struct UploadSettings {
@@ -109,6 +110,11 @@ class AvatarUploads {
   };
   void run();
   UploadReply process(const UploadRequest& request);
+  // Loads and classifies an upload's bytes within the upload limits (`source` names it in the
+  // loader's messages); the avatar comes back marked as an upload, with its name and time.
+  BuiltAvatar build_upload(const std::vector<unsigned char>& bytes, const std::string& source,
+                           const std::filesystem::path& file, const std::string& id, const std::string& name,
+                           int64_t uploaded_at) const;
   // Classifies `bytes` (id: their hash) and keeps them: moved from `body_file` when given, else
   // written. 201 with the catalog entry and report, or the refusal.
   UploadReply accept(const std::vector<unsigned char>& bytes, const std::string& id, const std::string& name,

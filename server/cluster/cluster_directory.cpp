@@ -3,6 +3,8 @@
 #include <hiredis/hiredis.h>
 #include <spdlog/spdlog.h>
 
+#include "cluster/redis_reply.hpp"
+
 #include <charconv>
 #include <chrono>
 
@@ -39,16 +41,6 @@ const char* kReleaseScript = R"lua(
 if redis.call('GET', KEYS[1]) == ARGV[1] then return redis.call('DEL', KEYS[1]) end
 return 0
 )lua";
-
-struct Reply {
-  redisReply* r = nullptr;
-  explicit Reply(void* p) : r(static_cast<redisReply*>(p)) {}
-  ~Reply() {
-    if (r) freeReplyObject(r);
-  }
-  bool ok() const { return r && r->type != REDIS_REPLY_ERROR; }
-  std::string str() const { return r && (r->type == REDIS_REPLY_STRING || r->type == REDIS_REPLY_STATUS) ? std::string(r->str, r->len) : ""; }
-};
 
 }  // namespace
 
@@ -134,7 +126,7 @@ void ClusterDirectory::run() {
     std::vector<std::string> rooms;
     for (const auto& [room, _] : owned_) rooms.push_back(room);
     for (const auto& room : rooms) do_release(room);
-    Reply(redisCommand(ctx_, "DEL %s", (kNodePrefix + config_.node_id).c_str()));
+    RedisReply(redisCommand(ctx_, "DEL %s", (kNodePrefix + config_.node_id).c_str()));
   }
   disconnect();
 }
@@ -166,7 +158,7 @@ void ClusterDirectory::disconnect() {
 void ClusterDirectory::renew() {
   if (!ensure_connected()) return;
   const auto started = std::chrono::steady_clock::now();
-  Reply node(redisCommand(ctx_, "SET %s %s PX %u", (kNodePrefix + config_.node_id).c_str(), config_.public_url.c_str(),
+  RedisReply node(redisCommand(ctx_, "SET %s %s PX %u", (kNodePrefix + config_.node_id).c_str(), config_.public_url.c_str(),
                           config_.lease_ms));
   if (!node.ok()) return disconnect();
   if (!was_up_) spdlog::info("redis {}:{}: node '{}' registered at {}", config_.redis_host, config_.redis_port,
@@ -211,7 +203,7 @@ bool ClusterDirectory::renew_rooms(std::chrono::steady_clock::time_point deadlin
         disconnect();
         return true;  // Redis went away: degraded, not slow
       }
-      Reply r(raw);
+      RedisReply r(raw);
       if (!r.ok()) continue;
       const std::string owner = r.str();
       if (owner == config_.node_id) continue;
@@ -230,7 +222,7 @@ bool ClusterDirectory::renew_rooms(std::chrono::steady_clock::time_point deadlin
 
 std::string ClusterDirectory::node_url(const std::string& node_id) {
   if (!ctx_) return "";
-  Reply url(redisCommand(ctx_, "GET %s", (kNodePrefix + node_id).c_str()));
+  RedisReply url(redisCommand(ctx_, "GET %s", (kNodePrefix + node_id).c_str()));
   if (!url.ok()) {
     disconnect();
     return "";
@@ -245,7 +237,7 @@ Claim ClusterDirectory::do_claim(const std::string& room, bool retried) {
     owned_.insert_or_assign(room, now);
     return {ClaimOutcome::degraded, ""};
   }
-  Reply r(redisCommand(ctx_, "EVAL %s 1 %s %s %u %s", kClaimScript, (kRoomPrefix + room).c_str(), config_.node_id.c_str(),
+  RedisReply r(redisCommand(ctx_, "EVAL %s 1 %s %s %u %s", kClaimScript, (kRoomPrefix + room).c_str(), config_.node_id.c_str(),
                        config_.lease_ms, kNodePrefix.c_str()));
   if (!r.ok()) {
     disconnect();
@@ -268,7 +260,7 @@ Claim ClusterDirectory::do_claim(const std::string& room, bool retried) {
 void ClusterDirectory::do_release(const std::string& room) {
   owned_.erase(room);
   if (!ensure_connected()) return;
-  Reply r(redisCommand(ctx_, "EVAL %s 1 %s %s", kReleaseScript, (kRoomPrefix + room).c_str(), config_.node_id.c_str()));
+  RedisReply r(redisCommand(ctx_, "EVAL %s 1 %s %s", kReleaseScript, (kRoomPrefix + room).c_str(), config_.node_id.c_str()));
   if (!r.ok()) disconnect();
 }
 

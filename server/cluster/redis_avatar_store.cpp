@@ -3,6 +3,8 @@
 #include <hiredis/hiredis.h>
 #include <spdlog/spdlog.h>
 
+#include "cluster/redis_reply.hpp"
+
 #include <charconv>
 
 namespace embody::server {
@@ -24,17 +26,6 @@ end
 return over
 )lua";
 
-struct Reply {
-  redisReply* r = nullptr;
-  explicit Reply(void* p) : r(static_cast<redisReply*>(p)) {}
-  ~Reply() {
-    if (r) freeReplyObject(r);
-  }
-  Reply(const Reply&) = delete;
-  Reply& operator=(const Reply&) = delete;
-  bool ok() const { return r && r->type != REDIS_REPLY_ERROR; }
-  std::string error() const { return r && r->type == REDIS_REPLY_ERROR ? std::string(r->str, r->len) : "no reply"; }
-};
 
 std::string element(const redisReply* array, size_t i) {
   const redisReply* e = array->element[i];
@@ -79,14 +70,14 @@ bool RedisAvatarStore::put(const std::string& id, const std::string& name, int64
                            std::span<const unsigned char> bytes) {
   if (!connected()) return false;
   const std::string key = kAvatarPrefix + id;
-  Reply exists(redisCommand(ctx_, "EXISTS %s", key.c_str()));
+  RedisReply exists(redisCommand(ctx_, "EXISTS %s", key.c_str()));
   if (!exists.ok()) {
     drop_connection("EXISTS");
     return false;
   }
   if (exists.r->type == REDIS_REPLY_INTEGER && exists.r->integer == 1) return true;
   const std::string when = std::to_string(uploaded_at);
-  Reply set(redisCommand(ctx_, "HSET %s name %b uploaded_at %s bytes %b", key.c_str(), name.data(), name.size(),
+  RedisReply set(redisCommand(ctx_, "HSET %s name %b uploaded_at %s bytes %b", key.c_str(), name.data(), name.size(),
                          when.c_str(), bytes.data(), bytes.size()));
   if (!set.ok()) {
     // A refusal (Redis at its maxmemory, say) keeps the connection; a dead link does not.
@@ -95,7 +86,7 @@ bool RedisAvatarStore::put(const std::string& id, const std::string& name, int64
     return false;
   }
   const std::string bound = std::to_string(max_kept_);
-  Reply trim(redisCommand(ctx_, "EVAL %s 1 %s %s %s %s %s", kTrimScript, kAvatarSet.c_str(), bound.c_str(),
+  RedisReply trim(redisCommand(ctx_, "EVAL %s 1 %s %s %s %s %s", kTrimScript, kAvatarSet.c_str(), bound.c_str(),
                           kAvatarPrefix.c_str(), when.c_str(), id.c_str()));
   if (!trim.ok()) {
     spdlog::warn("avatar store: cannot list {}: {}", id, trim.error());
@@ -107,7 +98,7 @@ bool RedisAvatarStore::put(const std::string& id, const std::string& name, int64
 
 std::optional<SharedAvatar> RedisAvatarStore::get(const std::string& id) {
   if (!connected()) return std::nullopt;
-  Reply r(redisCommand(ctx_, "HMGET %s name uploaded_at bytes", (kAvatarPrefix + id).c_str()));
+  RedisReply r(redisCommand(ctx_, "HMGET %s name uploaded_at bytes", (kAvatarPrefix + id).c_str()));
   if (!r.ok()) {
     if (!r.r) drop_connection("HMGET");
     return std::nullopt;
