@@ -46,22 +46,6 @@ json hello_at(WsClient& c, uint16_t port, const std::string& name, const std::st
   return json::parse(m->data);
 }
 
-// B's viewer sees the wearer with a body (its bones arrive in B's snapshots).
-bool seen_with_bones(WsClient& viewer, uint32_t wearer) {
-  return viewer
-      .read_until(
-          [&](const WsMessage& m) {
-            if (!m.binary) return false;
-            auto s = protocol::decode_snapshot(m.bytes());
-            if (!s) return false;
-            for (const auto& e : s->entries)
-              if (e.id == wearer && e.bone_count > 0) return true;
-            return false;
-          },
-          5s)
-      .has_value();
-}
-
 class ClusterUploadTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -74,6 +58,13 @@ class ClusterUploadTest : public ::testing::Test {
       nodes_.push_back(std::make_unique<ServerProcess>(
           std::vector<std::string>{"--redis", redis_->address(), "--node-id", id, "--lease-ms", "1500"}));
   }
+  // The knight uploaded on node A as "Knight": its bytes and A's 201 entry.
+  std::pair<std::string, json> knight_uploaded_on_a() {
+    std::string glb = read_bytes(corpus_ / "kaykit_knight.glb");
+    HttpResult up = upload(a(), glb, "model/gltf-binary", "?name=Knight");
+    EXPECT_EQ(up.status, 201u) << up.body;
+    return {std::move(glb), json::parse(up.body, nullptr, false)};
+  }
   uint16_t a() const { return nodes_[0]->port(); }
   uint16_t b() const { return nodes_[1]->port(); }
 
@@ -83,10 +74,8 @@ class ClusterUploadTest : public ::testing::Test {
 };
 
 TEST_F(ClusterUploadTest, AnAvatarUploadedOnOneNodeIsWornOnTheOther) {
-  const std::string glb = read_bytes(corpus_ / "kaykit_knight.glb");
-  HttpResult up = upload(a(), glb, "model/gltf-binary", "?name=Knight");
-  ASSERT_EQ(up.status, 201u) << up.body;
-  const json entry = json::parse(up.body);
+  const auto [glb, entry] = knight_uploaded_on_a();
+  ASSERT_TRUE(entry.contains("id"));
   const std::string id = entry["id"];
   const auto shared = redis_keys(redis_->port(), "embody:avatar:*");
   EXPECT_NE(std::find(shared.begin(), shared.end(), "embody:avatar:" + id), shared.end());
@@ -99,7 +88,7 @@ TEST_F(ClusterUploadTest, AnAvatarUploadedOnOneNodeIsWornOnTheOther) {
   ASSERT_EQ(redis_get(redis_->port(), "embody:room:on-b"), "node-b");
   join(viewer, b(), "viewer", "on-b");
   wearer.send_binary(protocol::encode_pose(standing_pose(1)));
-  EXPECT_TRUE(seen_with_bones(viewer, w["id"]));
+  EXPECT_TRUE(sees_with_bones(viewer, w["id"], 5s));
 
   // B serves the file (byte for byte) and lists the avatar under its uploader's name.
   HttpResult file = http_get(b(), entry["url"].get<std::string>());
@@ -131,10 +120,8 @@ TEST_F(ClusterUploadTest, AnAvatarUploadedOnOneNodeIsWornOnTheOther) {
 // A page served by a node that neither took the upload nor hosts the room (a third node, say)
 // asks that node for the entry of a peer's avatar: the node fetches it from the store first.
 TEST_F(ClusterUploadTest, ANodeAskedForAnUploadsEntryFetchesIt) {
-  const std::string glb = read_bytes(corpus_ / "kaykit_knight.glb");
-  HttpResult up = upload(a(), glb, "model/gltf-binary", "?name=Knight");
-  ASSERT_EQ(up.status, 201u) << up.body;
-  const json entry = json::parse(up.body);
+  const auto [glb, entry] = knight_uploaded_on_a();
+  ASSERT_TRUE(entry.contains("id"));
   const std::string id = entry["id"];
   HttpResult got = http_get(b(), "/api/avatars/" + id);
   ASSERT_EQ(got.status, 200u) << got.body << "\nB's log:\n" << nodes_[1]->log();

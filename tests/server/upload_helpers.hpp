@@ -1,7 +1,9 @@
 // Helpers the upload tests share (upload_test.cpp, cluster_upload_test.cpp): reading corpus
-// files, embedding a .gltf's buffers, POST /api/avatars, an error's code, a hello wearing an avatar.
+// files, embedding a .gltf's buffers, POST /api/avatars, an error's code, a hello wearing an
+// avatar, and whether a viewer sees a wearer's body.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include <embody/protocol/snapshot_frame.hpp>
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"
 
@@ -61,6 +64,23 @@ inline std::string hello_wearing(const std::string& name, const std::string& roo
   nlohmann::json h = nlohmann::json::parse(hello(name, room));
   h["avatar"] = avatar;
   return h.dump();
+}
+
+// Whether `viewer` gets a snapshot with `wearer`'s entry carrying bones (the avatar was found
+// and posed) within `within`.
+inline bool sees_with_bones(WsClient& viewer, uint32_t wearer, std::chrono::milliseconds within) {
+  return viewer
+      .read_until(
+          [&](const WsMessage& m) {
+            if (!m.binary) return false;
+            auto s = protocol::decode_snapshot(m.bytes());
+            if (!s) return false;
+            for (const auto& e : s->entries)
+              if (e.id == wearer && e.bone_count > 0) return true;
+            return false;
+          },
+          within)
+      .has_value();
 }
 
 }  // namespace embody::test

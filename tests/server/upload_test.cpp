@@ -39,17 +39,7 @@ void worn_and_seen(uint16_t port, const std::string& avatar, const std::string& 
   const uint32_t a_id = json::parse(*w)["id"];
   join(b, port, "viewer", room);
   a.send_binary(protocol::encode_pose(standing_pose(1)));
-  auto seen = b.read_until(
-      [&](const WsMessage& m) {
-        if (!m.binary) return false;
-        auto s = protocol::decode_snapshot(m.bytes());
-        if (!s) return false;
-        for (const auto& e : s->entries)
-          if (e.id == a_id && e.bone_count > 0) return true;
-        return false;
-      },
-      5s);
-  EXPECT_TRUE(seen) << "B never saw the user wearing " << avatar;
+  EXPECT_TRUE(sees_with_bones(b, a_id, 5s)) << "B never saw the user wearing " << avatar;
 }
 
 class UploadTest : public ::testing::Test {
