@@ -8,6 +8,7 @@ embody_library(embody_protocol protocol ${CMAKE_CURRENT_SOURCE_DIR}
   pose_frame.cpp
   snapshot_frame.cpp
   snapshot_scan.cpp
+  voice_frame.cpp
   message_json.cpp
   message_parse.cpp
 )

@@ -53,8 +53,10 @@ struct Bye {
   friend bool operator==(const Bye&, const Bye&) = default;
 };
 
-// The one extension of v1 (PROTOCOL.md 4.4): finger curls in pose frames and snapshot entries.
+// The extensions of v1: finger curls in pose frames and snapshot entries (PROTOCOL.md 4.4), and
+// voice frames relayed as records in snapshots (4.5).
 inline constexpr std::string_view kFeatureHands = "hands";
+inline constexpr std::string_view kFeatureVoice = "voice";
 
 using ClientMessage = std::variant<Hello, Join, SetAvatar, Calibrate, Ping, Bye>;
 

@@ -42,6 +42,9 @@ enum class protocol_error : int {
   bad_frame_size,
   pose_invalid,
   pose_rate,
+  voice_invalid,
+  voice_rate,
+  voice_forbidden,
   // 60-79: authentication and authorisation
   token_missing = 60,
   token_malformed,

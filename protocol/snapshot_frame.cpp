@@ -126,8 +126,20 @@ Result<std::span<const uint8_t>> SnapshotWriter::finish() {
   return std::span<const uint8_t>(buffer_.data(), used_);
 }
 
+std::vector<uint8_t> with_voice_records(std::span<const uint8_t> snapshot, std::span<const VoiceRecord> records) {
+  std::vector<uint8_t> out(snapshot.begin(), snapshot.end());
+  if (out.size() > snapshot_header_offset::reserved) out[snapshot_header_offset::reserved] |= kSnapshotVoiceFlag;
+  for (const auto& r : records) {
+    const size_t at = out.size();
+    out.resize(at + voice_record_size(r.data.size()));
+    put_voice_record(out.data() + at, r.speaker, VoiceFrame{0, r.seq, r.capture_ms, r.data});
+  }
+  return out;
+}
+
 Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
   SnapshotHeader header;
+  size_t voice_count = 0;
   const SnapshotProblem problem = walk_snapshot(frame, header, [&](const SnapshotEntryView& v) {
     // Sized at the first entry (the header is valid by then): to the count, but never to more
     // entries than the frame's bytes can hold, so that a count of 65535 in a short frame fails
@@ -137,7 +149,15 @@ Result<void> decode_snapshot(std::span<const uint8_t> frame, Snapshot& out) {
       out.entries.resize(std::min(header.count, fits));
     }
     decode_entry(v, out.entries[v.index()]);
+  }, [&](const VoiceRecordView& r) {
+    if (out.voice.size() <= voice_count) out.voice.emplace_back();
+    VoiceRecord& rec = out.voice[voice_count++];
+    rec.speaker = r.speaker();
+    rec.seq = r.seq();
+    rec.capture_ms = r.capture_ms();
+    rec.data.assign(r.payload().begin(), r.payload().end());
   });
+  out.voice.resize(voice_count);
   if (problem) return to_error(problem);
   out.tick = header.tick;
   out.entries.resize(header.count);  // only changes anything for a room without avatars

@@ -15,6 +15,7 @@
 
 #include <embody/protocol/hands_block.hpp>
 #include <embody/protocol/protocol_error.hpp>
+#include <embody/protocol/voice_frame.hpp>
 #include <embody/protocol/wire_types.hpp>
 
 namespace embody::protocol {
@@ -26,6 +27,9 @@ inline constexpr size_t kMaxSnapshotAvatars = 65535;   // avatar_count is a u16
 // An extended entry's extension: u16 arm_stretch_left, u16 arm_stretch_right, the hands block.
 inline constexpr size_t kSnapshotExtensionSize = 4 + kHandsBlockSize;  // 36
 inline constexpr float kArmStretchUnit = 32768.0f;  // arm_stretch on the wire: factor x 32768
+// The header's byte 1: bit 7 says voice records follow the entries (the "voice" extension,
+// PROTOCOL.md 4.5; set only for sessions that asked for it). Bits 0-6 are reserved, zero in v1.
+inline constexpr uint8_t kSnapshotVoiceFlag = 0x80;
 
 // Byte offsets of the header's and of an entry's fields (PROTOCOL.md 4.2). An entry's rotations
 // start at `bones`; its four button bytes follow the last rotation.
@@ -87,7 +91,12 @@ struct SnapshotEntry {
 struct Snapshot {
   uint32_t tick = 0;
   std::vector<SnapshotEntry> entries;
+  std::vector<VoiceRecord> voice;  // the records after the entries (empty without the voice flag)
 };
+
+// `snapshot` (a whole frame without voice records) with the voice flag set and `records`
+// appended: for tests and tools; the server gathers the same bytes without copying them.
+std::vector<uint8_t> with_voice_records(std::span<const uint8_t> snapshot, std::span<const VoiceRecord> records);
 
 class SnapshotWriter {
  public:
@@ -121,8 +130,9 @@ class SnapshotWriter {
 
 // Validates and decodes a whole snapshot. Errors: bad_frame_kind (first byte != 2, checked first),
 // bad_frame_size (shorter or longer than its entries say, an extended entry's extension
-// included), bad_field (reserved byte not zero,
-// bone_count > 21), each message naming the place ("snapshot.entries[3].bone_count: ...").
+// included; a voice record cut short), bad_field (a reserved header bit set, bone_count > 21, a
+// voice record's length outside 1..504), each message naming the place
+// ("snapshot.entries[3].bone_count: ...", "snapshot.voice[0]: truncated").
 // The layout checks are walk_snapshot's (snapshot_scan.hpp): a frame decodes exactly when it
 // scans, with the same error.
 Result<Snapshot> decode_snapshot(std::span<const uint8_t> frame);

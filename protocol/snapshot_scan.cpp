@@ -31,6 +31,11 @@ Error to_error(const SnapshotProblem& p) {
     case SnapshotFault::trailing_bytes:
       return make_error(protocol_error::bad_frame_size,
                         "snapshot: " + value + " bytes after the last entry");
+    case SnapshotFault::voice_truncated:
+      return make_error(protocol_error::bad_frame_size, "snapshot.voice[" + std::to_string(p.entry) + "]: truncated");
+    case SnapshotFault::voice_length:
+      return make_error(protocol_error::bad_field, "snapshot.voice[" + std::to_string(p.entry) + "].length: " + value +
+                                                       ", expected 1.." + std::to_string(kMaxVoicePayload));
   }
   return make_error(protocol_error::internal, "snapshot scan: no problem to report");
 }
@@ -38,9 +43,16 @@ Error to_error(const SnapshotProblem& p) {
 SnapshotSummary scan_snapshot(std::span<const uint8_t> frame, uint32_t self_id) {
   SnapshotSummary out;
   SnapshotHeader header;
-  out.problem = walk_snapshot(frame, header, [&](const SnapshotEntryView& e) {
-    if (!out.self_ack && e.id() == self_id) out.self_ack = e.ack_seq();
-  });
+  out.problem = walk_snapshot(
+      frame, header,
+      [&](const SnapshotEntryView& e) {
+        if (!out.self_ack && e.id() == self_id) out.self_ack = e.ack_seq();
+      },
+      [&](const VoiceRecordView& r) {
+        ++out.voice_records;
+        out.voice_bytes += r.length();
+        if (r.speaker() == self_id) ++out.own_voice_records;
+      });
   out.tick = header.tick;
   out.count = header.count;
   return out;

@@ -15,6 +15,7 @@
 #include <embody/protocol/byte_io.hpp>
 #include <embody/protocol/protocol_error.hpp>
 #include <embody/protocol/snapshot_frame.hpp>
+#include <embody/protocol/voice_frame.hpp>
 
 namespace embody::protocol {
 
@@ -26,7 +27,9 @@ enum class SnapshotFault : uint8_t {
   reserved_set,     // the header's reserved byte is not zero
   entry_truncated,  // the frame ends inside entry `entry`
   too_many_bones,   // entry `entry` says bone_count > kMaxSnapshotBones
-  trailing_bytes,   // bytes after the last entry
+  trailing_bytes,   // bytes after the last entry (a frame without the voice flag)
+  voice_truncated,  // the frame ends inside voice record `entry`
+  voice_length,     // voice record `entry` says a length of `value`, outside 1..504
 };
 
 struct SnapshotProblem {
@@ -64,24 +67,50 @@ class SnapshotEntryView {
 
 struct SnapshotHeader {
   uint32_t tick = 0;
-  size_t count = 0;  // avatar_count
+  size_t count = 0;    // avatar_count
+  bool voice = false;  // the header's voice flag: voice records follow the entries (PROTOCOL.md 4.5)
+};
+
+// One voice record, in place in its frame (walk_snapshot hands out only whole ones).
+class VoiceRecordView {
+ public:
+  VoiceRecordView(const uint8_t* bytes, size_t index) : p_(bytes), index_(index) {}
+  size_t index() const { return index_; }
+  uint32_t speaker() const { return le::get_u32(p_ + voice_record_offset::speaker); }
+  uint16_t seq() const { return le::get_u16(p_ + voice_record_offset::seq); }
+  uint16_t length() const { return le::get_u16(p_ + voice_record_offset::length); }
+  uint32_t capture_ms() const { return le::get_u32(p_ + voice_record_offset::capture_ms); }
+  std::span<const uint8_t> payload() const { return {p_ + voice_record_offset::payload, length()}; }
+  size_t size() const { return voice_record_size(length()); }
+
+ private:
+  const uint8_t* p_;
+  size_t index_;
+};
+
+struct NoVoiceRecords {
+  void operator()(const VoiceRecordView&) const {}
 };
 
 // Checks `frame`'s layout and calls on_entry(const SnapshotEntryView&) for each entry, in order, as
 // far as the frame is valid: the header is checked first, then each entry before it is handed out,
-// then that no byte follows the last. `header` is filled once the header is valid. Returns the
-// first problem, or none. A template so that the walk is inlined into its two callers
-// (decode_snapshot, scan_snapshot): out of line, the simulator's scan took three times as long.
-template <class OnEntry>
+// then what follows the last: nothing, or with the header's voice flag whole voice records, each
+// handed to on_voice(const VoiceRecordView&) once checked. `header` is filled once the header is
+// valid. Returns the first problem, or none. A template so that the walk is inlined into its two
+// callers (decode_snapshot, scan_snapshot): out of line, the simulator's scan took three times as
+// long.
+template <class OnEntry, class OnVoice = NoVoiceRecords>
 SnapshotProblem walk_snapshot(std::span<const uint8_t> frame, SnapshotHeader& header,
-                              OnEntry&& on_entry) {
+                              OnEntry&& on_entry, OnVoice&& on_voice = {}) {
   const uint8_t* p = frame.data();
   const size_t n = frame.size();
   // The kind first: a frame of another kind is named as such whatever its length.
   if (n > 0 && p[snapshot_header_offset::kind] != static_cast<uint8_t>(FrameKind::snapshot))
     return {SnapshotFault::wrong_kind, 0, p[snapshot_header_offset::kind]};
   if (n < kSnapshotHeaderSize) return {SnapshotFault::short_header, 0, n};
-  if (p[snapshot_header_offset::reserved] != 0) return {SnapshotFault::reserved_set, 0, 0};
+  const uint8_t header_flags = p[snapshot_header_offset::reserved];
+  if (header_flags & ~kSnapshotVoiceFlag) return {SnapshotFault::reserved_set, 0, 0};
+  header.voice = header_flags & kSnapshotVoiceFlag;
   header.count = le::get_u16(p + snapshot_header_offset::avatar_count);
   header.tick = le::get_u32(p + snapshot_header_offset::tick);
   size_t at = kSnapshotHeaderSize;  // where entry i starts
@@ -97,7 +126,18 @@ SnapshotProblem walk_snapshot(std::span<const uint8_t> frame, SnapshotHeader& he
     on_entry(SnapshotEntryView(p + at, i));
     at += size;
   }
-  if (at != n) return {SnapshotFault::trailing_bytes, header.count, n - at};
+  if (!header.voice) {
+    if (at != n) return {SnapshotFault::trailing_bytes, header.count, n - at};
+    return {};
+  }
+  for (size_t i = 0; at != n; ++i) {
+    if (n - at < kVoiceRecordHeaderSize) return {SnapshotFault::voice_truncated, i, 0};
+    const size_t length = le::get_u16(p + at + voice_record_offset::length);
+    if (length == 0 || length > kMaxVoicePayload) return {SnapshotFault::voice_length, i, length};
+    if (n - at < voice_record_size(length)) return {SnapshotFault::voice_truncated, i, 0};
+    on_voice(VoiceRecordView(p + at, i));
+    at += voice_record_size(length);
+  }
   return {};
 }
 
@@ -108,6 +148,9 @@ struct SnapshotSummary {
   uint32_t tick = 0;
   size_t count = 0;
   std::optional<uint16_t> self_ack;  // of the first entry whose id is self_id; none: no such entry
+  size_t voice_records = 0;          // voice records after the entries
+  size_t voice_bytes = 0;            // their audio bytes
+  size_t own_voice_records = 0;      // of them, records whose speaker is self_id (never sent)
 };
 SnapshotSummary scan_snapshot(std::span<const uint8_t> frame, uint32_t self_id);
 

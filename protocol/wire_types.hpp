@@ -10,7 +10,7 @@ namespace embody::protocol {
 inline constexpr int kProtocolVersion = 1;
 
 // First byte of every binary frame.
-enum class FrameKind : uint8_t { pose = 1, snapshot = 2 };
+enum class FrameKind : uint8_t { pose = 1, snapshot = 2, voice = 3 };
 
 struct Vec3 {
   float x = 0, y = 0, z = 0;

@@ -26,6 +26,7 @@ add_library(embody_server_rooms STATIC
   rooms/room.cpp
   rooms/room_manager.cpp
   rooms/room_snapshot.cpp
+  rooms/voice_relay.cpp
 )
 target_link_libraries(embody_server_rooms PUBLIC embody_server_app Boost::headers)
 

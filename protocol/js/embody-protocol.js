@@ -7,7 +7,7 @@
 // Decoders throw ProtocolError (with .code, the wire error code) on a bad frame or message.
 
 export const PROTOCOL_VERSION = 1;
-export const FRAME_KIND = Object.freeze({ POSE: 1, SNAPSHOT: 2 });
+export const FRAME_KIND = Object.freeze({ POSE: 1, SNAPSHOT: 2, VOICE: 3 });
 
 export const POSE_FRAME_SIZE = 96;
 export const POSE_FRAME_WITH_HANDS_SIZE = 128;  // 96 + the hands block (flag bit 3)
@@ -26,12 +26,25 @@ export const SNAPSHOT_EXTENSION_SIZE = 36;  // u16 arm_stretch x 2, then the han
 // The "hands" extension (PROTOCOL.md 4.4): hello.features / welcome.features name it; its block
 // is 32 bytes: hand_flags, version, then per hand (left, right) five fingers in this order, each
 // [curl_base 0..255, curl_tip 0..255, spread -127..127].
-export const FEATURES = Object.freeze({ HANDS: 'hands' });
+export const FEATURES = Object.freeze({ HANDS: 'hands', VOICE: 'voice' });
 export const FINGERS = Object.freeze(['thumb', 'index', 'middle', 'ring', 'little']);
 export const HANDS_BLOCK_SIZE = 32;
 export const HANDS_VERSION = 1;
 export const HAND_FLAGS = Object.freeze({ LEFT_TRACKED: 1, RIGHT_TRACKED: 2, KNOWN: 3 });
 const ARM_STRETCH_UNIT = 32768;
+
+// The "voice" extension (PROTOCOL.md 4.5): a voice frame (kind 3) is an 8-byte header and one
+// Opus packet, 9..512 bytes in all; a snapshot whose header byte 1 has SNAPSHOT_VOICE_FLAG carries
+// voice records (speaker, seq, length, capture_ms, the packet) after its last entry.
+export const VOICE_HEADER_SIZE = 8;
+export const MAX_VOICE_FRAME_SIZE = 512;
+export const MAX_VOICE_PAYLOAD = MAX_VOICE_FRAME_SIZE - VOICE_HEADER_SIZE;  // 504
+export const VOICE_RECORD_HEADER_SIZE = 12;
+export const SNAPSHOT_VOICE_FLAG = 0x80;
+// What the reference client encodes (and the limits the reference server applies).
+export const VOICE_CODEC = Object.freeze({
+  codec: 'opus', sampleRate: 48000, numberOfChannels: 1, frameMs: 20, bitrate: 24000, maxFramesPerSecond: 60,
+});
 
 // The 21 body slots in canonical wire order (common/avatar/humanoid.hpp). A snapshot entry carries the
 // rotations of the slots its avatar has (the catalog's `bones`), in this order.
@@ -69,6 +82,9 @@ export const ERRORS = Object.freeze({
   bad_frame_size: { fatal: true, close_code: 1002 },
   pose_invalid: { fatal: false, close_code: 0 },
   pose_rate: { fatal: false, close_code: 0 },
+  voice_invalid: { fatal: false, close_code: 0 },
+  voice_rate: { fatal: false, close_code: 0 },
+  voice_forbidden: { fatal: false, close_code: 0 },
   token_missing: { fatal: true, close_code: 4401 },
   token_malformed: { fatal: true, close_code: 4401 },
   token_bad_signature: { fatal: true, close_code: 4401 },
@@ -318,16 +334,18 @@ function armStretchWord(f) {
 // is the C++ one; this one serves tests and tools.
 export function encodeSnapshot(snapshot) {
   const entries = snapshot.entries ?? [];
+  const voice = snapshot.voice ?? null;  // [{speaker, seq, capture_ms, data}]: sets the voice flag
   if (entries.length > 65535) throw new RangeError('encodeSnapshot: more than 65535 avatars');
   let size = SNAPSHOT_HEADER_SIZE;
   for (const e of entries) {
     if (e.bones.length > MAX_SNAPSHOT_BONES) throw new RangeError('encodeSnapshot: bone_count over 21');
     size += snapshotEntrySize(e.bones.length, !!e.hands);
   }
+  for (const r of voice ?? []) size += VOICE_RECORD_HEADER_SIZE + r.data.length;
   const out = new Uint8Array(size);
   const v = viewOf(out);
   v.setUint8(0, FRAME_KIND.SNAPSHOT);
-  v.setUint8(1, 0);
+  v.setUint8(1, voice ? SNAPSHOT_VOICE_FLAG : 0);
   v.setUint16(2, entries.length, true);
   v.setUint32(4, snapshot.tick >>> 0, true);
   let at = SNAPSHOT_HEADER_SIZE;
@@ -358,7 +376,19 @@ export function encodeSnapshot(snapshot) {
     }
     at += snapshotEntrySize(e.bones.length, !!e.hands);
   }
+  for (const r of voice ?? []) {
+    putVoiceRecord(v, out, at, r);
+    at += VOICE_RECORD_HEADER_SIZE + r.data.length;
+  }
   return out;
+}
+
+function putVoiceRecord(v, out, at, r) {
+  v.setUint32(at, r.speaker >>> 0, true);
+  v.setUint16(at + 4, r.seq & 0xffff, true);
+  v.setUint16(at + 6, r.data.length, true);
+  v.setUint32(at + 8, r.capture_ms >>> 0, true);
+  out.set(bytesOf(r.data), at + VOICE_RECORD_HEADER_SIZE);
 }
 
 // Validates and decodes a snapshot (decode_snapshot in snapshot_frame.cpp, same errors). Every
@@ -368,7 +398,8 @@ export function decodeSnapshot(input) {
   if (bytes.length && bytes[0] !== FRAME_KIND.SNAPSHOT) fail('bad_frame_kind', `snapshot.kind: ${bytes[0]}, expected 2`);
   if (bytes.length < SNAPSHOT_HEADER_SIZE)
     fail('bad_frame_size', `snapshot: ${bytes.length} bytes, shorter than the header`);
-  if (bytes[1] !== 0) fail('bad_field', 'snapshot.reserved: not zero');
+  if (bytes[1] & ~SNAPSHOT_VOICE_FLAG) fail('bad_field', 'snapshot.reserved: not zero');
+  const hasVoice = (bytes[1] & SNAPSHOT_VOICE_FLAG) !== 0;
   const v = viewOf(bytes);
   const count = v.getUint16(2, true);
   const tick = v.getUint32(4, true);
@@ -402,8 +433,60 @@ export function decodeSnapshot(input) {
     };
     at += size;
   }
-  if (at !== bytes.length) fail('bad_frame_size', `snapshot: ${bytes.length - at} bytes after the last entry`);
-  return { tick, entries };
+  const voice = [];
+  if (!hasVoice) {
+    if (at !== bytes.length) fail('bad_frame_size', `snapshot: ${bytes.length - at} bytes after the last entry`);
+    return { tick, entries, voice };
+  }
+  for (let i = 0; at !== bytes.length; i++) {
+    if (bytes.length - at < VOICE_RECORD_HEADER_SIZE) fail('bad_frame_size', `snapshot.voice[${i}]: truncated`);
+    const length = v.getUint16(at + 6, true);
+    if (length === 0 || length > MAX_VOICE_PAYLOAD)
+      fail('bad_field', `snapshot.voice[${i}].length: ${length}, expected 1..${MAX_VOICE_PAYLOAD}`);
+    if (bytes.length - at < VOICE_RECORD_HEADER_SIZE + length) fail('bad_frame_size', `snapshot.voice[${i}]: truncated`);
+    voice.push({
+      speaker: v.getUint32(at, true),
+      seq: v.getUint16(at + 4, true),
+      capture_ms: v.getUint32(at + 8, true),
+      data: bytes.slice(at + VOICE_RECORD_HEADER_SIZE, at + VOICE_RECORD_HEADER_SIZE + length),
+    });
+    at += VOICE_RECORD_HEADER_SIZE + length;
+  }
+  return { tick, entries, voice };
+}
+
+// ---- voice frame, client to server (kind 3) ----
+
+// frame = {seq, capture_ms, data: Uint8Array (the Opus packet), flags?}. Written as given (a test
+// may send a bad frame on purpose); the reference server takes 1..504 bytes of data.
+export function encodeVoice(frame) {
+  const data = bytesOf(frame.data);
+  const out = new Uint8Array(VOICE_HEADER_SIZE + data.length);
+  const v = viewOf(out);
+  v.setUint8(0, FRAME_KIND.VOICE);
+  v.setUint8(1, frame.flags ?? 0);
+  v.setUint16(2, frame.seq & 0xffff, true);
+  v.setUint32(4, frame.capture_ms >>> 0, true);
+  out.set(data, VOICE_HEADER_SIZE);
+  return out;
+}
+
+// Validates and decodes a voice frame (decode_voice in voice_frame.cpp, same errors).
+export function decodeVoice(input) {
+  const bytes = bytesOf(input);
+  if (bytes.length && bytes[0] !== FRAME_KIND.VOICE) fail('bad_frame_kind', `voice.kind: ${bytes[0]}, expected 3`);
+  if (bytes.length > MAX_VOICE_FRAME_SIZE)
+    fail('voice_invalid', `voice: ${bytes.length} bytes, the limit is ${MAX_VOICE_FRAME_SIZE}`);
+  if (bytes.length <= VOICE_HEADER_SIZE)
+    fail('voice_invalid', `voice: ${bytes.length} bytes, expected ${VOICE_HEADER_SIZE + 1}..${MAX_VOICE_FRAME_SIZE}`);
+  if (bytes[1] !== 0) fail('voice_invalid', 'voice.flags: reserved bits set');
+  const v = viewOf(bytes);
+  return {
+    flags: bytes[1],
+    seq: v.getUint16(2, true),
+    capture_ms: v.getUint32(4, true),
+    data: bytes.slice(VOICE_HEADER_SIZE),
+  };
 }
 
 // ---- control messages (JSON text frames) ----

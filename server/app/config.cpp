@@ -76,6 +76,7 @@ const std::vector<Option>& options() {
       limit<size_t>("max-json-depth", "deepest JSON nesting in a control message", &Limits::max_json_depth, 1, 64),
       limit<size_t>("max-name-bytes", "longest user or room name", &Limits::max_name_bytes, 1, 1024),
       limit<double>("max-pose-rate", "pose frames per second a client may send", &Limits::max_pose_rate, 1.0, 10000.0),
+      limit<double>("max-voice-rate", "voice frames per second a client may send (20 ms packets: 50)", &Limits::max_voice_rate, 1.0, 1000.0),
       limit<size_t>("max-users-per-room", "users in one room", &Limits::max_users_per_room, 1, 250),
       limit<size_t>("max-rooms", "rooms on this node", &Limits::max_rooms, 1, 1000000),
       limit<size_t>("max-connections", "open WebSocket connections", &Limits::max_connections, 1, 1000000),

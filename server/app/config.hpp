@@ -18,6 +18,7 @@ struct Limits {
   size_t max_json_depth = 8;
   size_t max_name_bytes = 64;            // user names and room names
   double max_pose_rate = 150.0;          // pose frames per second per client before refusal
+  double max_voice_rate = 60.0;          // voice frames per second per client (a talker sends 50)
   size_t max_users_per_room = 64;
   size_t max_rooms = 1000;
   size_t max_connections = 5000;         // open WebSockets (too_many_connections past it)

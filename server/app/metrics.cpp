@@ -81,6 +81,20 @@ std::string Metrics::render() const {
   line(s, "embody_snapshots_sent_total", "counter", "snapshots written to clients", snapshots_sent.load());
   line(s, "embody_snapshots_replaced_total", "counter", "pending snapshots replaced by a newer one (slow clients)", snapshots_replaced.load());
   line(s, "embody_stalled_closed_total", "counter", "clients closed for not draining", stalled_closed.load());
+  line(s, "embody_voice_frames_received_total", "counter", "voice frames admitted from speakers", voice_received.load());
+  line(s, "embody_voice_frames_bundled_total", "counter", "voice frames put into a tick's snapshots", voice_bundled.load());
+  line(s, "embody_voice_frames_relayed_total", "counter", "voice records written to listeners (one per listener)",
+       voice_relayed.load());
+  line(s, "embody_voice_bytes_relayed_total", "counter", "voice packet bytes written to listeners", voice_relayed_bytes.load());
+  line(s, "embody_voice_frames_unheard_total", "counter", "voice frames of rooms where no one has \"voice\"", voice_unheard.load());
+  s << "# HELP embody_voice_frames_dropped_total voice frames dropped, by why (replaced: per listener)\n"
+       "# TYPE embody_voice_frames_dropped_total counter\n"
+    << "embody_voice_frames_dropped_total{reason=\"invalid\"} " << voice_dropped_invalid.load() << "\n"
+    << "embody_voice_frames_dropped_total{reason=\"rate\"} " << voice_dropped_rate.load() << "\n"
+    << "embody_voice_frames_dropped_total{reason=\"forbidden\"} " << voice_dropped_forbidden.load() << "\n"
+    << "embody_voice_frames_dropped_total{reason=\"queue_full\"} " << voice_dropped_queue_full.load() << "\n"
+    << "embody_voice_frames_dropped_total{reason=\"no_room\"} " << voice_dropped_no_room.load() << "\n"
+    << "embody_voice_frames_dropped_total{reason=\"replaced\"} " << voice_dropped_replaced.load() << "\n";
   if (redis_up.load() >= 0) line(s, "embody_redis_up", "gauge", "1 when the cluster directory (Redis) answers", redis_up.load());
   line(s, "embody_redirects_total", "counter", "clients sent to the node that owns their room", redirects.load());
   line(s, "embody_tls", "gauge", "1 when this server speaks https and wss (--tls-cert), 0 for plain http and ws", tls.load());

@@ -44,6 +44,19 @@ struct Metrics {
   std::atomic<uint64_t> snapshots_sent{0};
   std::atomic<uint64_t> snapshots_replaced{0};
   std::atomic<uint64_t> stalled_closed{0};
+  // Voice (PROTOCOL.md 4.5): frames admitted from speakers, put into snapshots, written to
+  // listeners (frames and packet bytes: one per listener), and dropped, by why.
+  std::atomic<uint64_t> voice_received{0};
+  std::atomic<uint64_t> voice_bundled{0};
+  std::atomic<uint64_t> voice_relayed{0};
+  std::atomic<uint64_t> voice_relayed_bytes{0};
+  std::atomic<uint64_t> voice_unheard{0};            // no one in the room has "voice"
+  std::atomic<uint64_t> voice_dropped_invalid{0};
+  std::atomic<uint64_t> voice_dropped_rate{0};
+  std::atomic<uint64_t> voice_dropped_forbidden{0};
+  std::atomic<uint64_t> voice_dropped_queue_full{0};  // the speaker's queue held 8 frames no tick took
+  std::atomic<uint64_t> voice_dropped_no_room{0};     // the speaker was between rooms
+  std::atomic<uint64_t> voice_dropped_replaced{0};    // per listener: the snapshot was replaced unsent
   std::atomic<uint64_t> http_requests{0};
   std::atomic<int64_t> avatars{0};
   std::atomic<int64_t> avatars_refused{0};

@@ -15,6 +15,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
+#include <array>
 #include <chrono>
 #include <deque>
 #include <memory>
@@ -23,6 +24,7 @@
 #include "net/connection_context.hpp"
 #include "net/net.hpp"
 #include "net/streams.hpp"
+#include "rooms/snapshot_parts.hpp"
 #include "rooms/snapshot_pool.hpp"
 #include "session/session_transport.hpp"
 
@@ -65,6 +67,8 @@ class WsConnection final : public SessionTransport, public std::enable_shared_fr
   std::deque<std::shared_ptr<const std::string>> text_queue_;
   std::shared_ptr<const std::string> text_in_flight_;
   SnapshotRef snapshot_in_flight_;
+  SnapshotParts snapshot_parts_;                           // its slices, valid while it is held
+  std::array<net::const_buffer, 4> snapshot_buffers_{};    // the same, for the gather write
   bool writing_ = false;
   Clock::time_point write_started_{};
   uint16_t close_code_ = 0;             // non-zero: close decided; the frame follows the queued texts

@@ -148,11 +148,17 @@ void WsConnection<Stream>::maybe_write() {
   }
   if (SnapshotRef s = session_->take_snapshot()) {
     snapshot_in_flight_ = std::move(s);
+    // One message per tick: the snapshot, and for a session with "voice" the others' voice
+    // records, gathered from the room's buffer (no copy, nothing encoded for this recipient).
+    snapshot_parts_ = session_->parts_of(snapshot_in_flight_);
+    for (size_t i = 0; i < snapshot_buffers_.size(); ++i) {
+      const auto part = i < snapshot_parts_.count ? snapshot_parts_.parts[i] : std::span<const uint8_t>();
+      snapshot_buffers_[i] = net::const_buffer(part.data(), part.size());
+    }
     writing_ = true;
     write_started_ = Clock::now();
     ws_.binary(true);
-    ws_.async_write(net::buffer(snapshot_in_flight_.data(), snapshot_in_flight_.size()),
-                    beast::bind_front_handler(&WsConnection::on_write, this->shared_from_this(), true));
+    ws_.async_write(snapshot_buffers_, beast::bind_front_handler(&WsConnection::on_write, this->shared_from_this(), true));
   }
 }
 
@@ -162,6 +168,10 @@ void WsConnection<Stream>::on_write(bool snapshot, beast::error_code ec, size_t 
   if (snapshot) {
     snapshot_in_flight_.reset();
     ctx_.metrics.snapshots_sent.fetch_add(1, std::memory_order_relaxed);
+    if (!ec && snapshot_parts_.voice_records) {
+      ctx_.metrics.voice_relayed.fetch_add(snapshot_parts_.voice_records, std::memory_order_relaxed);
+      ctx_.metrics.voice_relayed_bytes.fetch_add(snapshot_parts_.voice_bytes, std::memory_order_relaxed);
+    }
   } else {
     text_in_flight_.reset();
   }

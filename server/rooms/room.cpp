@@ -6,6 +6,7 @@
 #include <embody/protocol/message_json.hpp>
 #include "rooms/room_manager.hpp"
 #include "rooms/room_snapshot.hpp"
+#include "rooms/voice_relay.hpp"
 
 namespace embody::server {
 
@@ -76,14 +77,29 @@ void Room::tick(float dt) {
   ++tick_number_;
   // At most two encodings per tick, never one per member: the plain snapshot for the members
   // that did not accept "hands", the extended one for those that did; each only when wanted.
+  // The voice sent since the last tick rides behind the entries of the snapshots whose
+  // recipients have "voice" (room space for it: voice_section_capacity).
   const size_t n = members_.size();
-  SnapshotRef plain = start_snapshot(hands_members_ < n, protocol::snapshot_capacity(n), writer_);
-  SnapshotRef extended = start_snapshot(hands_members_ > 0, protocol::extended_snapshot_capacity(n), extended_writer_);
+  size_t voice_room = 0;
+  if (voice_plain_members_ + voice_extended_members_ > 0)
+    voice_room = voice_section_capacity(user_ptrs_);
+  else if (const size_t unheard = discard_voice(user_ptrs_); unheard > 0)
+    metrics_.voice_unheard.fetch_add(unheard, std::memory_order_relaxed);
+  const size_t plain_voice = voice_plain_members_ ? voice_room : 0;
+  const size_t extended_voice = voice_extended_members_ ? voice_room : 0;
+  SnapshotRef plain = start_snapshot(hands_members_ < n, protocol::snapshot_capacity(n) + plain_voice, writer_);
+  SnapshotRef extended =
+      start_snapshot(hands_members_ > 0, protocol::extended_snapshot_capacity(n) + extended_voice, extended_writer_);
   TickTotals totals;
   const SnapshotWriters writers{plain ? &writer_ : nullptr, extended ? &extended_writer_ : nullptr};
   const SnapshotBytes bytes = build_room_snapshots(user_ptrs_, tick_number_, dt, writers, entry_, totals);
   if (plain) SnapshotPool::writable(plain).set_size(bytes.plain.size());
   if (extended) SnapshotPool::writable(extended).set_size(bytes.extended.size());
+  if (voice_room > 0) {
+    const VoiceTotals voice = append_voice_records(user_ptrs_, plain && plain_voice ? &SnapshotPool::writable(plain) : nullptr,
+                                                   extended && extended_voice ? &SnapshotPool::writable(extended) : nullptr);
+    metrics_.voice_bundled.fetch_add(voice.frames, std::memory_order_relaxed);
+  }
   metrics_.ik_ns.fetch_add(totals.ik_ns, std::memory_order_relaxed);
   metrics_.ik_solves.fetch_add(totals.solved, std::memory_order_relaxed);
   // One buffer per kind for everyone: each member holds a reference until it has written or
@@ -114,10 +130,11 @@ void Room::do_join(std::shared_ptr<RoomMember> member, std::shared_ptr<User> use
   welcome.tick_rate = static_cast<uint32_t>(settings_.tick_rate + 0.5);
   for (const auto& m : members_) welcome.peers.push_back(peer_info(*m.user));
   if (user->wants_hands) welcome.features.emplace_back(protocol::kFeatureHands);
+  if (user->wants_voice) welcome.features.emplace_back(protocol::kFeatureVoice);
   auto joined = std::make_shared<const std::string>(protocol::to_json(protocol::PeerJoined{peer_info(*user)}));
   // Added first, then told: a session learns it is in the room only once it is.
   user_ptrs_.push_back(user.get());
-  hands_members_ += user->wants_hands ? 1 : 0;
+  count_member(*user, 1);
   members_.push_back({member, user});
   metrics_.users.fetch_add(1, std::memory_order_relaxed);
   member->post_joined(shared_from_this(), ticket, protocol::to_json(welcome));
@@ -137,11 +154,17 @@ void Room::do_leave(uint32_t user_id) {
   auto it = std::find_if(members_.begin(), members_.end(), [&](const Member& m) { return m.user->id == user_id; });
   if (it == members_.end()) return;
   user_ptrs_.erase(std::find(user_ptrs_.begin(), user_ptrs_.end(), it->user.get()));
-  hands_members_ -= it->user->wants_hands ? 1 : 0;
+  count_member(*it->user, -1);
   members_.erase(it);
   metrics_.users.fetch_sub(1, std::memory_order_relaxed);
   broadcast_text(std::make_shared<const std::string>(protocol::to_json(protocol::PeerLeft{user_id})), user_id);
   release_claim();
+}
+
+// The members' features decide which snapshots a tick encodes and where voice rides.
+void Room::count_member(const User& user, int delta) {
+  hands_members_ += user.wants_hands ? delta : 0;
+  if (user.wants_voice) (user.wants_hands ? voice_extended_members_ : voice_plain_members_) += delta;
 }
 
 void Room::release_claim() {
@@ -172,7 +195,7 @@ void Room::broadcast_text(const std::shared_ptr<const std::string>& text, uint32
 
 void Room::drop_members_after_stop() {
   user_ptrs_.clear();
-  hands_members_ = 0;
+  hands_members_ = voice_plain_members_ = voice_extended_members_ = 0;
   members_.clear();
 }
 

@@ -74,6 +74,7 @@ class Room : public std::enable_shared_from_this<Room> {
   void tick(float dt);
   // A buffer for one of the tick's snapshots, with `writer` pointed at it; none when not `wanted`.
   SnapshotRef start_snapshot(bool wanted, size_t capacity, protocol::SnapshotWriter& writer);
+  void count_member(const User& user, int delta);
   void broadcast_text(const std::shared_ptr<const std::string>& text, uint32_t except_id);
   void release_claim();
 
@@ -90,6 +91,8 @@ class Room : public std::enable_shared_from_this<Room> {
   protocol::SnapshotWriter extended_writer_;  // the extended one, for members that accepted "hands"
   protocol::SnapshotEntry entry_;
   size_t hands_members_ = 0;                  // members whose user wants_hands
+  size_t voice_plain_members_ = 0;            // members that want voice, by the snapshot they get
+  size_t voice_extended_members_ = 0;
   std::chrono::steady_clock::time_point next_deadline_;
   std::chrono::steady_clock::duration period_;
   uint32_t tick_number_ = 0;

@@ -14,23 +14,57 @@
 // recipients; bounded by one per member and two in flight, the plain and the extended snapshot).
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
+#include <cstring>
 #include <memory>
+#include <span>
 #include <utility>
 #include <vector>
 
+#include <embody/protocol/snapshot_frame.hpp>
+
 namespace embody::server {
+
+// The voice records of one speaker in a snapshot's voice section: [begin, end) relative to the
+// section's start (PROTOCOL.md 4.5).
+struct VoiceRun {
+  uint32_t speaker = 0;
+  uint32_t begin = 0, end = 0;
+  uint32_t records = 0;
+  uint32_t payload_bytes = 0;
+};
 
 class SnapshotBuffer {
  public:
   uint8_t* data() { return bytes_.data(); }
   const uint8_t* data() const { return bytes_.data(); }
+  // The snapshot without voice: what a session without "voice" is sent.
   size_t size() const { return size_; }
   size_t capacity() const { return bytes_.size(); }
-  void set_size(size_t n) { size_ = n; }
+  void set_size(size_t n) {
+    size_ = n;
+    voice_end_ = n;
+    runs_.clear();
+  }
   // Who encoded it (its pool's owner, the room): a session drops a snapshot of a room it left.
   const void* origin() const { return origin_; }
+
+  // The tick's voice records, after the entries: [size(), voice_end()), speaker by speaker (runs);
+  // voice_header() is the snapshot's header with the voice flag, for the sessions that are sent
+  // them. set_size() clears them. Written by the room before it hands the buffer out.
+  size_t voice_end() const { return voice_end_; }
+  std::span<const VoiceRun> runs() const { return runs_; }
+  const uint8_t* voice_header() const { return voice_header_.data(); }
+  uint8_t* voice_section() { return bytes_.data() + size_; }
+  size_t voice_room() const { return bytes_.size() - size_; }
+  void add_run(const VoiceRun& run) { runs_.push_back(run); }
+  void finish_voice(size_t section_bytes) {
+    voice_end_ = size_ + section_bytes;
+    std::memcpy(voice_header_.data(), bytes_.data(), voice_header_.size());
+    voice_header_[protocol::snapshot_header_offset::reserved] |= protocol::kSnapshotVoiceFlag;
+  }
 
  private:
   friend class SnapshotPool;
@@ -48,6 +82,9 @@ class SnapshotBuffer {
 
   std::vector<uint8_t> bytes_;
   size_t size_ = 0;
+  size_t voice_end_ = 0;
+  std::vector<VoiceRun> runs_;  // grows to the room's speakers once, then is reused
+  std::array<uint8_t, protocol::kSnapshotHeaderSize> voice_header_{};
   const void* origin_;
   std::atomic<int> refs_{1};  // the pool's
 };
@@ -73,6 +110,7 @@ class SnapshotRef {
   const uint8_t* data() const { return buffer_->data(); }
   size_t size() const { return buffer_->size(); }
   const void* origin() const { return buffer_->origin(); }
+  const SnapshotBuffer& buffer() const { return *buffer_; }
 
  private:
   friend class SnapshotPool;
@@ -90,10 +128,9 @@ class SnapshotSlot {
   SnapshotSlot& operator=(const SnapshotSlot&) = delete;
   ~SnapshotSlot() { take(); }
 
-  // Returns true when an untaken snapshot was replaced.
-  bool offer(SnapshotRef snapshot) {
-    SnapshotRef old(pending_.exchange(std::exchange(snapshot.buffer_, nullptr), std::memory_order_acq_rel));
-    return static_cast<bool>(old);
+  // Returns the untaken snapshot it replaced, if any (the caller lets go of it).
+  SnapshotRef offer(SnapshotRef snapshot) {
+    return SnapshotRef(pending_.exchange(std::exchange(snapshot.buffer_, nullptr), std::memory_order_acq_rel));
   }
   SnapshotRef take() { return SnapshotRef(pending_.exchange(nullptr, std::memory_order_acq_rel)); }
 

@@ -16,6 +16,7 @@
 #include <embody/ik/solver.hpp>
 #include <embody/protocol/hands_block.hpp>
 #include "rooms/latest_value.hpp"
+#include "rooms/voice_queue.hpp"
 
 namespace embody::server {
 
@@ -32,6 +33,7 @@ struct User {
   uint32_t id = 0;
   std::string name;                          // fixed after hello
   bool wants_hands = false;                  // the session accepted "hands": fixed before the join
+  bool wants_voice = false;                  // ... "voice": its snapshots carry the others' voice
   // Whether the client said its height (hello.height, calibrate) and its arm span (calibrate);
   // what it did not say the room measures from its tracking. Set before the join; afterwards a
   // calibrate request (requested_height) sets them on the room's strand.
@@ -39,6 +41,7 @@ struct User {
 
   // Written by the session, read by the tick.
   LatestValue<PoseInput> pose;
+  VoiceQueue voice;                          // voice frames since the last tick (PROTOCOL.md 4.5)
   std::atomic<const Avatar*> avatar{nullptr};
   std::atomic<float> requested_height{0.0f}; // > 0: recalibrate to this height on the next tick
   std::atomic<float> requested_arm_span{0.0f};

@@ -12,6 +12,7 @@
 #include <embody/protocol/message_json.hpp>
 #include <embody/protocol/message_parse.hpp>
 #include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/voice_frame.hpp>
 #include "rooms/room.hpp"
 #include "rooms/room_manager.hpp"
 #include "rooms/user.hpp"
@@ -78,7 +79,7 @@ std::optional<InputKind> input_kind(MessageKind kind) {
 }  // namespace
 
 ClientSession::ClientSession(net::any_io_executor strand, SessionContext context)
-    : strand_(std::move(strand)), ctx_(context), policy_(context.limits.max_pose_rate) {}
+    : strand_(std::move(strand)), ctx_(context), policy_(context.limits.max_pose_rate, context.limits.max_voice_rate) {}
 
 ClientSession::~ClientSession() { wear(nullptr); }
 
@@ -137,6 +138,10 @@ void ClientSession::on_text(std::string_view text) {
 void ClientSession::on_binary(std::span<const uint8_t> frame) {
   if (!phase_.open()) return;
   if (auto refusal = phase_.refusal(MessageKind::pose)) return refuse(*refusal);
+  if (protocol::frame_kind(frame) == static_cast<uint8_t>(protocol::FrameKind::voice)) {
+    if (wants_voice_) return handle_voice(frame);
+    return refuse(make_error(protocol_error::bad_frame_kind, "voice.kind: 3 needs the \"voice\" feature"));
+  }
   handle_pose(frame);
 }
 
@@ -182,6 +187,10 @@ bool ClientSession::admit(InputKind kind) {
         refuse(make_error(protocol_error::pose_rate, "pose frames arrive faster than " +
                                                          std::to_string(static_cast<int>(ctx_.limits.max_pose_rate)) +
                                                          " per second; extra frames are dropped"));
+      else if (kind == InputKind::voice)
+        refuse(make_error(protocol_error::voice_rate, "voice frames arrive faster than " +
+                                                          std::to_string(static_cast<int>(ctx_.limits.max_voice_rate)) +
+                                                          " per second; extra frames are dropped"));
       else
         refuse(make_error(protocol_error::rate_limited,
                           std::string(input_kind_name(kind)) + ": more than " +
@@ -236,8 +245,13 @@ void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch)
   told_height_ = hello.height.has_value();
   told_arm_span_ = false;
   // Features belong to the session; the only one this server knows is "hands" (others ignored).
-  wants_hands_ = std::find(hello.features.begin(), hello.features.end(), protocol::kFeatureHands) !=
-                 hello.features.end();
+  const auto asked = [&](std::string_view feature) {
+    return std::find(hello.features.begin(), hello.features.end(), feature) != hello.features.end();
+  };
+  wants_hands_ = asked(protocol::kFeatureHands);
+  wants_voice_ = asked(protocol::kFeatureVoice);
+  may_speak_ = !claims_ || claims_->speak;
+  voice_listener_.store(wants_voice_ ? user_id_ : 0, std::memory_order_relaxed);
   phase_.apply(PhaseEvent::hello_accepted);
   resolve_room(hello.room);
 }
@@ -320,6 +334,38 @@ void ClientSession::handle_pose(std::span<const uint8_t> frame) {
   if (user_) user_->pose.publish(in);  // none while the room is being looked up: dropped
 }
 
+// A voice frame (PROTOCOL.md 4.5): checked, then queued for the room's next tick, which relays it
+// to the others. Never decoded.
+void ClientSession::handle_voice(std::span<const uint8_t> frame) {
+  auto& m = ctx_.metrics;
+  auto decoded = protocol::decode_voice(frame);
+  if (!decoded) {
+    m.voice_dropped_invalid.fetch_add(1, std::memory_order_relaxed);
+    return refuse(decoded.error());
+  }
+  if (!may_speak_) {
+    m.voice_dropped_forbidden.fetch_add(1, std::memory_order_relaxed);
+    const double now = now_seconds();
+    if (now - voice_forbidden_told_at_ < 1.0) return;
+    voice_forbidden_told_at_ = now;
+    return refuse(make_error(protocol_error::voice_forbidden,
+                             "voice: this session's token does not allow speaking; its voice is not relayed"));
+  }
+  if (!admit(InputKind::voice)) {
+    m.voice_dropped_rate.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  if (phase_.phase() != Phase::in_room || !user_) {
+    m.voice_dropped_no_room.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  if (!user_->voice.push(*decoded)) {
+    m.voice_dropped_queue_full.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  m.voice_received.fetch_add(1, std::memory_order_relaxed);
+}
+
 // --- Rooms -------------------------------------------------------------------------------------
 
 void ClientSession::resolve_room(const std::string& room_name) {
@@ -366,6 +412,7 @@ void ClientSession::join_local(const std::string& room_name) {
   user_->id = user_id_;
   user_->name = name_;
   user_->wants_hands = wants_hands_;
+  user_->wants_voice = wants_voice_;
   user_->avatar.store(avatar_, std::memory_order_release);
   user_->calibration = calibration_;
   user_->told_height = told_height_;
@@ -426,9 +473,22 @@ SnapshotRef ClientSession::take_snapshot() {
   return s;
 }
 
+SnapshotParts ClientSession::parts_of(const SnapshotRef& snapshot) const {
+  return snapshot_parts(snapshot.buffer(), user_id_, wants_voice_);
+}
+
 void ClientSession::offer_snapshot(SnapshotRef snapshot) {
-  // Latest wins: a snapshot not yet written is replaced, never queued behind.
-  if (snapshot_.offer(std::move(snapshot))) ctx_.metrics.snapshots_replaced.fetch_add(1, std::memory_order_relaxed);
+  // Latest wins: a snapshot not yet written is replaced, never queued behind; the voice records
+  // it held for this listener are lost with it (counted).
+  if (SnapshotRef old = snapshot_.offer(std::move(snapshot))) {
+    ctx_.metrics.snapshots_replaced.fetch_add(1, std::memory_order_relaxed);
+    if (const uint32_t listener = voice_listener_.load(std::memory_order_relaxed)) {
+      size_t records = 0, bytes = 0;
+      const VoiceRun* own = nullptr;
+      others_voice(old.buffer(), listener, records, bytes, own);
+      if (records) ctx_.metrics.voice_dropped_replaced.fetch_add(records, std::memory_order_relaxed);
+    }
+  }
   if (!wake_posted_.exchange(true, std::memory_order_acq_rel))
     net::post(strand_, [self = shared_from_this()] {
       self->wake_posted_.store(false, std::memory_order_release);

@@ -27,6 +27,7 @@
 #include <embody/ik/solver.hpp>
 #include <embody/protocol/messages.hpp>
 #include "rooms/room_member.hpp"
+#include "rooms/snapshot_parts.hpp"
 #include "rooms/snapshot_pool.hpp"
 #include "session/input_policy.hpp"
 #include "session/jwt.hpp"
@@ -59,6 +60,8 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   // The newest snapshot to write, if one is waiting (the transport's write path); none from a
   // room the session is no longer in.
   SnapshotRef take_snapshot();
+  // What of `snapshot` this session is sent: with "voice", the others' voice records too.
+  SnapshotParts parts_of(const SnapshotRef& snapshot) const;
   uint32_t user_id() const { return user_id_; }
 
   // --- Any thread.
@@ -85,6 +88,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   bool wear(const Avatar* avatar);
   void handle_calibrate(double height, std::optional<double> arm_span);
   void handle_pose(std::span<const uint8_t> frame);
+  void handle_voice(std::span<const uint8_t> frame);
   bool admit(InputKind kind);
 
   void resolve_room(const std::string& room_name);
@@ -117,6 +121,11 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   bool told_height_ = false, told_arm_span_ = false;  // the client said them (hello.height, calibrate)
   float measured_height_ = 0.0f, measured_arm_span_ = 0.0f;  // what its last room measured (0: nothing)
   bool wants_hands_ = false;              // hello.features had "hands": kept across joins
+  bool wants_voice_ = false;              // ... "voice"
+  bool may_speak_ = true;                 // false: the token said "speak": false
+  double voice_forbidden_told_at_ = -1e9; // voice_forbidden is sent at most once a second
+  // The user id when the session has "voice", else 0: read by offer_snapshot on a room's strand.
+  std::atomic<uint32_t> voice_listener_{0};
   std::optional<TokenClaims> claims_;     // with --auth-secret: what the hello's token granted
 
   // The room visit: the room asked (and, once in_room, joined), and this visit's user record.

@@ -12,18 +12,20 @@ const char* input_kind_name(InputKind kind) {
     case InputKind::calibrate: return "calibrate";
     case InputKind::ping: return "ping";
     case InputKind::pose: return "pose frame";
+    case InputKind::voice: return "voice frame";
     case InputKind::count: break;
   }
   return "?";
 }
 
-InputPolicy::InputPolicy(double pose_rate)
+InputPolicy::InputPolicy(double pose_rate, double voice_rate)
     : buckets_{TokenBucket(2, 5),    // hello: a corrected hello after a refusal or two
                TokenBucket(1, 3),    // join
                TokenBucket(2, 5),    // set_avatar: each is broadcast to the whole room
                TokenBucket(2, 5),    // calibrate
                TokenBucket(10, 30),  // ping
-               TokenBucket(pose_rate, std::max(4.0, pose_rate / 4.0))} {
+               TokenBucket(pose_rate, std::max(4.0, pose_rate / 4.0)),
+               TokenBucket(voice_rate, std::max(4.0, voice_rate / 4.0))} {
   told_at_.fill(-1e9);
 }
 

@@ -4,7 +4,7 @@
 // Rates (per second / burst) are generous for a real client and small for an attacker: a client
 // sets its avatar or joins a room a few times a minute, pings once a second, sends poses at its
 // display rate (72-120 Hz). What passes a bucket is dropped; the client hears of it at most once
-// a second per kind (rate_limited, or pose_rate for poses); past kMaxDropsPerSecond drops in a
+// a second per kind (rate_limited, or pose_rate / voice_rate for poses / voice frames); past kMaxDropsPerSecond drops in a
 // second it is closed (1008): it is flooding, not lagging.
 #pragma once
 
@@ -15,7 +15,7 @@
 
 namespace embody::server {
 
-enum class InputKind : size_t { hello, join, set_avatar, calibrate, ping, pose, count };
+enum class InputKind : size_t { hello, join, set_avatar, calibrate, ping, pose, voice, count };
 
 const char* input_kind_name(InputKind kind);
 
@@ -31,7 +31,7 @@ class InputPolicy {
   static constexpr int kMaxErrorsPerSecond = 20;
   static constexpr int kMaxDropsPerSecond = 100;
 
-  explicit InputPolicy(double pose_rate);
+  explicit InputPolicy(double pose_rate, double voice_rate = 60.0);
 
   Admission admit(InputKind kind, double now);
   // Counts one error sent to the client; true when that makes more than kMaxErrorsPerSecond in

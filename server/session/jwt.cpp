@@ -111,6 +111,10 @@ protocol::Result<TokenClaims> verify_token(std::string_view token, std::string_v
     if (!payload["upload"].is_boolean()) return make_error(protocol_error::token_malformed, "hello.token: claim upload is not true or false");
     claims.upload = payload["upload"].get<bool>();
   }
+  if (payload.contains("speak")) {
+    if (!payload["speak"].is_boolean()) return make_error(protocol_error::token_malformed, "hello.token: claim speak is not true or false");
+    claims.speak = payload["speak"].get<bool>();
+  }
   return claims;
 }
 

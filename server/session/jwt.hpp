@@ -1,7 +1,8 @@
 // Verification of the JSON Web Tokens a hello carries when the server has --auth-secret:
 // HS256 only (HMAC-SHA256 via OpenSSL), with the claims Embody uses: `sub` (the user name),
 // `rooms` (room names the user may join, "*" for any), `exp` (seconds since 1970) and, optional,
-// `upload` (true: the holder may upload avatars).
+// `upload` (true: the holder may upload avatars) and `speak` (false: the holder's voice is not
+// relayed; it still hears the others).
 #pragma once
 
 #include <cstdint>
@@ -18,6 +19,7 @@ struct TokenClaims {
   std::vector<std::string> rooms;   // `rooms`
   int64_t expires = 0;              // `exp`
   bool upload = false;              // `upload`: may POST /api/avatars
+  bool speak = true;                // `speak`: may send voice frames (PROTOCOL.md 4.5)
 
   bool allows(std::string_view room) const;
 };

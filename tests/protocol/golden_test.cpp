@@ -13,6 +13,7 @@
 #include <embody/protocol/pose_frame.hpp>
 #include <embody/protocol/quat_pack.hpp>
 #include <embody/protocol/snapshot_frame.hpp>
+#include <embody/protocol/voice_frame.hpp>
 #include "test_paths.hpp"
 
 namespace embody::protocol {
@@ -23,8 +24,8 @@ using golden::json;
 using golden::vectors;
 
 TEST(Golden, FileHasEverySection) {
-  for (const char* key : {"quats", "poses", "bad_poses", "snapshots", "bad_snapshots",
-                          "client_messages", "client_errors", "server_messages", "errors"}) {
+  for (const char* key : {"quats", "poses", "bad_poses", "snapshots", "bad_snapshots", "voice_frames",
+                          "bad_voice_frames", "voice_snapshots", "client_messages", "client_errors", "server_messages", "errors"}) {
     ASSERT_TRUE(vectors().contains(key)) << key;
     EXPECT_FALSE(vectors()[key].empty()) << key;
   }
@@ -97,6 +98,54 @@ TEST(Golden, BadSnapshots) {
     ASSERT_FALSE(r);
     EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
     EXPECT_EQ(r.error().message, v["message"].get<std::string>());
+  }
+}
+
+TEST(Golden, VoiceFrames) {
+  for (const auto& v : vectors()["voice_frames"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const std::vector<uint8_t> data = golden::from_hex(v["data"]);
+    const VoiceFrame in{0, v["seq"].get<uint16_t>(), v["capture_ms"].get<uint32_t>(), data};
+    EXPECT_EQ(golden::to_hex(encode_voice(in)), v["hex"].get<std::string>());
+    const std::vector<uint8_t> bytes = golden::from_hex(v["hex"]);
+    auto decoded = decode_voice(bytes);
+    ASSERT_TRUE(decoded) << decoded.error().message;
+    EXPECT_EQ(decoded->seq, in.seq);
+    EXPECT_EQ(decoded->capture_ms, in.capture_ms);
+    EXPECT_EQ(golden::to_hex(decoded->payload), v["data"].get<std::string>());
+  }
+}
+
+TEST(Golden, BadVoiceFrames) {
+  for (const auto& v : vectors()["bad_voice_frames"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const std::vector<uint8_t> bytes = golden::from_hex(v["hex"]);
+    auto r = decode_voice(bytes);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
+    EXPECT_EQ(r.error().message, v["message"].get<std::string>());
+  }
+}
+
+TEST(Golden, VoiceSnapshots) {
+  for (const auto& v : vectors()["voice_snapshots"]) {
+    SCOPED_TRACE(v["name"].get<std::string>());
+    const Snapshot in = golden::snapshot(v["snapshot"]);
+    std::vector<uint8_t> buffer(extended_snapshot_capacity(in.entries.size()));
+    SnapshotWriter w(buffer);
+    ASSERT_TRUE(w.begin(in.tick, in.entries.size()));
+    for (const auto& e : in.entries) ASSERT_TRUE(w.add(e));
+    auto bytes = w.finish();
+    ASSERT_TRUE(bytes);
+    std::vector<VoiceRecord> voice;
+    for (const auto& r : v["voice"])
+      voice.push_back({r["speaker"].get<uint32_t>(), r["seq"].get<uint16_t>(), r["capture_ms"].get<uint32_t>(),
+                       golden::from_hex(r["data"])});
+    EXPECT_EQ(golden::to_hex(with_voice_records(*bytes, voice)), v["hex"].get<std::string>());
+    auto decoded = decode_snapshot(golden::from_hex(v["hex"]));
+    ASSERT_TRUE(decoded) << decoded.error().message;
+    EXPECT_EQ(decoded->voice, voice);
+    EXPECT_EQ(decoded->entries.size(), in.entries.size());
   }
 }
 

@@ -14,6 +14,7 @@
 #include <embody/protocol/message_parse.hpp>
 #include <embody/protocol/protocol_error.hpp>
 #include <embody/protocol/quat_pack.hpp>
+#include <embody/protocol/voice_frame.hpp>
 
 using namespace embody::protocol;
 using golden::json;
@@ -329,6 +330,33 @@ json bad_snapshot_vectors() {
     b[8 + 7] |= entry_extended;  // says extended, has no extension
     cases.push_back({"extension flagged on a plain entry", b});
   }
+  // The voice extension (4.5): records after the entries, only with the header's voice flag.
+  const std::vector<uint8_t> opus = {0x78, 0x0b, 0xe4, 0xc1};
+  {
+    auto b = with_voice_records(one, std::vector<VoiceRecord>{{7, 1, 1000, opus}});
+    b.pop_back();
+    cases.push_back({"voice record cut short", b});
+  }
+  {
+    auto b = with_voice_records(one, std::vector<VoiceRecord>{});
+    b.insert(b.end(), 11, 0);
+    cases.push_back({"voice flag, 11 bytes after the entries", b});
+  }
+  {
+    auto b = with_voice_records(one, std::vector<VoiceRecord>{{7, 1, 1000, opus}});
+    b[one.size() + voice_record_offset::length] = 0;
+    b[one.size() + voice_record_offset::length + 1] = 0;
+    cases.push_back({"voice record of length 0", b});
+  }
+  {
+    auto b = with_voice_records(one, std::vector<VoiceRecord>{{7, 1, 1000, std::vector<uint8_t>(505, 1)}});
+    cases.push_back({"voice record of 505 bytes", b});
+  }
+  {
+    auto b = with_voice_records(one, std::vector<VoiceRecord>{{7, 1, 1000, opus}});
+    b[1] = kSnapshotVoiceFlag | 0x01;
+    cases.push_back({"voice flag and a reserved bit", b});
+  }
   json out = json::array();
   for (const auto& [name, bytes] : cases) {
     auto r = decode_snapshot(bytes);
@@ -337,6 +365,91 @@ json bad_snapshot_vectors() {
                        {"hex", golden::to_hex(bytes)},
                        {"code", wire_code(r.error().code)},
                        {"message", r.error().message}});
+  }
+  return out;
+}
+
+json voice_json(const VoiceRecord& r) {
+  return json{{"speaker", r.speaker}, {"seq", r.seq}, {"capture_ms", r.capture_ms}, {"data", golden::to_hex(r.data)}};
+}
+
+// Voice frames (client to server, kind 3): an Opus-sized packet, the smallest and the largest.
+json voice_frame_vectors() {
+  std::vector<uint8_t> opus(60);
+  for (size_t i = 0; i < opus.size(); ++i) opus[i] = uint8_t(0x78 + 37 * i);
+  const std::vector<uint8_t> one_byte = {0xfc};
+  const std::vector<uint8_t> largest(kMaxVoicePayload, 0xa5);
+  const std::vector<std::tuple<std::string, VoiceFrame>> cases = {
+      {"a 20 ms packet of 60 bytes", VoiceFrame{0, 513, 1765584123u, opus}},
+      {"one byte, seq wraps", VoiceFrame{0, 65535, 0, one_byte}},
+      {"the largest, 504 bytes", VoiceFrame{0, 7, 4294967295u, largest}},
+  };
+  json out = json::array();
+  for (const auto& [name, f] : cases) {
+    const auto bytes = encode_voice(f);
+    auto back = decode_voice(bytes);
+    if (!back) throw std::runtime_error(name + ": " + back.error().message);
+    out.push_back(json{{"name", name},
+                       {"seq", f.seq},
+                       {"capture_ms", f.capture_ms},
+                       {"data", golden::to_hex(f.payload)},
+                       {"hex", golden::to_hex(bytes)}});
+  }
+  return out;
+}
+
+json bad_voice_frame_vectors() {
+  const std::vector<uint8_t> opus = {0x78, 0x0b, 0xe4, 0xc1};
+  const auto good = encode_voice(VoiceFrame{0, 1, 1000, opus});
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> cases;
+  cases.push_back({"header only (8 bytes)", {good.begin(), good.begin() + 8}});
+  cases.push_back({"513 bytes", encode_voice(VoiceFrame{0, 1, 1000, std::vector<uint8_t>(505, 1)})});
+  {
+    auto b = good;
+    b[1] = 1;
+    cases.push_back({"reserved flag bit 0", b});
+  }
+  {
+    auto b = good;
+    b[0] = 1;
+    cases.push_back({"kind 1", b});
+  }
+  json out = json::array();
+  for (const auto& [name, bytes] : cases) {
+    auto r = decode_voice(bytes);
+    if (r) throw std::runtime_error(name + " decoded");
+    out.push_back(json{{"name", name},
+                       {"hex", golden::to_hex(bytes)},
+                       {"code", wire_code(r.error().code)},
+                       {"message", r.error().message}});
+  }
+  return out;
+}
+
+// Snapshots with the voice flag: the entries as in "snapshots", then the records.
+json voice_snapshot_vectors() {
+  const std::vector<uint8_t> opus = {0x78, 0x0b, 0xe4, 0xc1, 0x36, 0xec};
+  const std::vector<uint8_t> other = {0x68, 0x81};
+  const std::vector<std::tuple<std::string, uint32_t, std::vector<SnapshotEntry>, std::vector<VoiceRecord>>> cases = {
+      {"one avatar and one voice record",
+       72,
+       {make_entry(1, 513, entry_head_tracked, 21, 1)},
+       {{3, 513, 1765584123u, opus}}},
+      {"two records of two speakers, no entries", 9, {}, {{3, 514, 20, opus}, {4, 0, 4294967295u, other}}},
+      {"voice flag without records", 10, {make_entry(5, 1, 0, 0, 0.5f)}, {}},
+  };
+  json out = json::array();
+  for (const auto& [name, tick, entries, voice] : cases) {
+    const auto bytes = with_voice_records(write_snapshot(tick, entries), voice);
+    auto decoded = decode_snapshot(bytes);
+    if (!decoded) throw std::runtime_error(name + ": " + decoded.error().message);
+    if (decoded->voice != voice) throw std::runtime_error(name + ": voice records do not round-trip");
+    json records = json::array();
+    for (const auto& r : voice) records.push_back(voice_json(r));
+    out.push_back(json{{"name", name},
+                       {"snapshot", golden::snapshot(Snapshot{tick, entries, {}})},
+                       {"voice", records},
+                       {"hex", golden::to_hex(bytes)}});
   }
   return out;
 }
@@ -356,6 +469,8 @@ json client_message_vectors() {
       {"bye", Bye{}},
       {"hello with features",
        Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt, {"hands", "future_x2"}}},
+      {"hello with voice",
+       Hello{1, "Ada", "lobby", "sample-robot", std::nullopt, std::nullopt, {"hands", "voice"}}},
   };
   json out = json::array();
   for (const auto& [name, m] : cases) {
@@ -434,6 +549,7 @@ json server_message_vectors() {
       {"pong", Pong{12345.625, 1765584000123.5}},
       {"redirect", Redirect{"wss://node-b.example:8443/ws"}},
       {"welcome with features", Welcome{1, 7, "lobby", 72, {{3, "Ada", "sample-robot"}}, {"hands"}}},
+      {"welcome with voice", Welcome{1, 7, "lobby", 72, {{3, "Ada", "sample-robot"}}, {"hands", "voice"}}},
   };
   json out = json::array();
   for (const auto& [name, m] : cases) {
@@ -471,6 +587,9 @@ int main(int argc, char** argv) {
   doc["bad_poses"] = bad_pose_vectors();
   doc["snapshots"] = snapshot_vectors();
   doc["bad_snapshots"] = bad_snapshot_vectors();
+  doc["voice_frames"] = voice_frame_vectors();
+  doc["bad_voice_frames"] = bad_voice_frame_vectors();
+  doc["voice_snapshots"] = voice_snapshot_vectors();
   doc["client_messages"] = client_message_vectors();
   doc["client_errors"] = client_error_vectors();
   doc["server_messages"] = server_message_vectors();

@@ -45,6 +45,13 @@ target_link_libraries(security_tests PRIVATE embody_ws_test_client embody_server
 add_dependencies(security_tests embody-server)
 gtest_discover_tests(security_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
+# The "voice" extension: relay, limits, tokens.
+add_executable(voice_tests voice_test.cpp)
+target_link_libraries(voice_tests PRIVATE embody_ws_test_client embody_server_core embody_protocol embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(voice_tests embody-server)
+gtest_discover_tests(voice_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
 # One room tick (IK + encode) for 25 users, no network (target: under 100 us).
 if(EMBODY_BENCHMARKS)
   add_executable(room_tick_bench room_tick_bench.cpp)

@@ -15,7 +15,7 @@ const unhex = (s) => new Uint8Array(Buffer.from(s, 'hex'));
 test('golden file is protocol 1 and has every section', () => {
   assert.equal(vectors.protocol, codec.PROTOCOL_VERSION);
   for (const key of ['quats', 'poses', 'bad_poses', 'snapshots', 'bad_snapshots',
-    'client_messages', 'server_messages', 'errors']) {
+    'voice_frames', 'bad_voice_frames', 'voice_snapshots', 'client_messages', 'server_messages', 'errors']) {
     assert.ok(vectors[key].length > 0, key);
   }
 });
@@ -35,7 +35,36 @@ test('packQuat and unpackQuat match the C++ words and values bit for bit', () =>
 // decodeSnapshot gives a plain entry arm_stretch [1, 1] and hands null.
 const decodedPose = (v) => ({ hands: null, ...v.decoded });
 const decodedSnapshot = (v) => ({
-  ...v.decoded, entries: v.decoded.entries.map((e) => ({ arm_stretch: [1, 1], hands: null, ...e })),
+  ...v.decoded, entries: v.decoded.entries.map((e) => ({ arm_stretch: [1, 1], hands: null, ...e })), voice: [],
+});
+
+test('encodeVoice writes the golden bytes and decodeVoice reads them back', () => {
+  for (const v of vectors.voice_frames) {
+    assert.equal(hex(codec.encodeVoice({ seq: v.seq, capture_ms: v.capture_ms, data: unhex(v.data) })), v.hex, v.name);
+    const d = codec.decodeVoice(unhex(v.hex));
+    assert.deepEqual({ ...d, data: hex(d.data) }, { flags: 0, seq: v.seq, capture_ms: v.capture_ms, data: v.data }, v.name);
+    assert.equal(codec.frameKind(unhex(v.hex)), codec.FRAME_KIND.VOICE);
+  }
+});
+
+test('decodeVoice refuses the golden bad frames with the C++ code and message', () => {
+  for (const v of vectors.bad_voice_frames) {
+    assert.throws(() => codec.decodeVoice(unhex(v.hex)),
+      (e) => e instanceof codec.ProtocolError && e.code === v.code && e.message === v.message,
+      v.name);
+  }
+});
+
+test('snapshots with voice records: encoded and decoded as the C++ codec does', () => {
+  for (const v of vectors.voice_snapshots) {
+    const voice = v.voice.map((r) => ({ ...r, data: unhex(r.data) }));
+    assert.equal(hex(codec.encodeSnapshot({ ...v.snapshot, voice })), v.hex, v.name);
+    const d = codec.decodeSnapshot(unhex(v.hex));
+    assert.equal(d.entries.length, v.snapshot.entries.length, v.name);
+    assert.deepEqual(d.voice.map((r) => ({ ...r, data: hex(r.data) })), v.voice, v.name);
+  }
+  assert.equal(codec.MAX_VOICE_PAYLOAD, 504);
+  assert.equal(codec.FEATURES.VOICE, 'voice');
 });
 
 test('encodePose writes the golden bytes and decodePose reads the golden values', () => {
@@ -273,6 +302,7 @@ test('hello features and welcome features', () => {
   const w = codec.parseServerMessage('{"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,"peers":[]}');
   assert.deepEqual(w.features, []);
   assert.deepEqual(codec.parseServerMessage(vectors.server_messages.find((v) => v.name === 'welcome with features').text).features, ['hands']);
+  assert.deepEqual(codec.parseServerMessage(vectors.server_messages.find((v) => v.name === 'welcome with voice').text).features, ['hands', 'voice']);
   assert.throws(() => codec.parseServerMessage('{"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,"peers":[],"features":"hands"}'),
     (e) => e.code === 'bad_field' && e.message === 'welcome.features: expected an array');
   assert.throws(() => codec.parseServerMessage('{"type":"welcome","protocol":1,"id":1,"room":"a","tick_rate":72,"peers":[],"features":[1]}'),
