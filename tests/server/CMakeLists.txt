@@ -27,6 +27,7 @@ add_executable(server_unit_tests
   unit/input_policy_test.cpp
   unit/latest_value_test.cpp
   unit/snapshot_pool_test.cpp
+  unit/voice_relay_test.cpp
   unit/config_test.cpp
   unit/room_lifecycle_test.cpp
 )

@@ -35,6 +35,7 @@ std::vector<SimUser> make_users(const SimOptions& o) {
   for (size_t i = 0; i < users.size(); ++i) {
     users[i].index = i;
     users[i].room = i % o.rooms;
+    users[i].talker = is_talker(i, o.talkers);
   }
   return users;
 }

@@ -87,6 +87,16 @@ void add_client_side(nlohmann::json& j, const SimShared& sh, const UserTotals& t
   j["late_sends"] = c.late_sends.load();
   j["blocked_sends"] = c.blocked_sends.load();
   j["snapshots_missing_self"] = c.missing_self.load();
+  if (sh.options.talkers > 0) {
+    const auto& v = sh.voice_latency;
+    j["voice"] = {{"talkers", sh.options.talkers},
+                  {"frames_sent", c.voice_sent.load()},
+                  {"records_heard", c.voice_heard.load()},
+                  {"bytes_heard", c.voice_heard_bytes.load()},
+                  {"own_records_heard", c.voice_heard_own.load()},
+                  {"latency_ms", {{"p50", v.percentile_ms(0.50)}, {"p99", v.percentile_ms(0.99)}, {"max", v.max_ms()},
+                                  {"samples", v.count()}}}};
+  }
   j["problems"] = sh.problems.items();
   j["sim"] = {{"cpu_seconds", times.sim_cpu_s},
               {"cpu_per_user_tick_us", user_seconds > 0 ? times.sim_cpu_s / (user_seconds * tick_rate) * 1e6 : 0.0},
@@ -115,6 +125,10 @@ nlohmann::json server_window(const MetricValues& b, const MetricValues& e, doubl
   s["ik_seconds"] = delta("embody_ik_seconds_total");
   s["errors"] = metric_sum(e, "embody_errors_total") - metric_sum(b, "embody_errors_total");
   s["stalled_closed"] = delta("embody_stalled_closed_total");
+  s["voice_received"] = delta("embody_voice_frames_received_total");
+  s["voice_relayed"] = delta("embody_voice_frames_relayed_total");
+  s["voice_relayed_bytes"] = delta("embody_voice_bytes_relayed_total");
+  s["voice_dropped"] = metric_sum(e, "embody_voice_frames_dropped_total") - metric_sum(b, "embody_voice_frames_dropped_total");
   const double tc = delta("embody_tick_duration_seconds_count");
   const double ts = delta("embody_tick_duration_seconds_sum");
   s["tick_mean_ms"] = tc > 0 ? ts / tc * 1e3 : 0.0;

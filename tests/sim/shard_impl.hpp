@@ -20,6 +20,7 @@
 #include "sim_link.hpp"
 #include "sim_state.hpp"
 #include <embody/protocol/snapshot_frame.hpp>
+#include <embody/protocol/snapshot_scan.hpp>
 #include "user_session.hpp"
 #include "ws_client_framing.hpp"
 
@@ -47,6 +48,7 @@ struct Shard::Impl {
   protocol::Snapshot scratch;  // the sampled full decodes
   // The hot counters, added to sh.counters by flush (no shared cache line per frame).
   uint64_t snapshots = 0, bytes_in = 0, poses = 0, bytes_out = 0;
+  uint64_t voice_sent = 0, voice_heard = 0, voice_heard_bytes = 0;
 
   void flush();
   // A problem of user `u`: counted as an error and logged.
@@ -72,6 +74,7 @@ struct Shard::Impl {
   void on_server_text(const LinkPtr& l, SimUser& u, std::string_view text);
   void on_snapshot(SimUser& u, std::span<const uint8_t> b, int64_t now_ns);
   void on_echo_reply(SimUser& u, std::span<const uint8_t> b, int64_t now_ns);
+  void on_voice(SimUser& u, std::span<const uint8_t> b, const protocol::SnapshotSummary& s, int64_t now_ns);
   void count_snapshot(SimUser& u, uint32_t tick, int64_t now_ns);
   void on_ack(SimUser& u, uint16_t ack, int64_t now_ns);
 
@@ -79,6 +82,7 @@ struct Shard::Impl {
   void start_sending(SimUser& u, const LinkPtr& l);
   void send_pose(SimUser& u, const LinkPtr& l, Clock::time_point now);
   void send_due_poses(Clock::time_point now);
+  void send_voice(SimUser& u, const LinkPtr& l, int64_t now_ns);
   boost::asio::awaitable<void> pace();
   void say_goodbye(const LinkPtr& l, const SimUser& u);
 

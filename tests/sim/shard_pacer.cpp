@@ -7,6 +7,7 @@
 
 #include <embody/protocol/message_json.hpp>
 #include <embody/protocol/pose_frame.hpp>
+#include <embody/protocol/voice_frame.hpp>
 #include "shard_impl.hpp"
 
 namespace embody::sim {
@@ -74,6 +75,27 @@ void Shard::Impl::send_pose(SimUser& u, const LinkPtr& l, Clock::time_point now)
   if (!write(l, u, frame.data(), frame.size())) return;
   bytes_out += sh.options.hands ? protocol::kPoseFrameWithHandsSize : protocol::kPoseFrameSize;
   ++poses;
+  if (u.talker && now_ns >= u.next_voice_ns) send_voice(u, l, now_ns);
+}
+
+// A talker's voice frame, due every 20 ms and sent with the pose that follows its deadline (at
+// 72 Hz, 0..14 ms late: a real client's packets jitter as much). The packet is noise of an Opus
+// packet's size; capture_ms is the simulator's clock, so a listener can time its journey.
+void Shard::Impl::send_voice(SimUser& u, const LinkPtr& l, int64_t now_ns) {
+  constexpr int64_t kFrameNs = 20'000'000;
+  constexpr size_t kPacketBytes = 60;
+  u.next_voice_ns = std::max(u.next_voice_ns + kFrameNs, now_ns);
+  std::array<uint8_t, protocol::voice_frame_size(kPacketBytes)> frame;
+  const uint16_t seq = u.next_voice_seq++;
+  frame[protocol::voice_frame_offset::kind] = static_cast<uint8_t>(protocol::FrameKind::voice);
+  frame[protocol::voice_frame_offset::flags] = 0;
+  protocol::le::put_u16(frame.data() + protocol::voice_frame_offset::seq, seq);
+  protocol::le::put_u32(frame.data() + protocol::voice_frame_offset::capture_ms, static_cast<uint32_t>(now_ns / 1'000'000));
+  for (size_t i = 0; i < kPacketBytes; ++i)
+    frame[protocol::voice_frame_offset::payload + i] = static_cast<uint8_t>(u.index * 131 + seq * 17 + i * 7);
+  if (!send_frame(l, u, ws::op_binary, frame)) return;
+  bytes_out += frame.size();
+  ++voice_sent;
 }
 
 // Every user whose deadline has come: its pose, and its next deadline (late ones skip the periods

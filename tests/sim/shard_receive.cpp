@@ -131,11 +131,32 @@ void Shard::Impl::on_snapshot(SimUser& u, std::span<const uint8_t> b, int64_t no
     }
   }
   count_snapshot(u, s.tick, now_ns);
+  if (s.voice_records) on_voice(u, b, s, now_ns);
   if (!s.self_ack) {
     sh.counters.missing_self.fetch_add(1, std::memory_order_relaxed);
     return;
   }
   on_ack(u, *s.self_ack, now_ns);
+}
+
+// The voice a listener heard: counted, its own (never sent by a correct server) reported, and
+// each record's journey timed from its capture_ms (the simulator's clock in ms: within a run it
+// does not wrap).
+void Shard::Impl::on_voice(SimUser& u, std::span<const uint8_t> b, const protocol::SnapshotSummary& s, int64_t now_ns) {
+  voice_heard += s.voice_records;
+  voice_heard_bytes += s.voice_bytes;
+  if (s.own_voice_records) {
+    sh.counters.voice_heard_own.fetch_add(s.own_voice_records, std::memory_order_relaxed);
+    report_error(u, "heard its own voice");
+  }
+  if (!sh.in_window(now_ns)) return;
+  protocol::SnapshotHeader header;
+  (void)protocol::walk_snapshot(
+      b, header, [](const protocol::SnapshotEntryView&) {},
+      [&](const protocol::VoiceRecordView& r) {
+        const int64_t sent_ns = static_cast<int64_t>(r.capture_ms()) * 1'000'000;
+        if (sent_ns <= now_ns) sh.voice_latency.record(now_ns - sent_ns);
+      });
 }
 
 // The floor's reply (tests/load/echo_floor.cpp) carries the pose's header back: seq at bytes 2..3.

@@ -54,6 +54,7 @@ std::string usage() {
   return "usage: embody-sim --url ws://127.0.0.1:PORT/ws --users N --rooms R --rate HZ --duration S\n"
          "                  [--ramp S] [--settle S] [--motion synthetic|FILE.bvh ...] [--avatar ID]\n"
          "                  [--json FILE] [--threads 1|2] [--room-prefix P] [--echo] [--quiet] [--hands]\n"
+         "                  [--talkers FRACTION]\n"
          "\n"
          "Simulated users speaking protocol v1 to an embody-server on this machine. Users connect\n"
          "over --ramp seconds, settle for --settle, then --duration seconds are measured; each sends\n"
@@ -62,6 +63,8 @@ std::string usage() {
          "load floor (tests/load/echo_floor): no hello, every binary reply counts as a snapshot.\n"
          "--hands: the users ask for the \"hands\" extension (extended snapshots) and send pose frames\n"
          "with a hands block (128 bytes) whose finger curls move.\n"
+         "--talkers F: every user asks for \"voice\" and a share F (0..1) of them talks: a 60-byte\n"
+         "voice frame (an Opus packet at 24 kb/s) every 20 ms; the report counts the voice heard.\n"
          "Limits: at most 10000 users, 240 Hz, 3600 s; loopback URLs only.\n"
          "Chaos mode (issue 13): embody-sim --chaos SECONDS --url ... (embody-sim --chaos --help).\n";
 }
@@ -110,6 +113,9 @@ ParsedOptions parse_options(const std::vector<std::string>& args) {
       o.quiet = true;
     } else if (a == "--hands") {
       o.hands = true;
+    } else if (a == "--talkers") {
+      if (!value(v) || !to_double(v, o.talkers) || o.talkers < 0 || o.talkers > 1)
+        return fail("--talkers: a fraction of the users in [0, 1]");
     } else if (a == "--url") {
       if (!value(v)) return fail("--url needs a value");
       std::string error;
@@ -158,6 +164,11 @@ ParsedOptions parse_options(const std::vector<std::string>& args) {
   ParsedOptions p;
   p.options = o;
   return p;
+}
+
+bool is_talker(size_t index, double fraction) {
+  const double i = static_cast<double>(index);
+  return std::floor((i + 1) * fraction) > std::floor(i * fraction);
 }
 
 }  // namespace embody::sim

@@ -39,6 +39,9 @@ struct SimOptions {
   SimMode mode = SimMode::embody;
   bool quiet = false;            // no progress lines
   bool hands = false;            // ask for "hands" and send 128-byte frames with moving finger curls
+  // > 0: every user asks for "voice" and this share of them talks: a 60-byte voice frame (an Opus
+  // packet's size at 24 kb/s) every 20 ms. 0: no one asks for voice.
+  double talkers = 0.0;
 };
 
 inline constexpr size_t kMaxUsers = 10000;
@@ -52,6 +55,9 @@ struct ParsedOptions {
 };
 
 ParsedOptions parse_options(const std::vector<std::string>& args);
+// Whether user `index` talks: floor((i+1) f) > floor(i f), so the talkers are spread evenly and
+// their number is round(users x f) within one.
+bool is_talker(size_t index, double fraction);
 std::string usage();
 
 }  // namespace embody::sim

@@ -33,6 +33,10 @@ struct Counters {
   std::atomic<uint64_t> late_sends{0};                // pose deadlines the simulator missed
   std::atomic<uint64_t> blocked_sends{0};             // poses dropped: the socket was full
   std::atomic<uint64_t> missing_self{0};              // snapshots without this user's entry
+  std::atomic<uint64_t> voice_sent{0};                // voice frames (--talkers)
+  std::atomic<uint64_t> voice_heard{0};               // voice records in the snapshots received
+  std::atomic<uint64_t> voice_heard_bytes{0};
+  std::atomic<uint64_t> voice_heard_own{0};           // records of the listener's own voice (a bug)
   std::atomic<int64_t> connected{0};                  // welcomed and not yet closed
   std::atomic<int64_t> ever_connected{0};
   std::atomic<uint32_t> tick_rate{0};                 // from welcome
@@ -61,6 +65,7 @@ struct SimShared {
   Counters counters;
   LatencyHistogram latency;           // measurement window
   LatencyHistogram recent;            // cleared every second by the progress line
+  LatencyHistogram voice_latency;     // measurement window: a voice frame's send to its arrival
   ProblemLog problems;
   Clock::time_point t0;               // the run's start: ramp offsets and motion time
   std::atomic<int64_t> window_begin_ns{INT64_MAX};  // since t0; poses sent in [begin, end) count
@@ -82,6 +87,10 @@ struct SimUser {
   bool welcomed = false;
   // Latency bookkeeping.
   uint16_t next_seq = 1;
+  // Voice (--talkers).
+  bool talker = false;
+  uint16_t next_voice_seq = 1;
+  int64_t next_voice_ns = 0;             // since t0
   uint16_t last_acked = 0;
   std::array<int64_t, kRing> sent_ns{};  // since t0; -1 = not sent
   // The measurement window.

@@ -153,6 +153,60 @@ TEST(SimSmoke, HandsUsersSendHandsBlocks) {
   std::filesystem::remove_all(dir, ec);
 }
 
+// --talkers: a quarter of 12 users talk; every other member of the talker's room hears each of its
+// frames (the server's count of records written to listeners matches), and no one hears itself.
+TEST(SimSmoke, TalkersAreHeardByTheirRoomOnly) {
+  test::ServerProcess server({"--log-level", "info"});
+  const auto dir = std::filesystem::temp_directory_path() / ("embody_sim_voice_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const auto json = dir / "report.json";
+  const auto log = dir / "sim.log";
+  const int rc = test::run_program({(test::binary_dir() / "bin" / "embody-sim").string(), "--url",
+                      "ws://127.0.0.1:" + std::to_string(server.port()) + "/ws", "--users", "12", "--rooms", "2",
+                      "--rate", "72", "--duration", "2", "--ramp", "0.5", "--settle", "0.5", "--talkers", "0.25",
+                      "--json", json.string()},
+                     log);
+  ASSERT_TRUE(std::filesystem::exists(json)) << "embody-sim exited " << rc << ":\n" << test::slurp(log);
+  const auto r = nlohmann::json::parse(test::slurp(json));
+  const std::string context = "report:\n" + r.dump(2) + "\nserver log:\n" + server.log();
+  EXPECT_EQ(rc, 0) << context;
+  EXPECT_EQ(r["errors"], 0) << context;
+  ASSERT_TRUE(r.contains("voice")) << context;
+  const auto& v = r["voice"];
+  EXPECT_EQ(v["own_records_heard"], 0) << context;
+  // 3 talkers at 50 frames a second over about 3.5 s, each heard by the 5 others of its room.
+  const double sent = v["frames_sent"].get<double>();
+  EXPECT_GT(sent, 3 * 50 * 2.5) << context;
+  EXPECT_GT(v["records_heard"].get<double>(), 5 * sent * 0.9) << context;
+  EXPECT_LE(v["records_heard"].get<double>(), 5 * sent) << context;
+  EXPECT_GT(v["latency_ms"]["samples"].get<double>(), 0) << context;
+  // The server's view of the window: 5 listeners per frame.
+  const auto& s = r["server"];
+  EXPECT_NEAR(s["voice_relayed"].get<double>(), 5 * s["voice_received"].get<double>(),
+              0.1 * s["voice_relayed"].get<double>() + 15) << context;
+  EXPECT_EQ(s["voice_dropped"], 0) << context;
+  EXPECT_EQ(s["errors"], 0) << context;
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+}
+
+TEST(SimOptions, TalkersAreSpreadEvenly) {
+  auto p = parse_options({"--url", "ws://127.0.0.1:9/ws", "--talkers", "0.25"});
+  ASSERT_TRUE(p.options);
+  EXPECT_DOUBLE_EQ(p.options->talkers, 0.25);
+  EXPECT_FALSE(parse_options({"--url", "ws://127.0.0.1:9/ws", "--talkers", "1.5"}).options);
+  EXPECT_FALSE(parse_options({"--url", "ws://127.0.0.1:9/ws", "--talkers", "-0.1"}).options);
+  size_t talkers = 0, in_first_eight = 0;
+  for (size_t i = 0; i < 500; ++i) {
+    talkers += is_talker(i, 0.25);
+    in_first_eight += i < 8 && is_talker(i, 0.25);
+  }
+  EXPECT_EQ(talkers, 125u);
+  EXPECT_EQ(in_first_eight, 2u);
+  EXPECT_FALSE(is_talker(0, 0.0));
+  EXPECT_TRUE(is_talker(7, 1.0));
+}
+
 TEST(SimOptions, HandsFlag) {
   auto p = parse_options({"--url", "ws://127.0.0.1:9/ws", "--hands"});
   ASSERT_TRUE(p.options);

@@ -46,6 +46,9 @@ void Shard::Impl::flush() {
   add(sh.counters.bytes_in, bytes_in);
   add(sh.counters.poses, poses);
   add(sh.counters.bytes_out, bytes_out);
+  add(sh.counters.voice_sent, voice_sent);
+  add(sh.counters.voice_heard, voice_heard);
+  add(sh.counters.voice_heard_bytes, voice_heard_bytes);
 }
 
 void Shard::Impl::fail_connect(const SimUser& u, const std::string& what) {
@@ -148,6 +151,7 @@ bool Shard::Impl::say_hello(const LinkPtr& l, SimUser& u) {
   hello.room = sh.options.room_prefix + std::to_string(u.room);
   hello.avatar = sh.options.avatar;
   if (sh.options.hands) hello.features = {std::string(protocol::kFeatureHands)};
+  if (sh.options.talkers > 0) hello.features.emplace_back(protocol::kFeatureVoice);
   if (send_text(l, u, protocol::to_json(hello))) return true;
   l->watchdog.cancel();
   fail_connect(u, "hello: not written");
