@@ -1,11 +1,13 @@
 #include "chaos_actor_base.hpp"
 
+#include <algorithm>
 #include <boost/asio/co_spawn.hpp>
 #include <boost/asio/detached.hpp>
 #include <boost/asio/this_coro.hpp>
 
 #include <embody/protocol/message_json.hpp>
 #include <embody/protocol/message_parse.hpp>
+#include <embody/protocol/voice_frame.hpp>
 
 namespace embody::sim::chaos {
 
@@ -27,6 +29,18 @@ void on_snapshot(ActorEnv& env, Session& s, std::span<const uint8_t> bytes) {
     return;
   }
   env.book.count(Op::snapshot_decoded);
+  // Voice (PROTOCOL.md 4.5): never the listener's own, and only of users of the same tick's
+  // room: the records come from the users the tick solved, each of whom has an entry.
+  for (const auto& r : s.scratch.voice) {
+    env.book.count(Op::voice_heard);
+    if (r.speaker == s.id && s.id != 0)
+      env.book.finding("own_voice", s.who() + ": a snapshot carries its own voice (seq " + std::to_string(r.seq) + ")");
+    const bool member = std::any_of(s.scratch.entries.begin(), s.scratch.entries.end(),
+                                    [&](const protocol::SnapshotEntry& e) { return e.id == r.speaker; });
+    if (!member)
+      env.book.finding("voice_from_outside", s.who() + ": voice of user " + std::to_string(r.speaker) +
+                                                 ", who has no entry in that snapshot");
+  }
   if (s.welcomes == 0 || s.join_pending) return;  // the old room's, or before any room
   std::vector<uint32_t> ids;
   ids.reserve(s.scratch.entries.size());
@@ -132,7 +146,15 @@ std::string hello_json(size_t actor, const std::string& room, const std::string&
   h.name = "chaos-" + std::to_string(actor);
   h.room = room;
   h.avatar = avatar;
+  h.features = {std::string(protocol::kFeatureVoice)};  // everyone hears; observers also talk
   return protocol::to_json(h);
+}
+
+std::vector<uint8_t> voice_bytes(const ActorEnv& env, Session& s, size_t size) {
+  std::vector<uint8_t> packet(size);
+  for (size_t i = 0; i < size; ++i) packet[i] = static_cast<uint8_t>(s.actor * 7 + s.voice_seq + i);
+  const uint16_t seq = s.voice_seq++;
+  return protocol::encode_voice({0, seq, static_cast<uint32_t>(env.book.now_s() * 1000), packet});
 }
 
 std::array<uint8_t, protocol::kPoseFrameSize> pose_bytes(const ActorEnv& env, Session& s) {

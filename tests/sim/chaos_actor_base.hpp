@@ -36,6 +36,7 @@ struct Session {
   bool we_close = false;       // we started the close: whatever the server does next is fine
   std::string redirect;        // a redirect's URL ("" none)
   uint16_t seq = 1;
+  uint16_t voice_seq = 1;
   protocol::Snapshot scratch;
   std::string who() const { return "actor " + std::to_string(actor) + " (" + std::string(kind_name(kind)) + ")"; }
 };
@@ -59,6 +60,8 @@ bool running(const Book& book);
 
 std::string hello_json(size_t actor, const std::string& room, const std::string& avatar);
 std::array<uint8_t, protocol::kPoseFrameSize> pose_bytes(const ActorEnv& env, Session& s);
+// A voice frame of `size` bytes of packet (PROTOCOL.md 4.5; every chaos actor asks for "voice").
+std::vector<uint8_t> voice_bytes(const ActorEnv& env, Session& s, size_t size = 60);
 
 // Whether the server may send error `code` (fatal or not) to this kind, or close it with `close`.
 bool error_allowed(ActorKind kind, const std::string& code);

@@ -11,7 +11,7 @@ std::string_view op_name(Op op) {
       "tcp_connect", "upgrade", "hello", "welcome", "pose", "snapshot", "snapshot_decoded", "text_in", "join",
       "set_avatar", "ping", "pong", "peer_event", "malformed", "bye", "close_frame", "fin", "rst", "half_upgrade",
       "half_frame", "stall", "stalled_closed", "rate_limited", "pose_rate", "policy_closed", "server_closed",
-      "redirect", "episode"};
+      "redirect", "episode", "voice", "voice_heard"};
   return names[static_cast<size_t>(op)];
 }
 

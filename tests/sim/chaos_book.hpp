@@ -24,9 +24,9 @@ using Clock = std::chrono::steady_clock;
 enum class Op : uint8_t {
   tcp_connect, upgrade, hello, welcome, pose, snapshot, snapshot_decoded, text_in, join, set_avatar, ping, pong,
   peer_event, malformed, bye, close_frame, fin, rst, half_upgrade, half_frame, stall, stalled_closed,
-  rate_limited, pose_rate, policy_closed, server_closed, redirect, episode,
+  rate_limited, pose_rate, policy_closed, server_closed, redirect, episode, voice, voice_heard,
 };
-inline constexpr size_t kOps = 28;
+inline constexpr size_t kOps = 30;
 std::string_view op_name(Op op);
 
 // The run's phase, set by the controller. pausing: actors finish what they are doing and hold

@@ -1,5 +1,5 @@
 // The malformed actors: welcomed sessions that now and then send what the protocol refuses (bad
-// JSON, wrong shapes and fields, invalid and short pose frames, bad hands blocks, a snapshot, an
+// JSON, wrong shapes and fields, invalid and short pose frames, bad hands blocks, bad voice frames, a snapshot, an
 // oversized text, text that is not UTF-8, an unmasked frame). After a refusal that is not fatal the session must
 // still work (a ping gets its pong); after a fatal one the server must close it.
 #include "chaos_actor_base.hpp"
@@ -65,6 +65,12 @@ Malformed make_malformed(const ActorEnv& env, Session& s, MalformedKind k, uint3
     case MalformedKind::pose_hands_version:
     case MalformedKind::pose_hands_reserved:
     case MalformedKind::pose_hands_short: return bad_hands_frame(valid_pose(env, s), k);
+    case MalformedKind::voice_too_large: return {Malformed::binary, voice_bytes(env, s, 592)};
+    case MalformedKind::voice_flags: {
+      auto frame = voice_bytes(env, s);
+      frame[protocol::voice_frame_offset::flags] = 0x40;
+      return {Malformed::binary, frame};
+    }
     default: break;
   }
   auto pose = valid_pose(env, s);

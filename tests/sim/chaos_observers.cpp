@@ -11,11 +11,12 @@ namespace embody::sim::chaos {
 namespace {
 
 constexpr double kPoseHz = 72.0;
+constexpr double kVoiceHz = 50.0;  // one 20 ms packet each (PROTOCOL.md 4.5), under the 60/s limit
 constexpr double kPingEvery = 2.0;
 constexpr int kMaxReconnects = 20;
 
 struct Drive {
-  double next_pose, next_ping, next_join;
+  double next_pose, next_ping, next_join, next_voice;
 };
 
 // One step of a room changer: a join to another room (never while paused, never two at once).
@@ -40,7 +41,9 @@ net::awaitable<void> maybe_join(ActorEnv& env, const SessionPtr& s, ChaosRng& rn
 // Poses, pings and joins until the run stops, the stream ends or a redirect comes.
 net::awaitable<void> drive(ActorEnv& env, const SessionPtr& s, ChaosRng& rng) {
   const double start = env.book.now_s();
-  Drive d{start, start + kPingEvery, start + rng.uniform(1.0, 3.0)};
+  Drive d{start, start + kPingEvery, start + rng.uniform(1.0, 3.0), start + rng.uniform(0.0, 0.02)};
+  // Half the observers talk the whole run (the others listen): the voice path under chaos.
+  const bool talks = s->actor % 2 == 0;
   double join_sent = 0;
   while (env.book.phase() != Phase::stopping && !s->ended && s->redirect.empty()) {
     const double now = env.book.now_s();
@@ -58,6 +61,14 @@ net::awaitable<void> drive(ActorEnv& env, const SessionPtr& s, ChaosRng& rng) {
       d.next_pose += 1.0 / kPoseHz;
       if (d.next_pose < now) d.next_pose = now + 1.0 / kPoseHz;  // skip missed deadlines, no burst
     }
+    if (talks && now >= d.next_voice) {
+      if (!s->join_pending && !s->room.empty()) {
+        const auto frame = voice_bytes(env, *s);
+        if (co_await s->link.send_binary(frame)) env.book.count(Op::voice);
+      }
+      d.next_voice += 1.0 / kVoiceHz;
+      if (d.next_voice < now) d.next_voice = now + 1.0 / kVoiceHz;
+    }
     if (now >= d.next_ping) {
       env.book.count(Op::ping);
       const std::string ping = protocol::to_json(protocol::Ping{now * 1000});
@@ -67,7 +78,7 @@ net::awaitable<void> drive(ActorEnv& env, const SessionPtr& s, ChaosRng& rng) {
     const bool was_pending = s->join_pending;
     co_await maybe_join(env, s, rng, d, now);
     if (!was_pending && s->join_pending) join_sent = now;
-    const double wake = std::min({d.next_pose, d.next_ping, now + 0.05});
+    const double wake = std::min({d.next_pose, d.next_ping, talks ? d.next_voice : d.next_pose, now + 0.05});
     co_await sleep_for(std::max(0.0, wake - env.book.now_s()));
   }
   env.book.set_quiescent(s->actor, false);

@@ -83,7 +83,7 @@ std::string_view malformed_name(MalformedKind k) {
       "bad_json",  "not_an_object",       "unknown_type",  "missing_field", "bad_field",
       "bad_utf8",  "deep_json",           "pose_reserved_flags", "pose_not_unit", "pose_short",
       "binary_kind_2", "json_too_large", "unmasked_frame", "pose_hands_version", "pose_hands_reserved",
-      "pose_hands_short"};
+      "pose_hands_short", "voice_too_large", "voice_flags"};
   return names[static_cast<size_t>(k)];
 }
 
@@ -105,7 +105,7 @@ MalformedKind pick_malformed(ChaosRng& rng) {
   // A fatal one ends the actor's session: one in five, so that most of the time the session
   // lives on and shows that the refusal left it usable.
   static constexpr double weights[kMalformedKinds] = {2, 2, 2, 2, 2, 0.5, 2, 2, 2, 0.5, 0.5, 0.5, 0.5,
-                                                                   2, 2, 0.5};
+                                                                   2, 2, 0.5, 2, 2};
   return static_cast<MalformedKind>(rng.weighted(weights, kMalformedKinds));
 }
 

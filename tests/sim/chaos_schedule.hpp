@@ -90,8 +90,10 @@ enum class MalformedKind : uint8_t {
   pose_hands_version,   // a 128-byte frame whose hands block says version 2: pose_invalid
   pose_hands_reserved,  // ... whose hands block sets reserved hand_flags bits: pose_invalid
   pose_hands_short,     // 127 bytes with the hands flag: bad_frame_size, fatal 1002
+  voice_too_large,      // a 600-byte voice frame: voice_invalid
+  voice_flags,          // a voice frame with a reserved flag bit: voice_invalid
 };
-inline constexpr size_t kMalformedKinds = 16;
+inline constexpr size_t kMalformedKinds = 18;
 std::string_view malformed_name(MalformedKind k);
 bool malformed_is_fatal(MalformedKind k);  // the server is expected to close after it
 
