@@ -1,4 +1,5 @@
-// Fuzz target for every decoder of the protocol: pose frames, snapshots, client and server
+// Fuzz target for every decoder of the protocol: pose frames, snapshots (with voice records),
+// voice frames, client and server
 // control messages. Built as a libFuzzer target with clang (protocol_fuzz), and run by
 // protocol_fuzz_smoke on mutated golden vectors under any compiler (a ctest test).
 //
@@ -6,6 +7,7 @@
 // normalised and re-encodes to a frame that decodes to the same values; a snapshot that decodes
 // re-encodes to its exact size; a client message that parses re-encodes to text that parses to
 // the same message.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -17,6 +19,7 @@
 #include <embody/protocol/pose_frame.hpp>
 #include <embody/protocol/quat_pack.hpp>
 #include <embody/protocol/snapshot_frame.hpp>
+#include <embody/protocol/voice_frame.hpp>
 
 namespace {
 
@@ -64,9 +67,21 @@ void fuzz_snapshot(std::span<const uint8_t> bytes) {
   check(bool(w.begin(s->tick, s->entries.size())));
   for (const auto& e : s->entries) check(bool(w.add(e)));
   auto out = w.finish();
-  check(out && out->size() == bytes.size());
-  auto again = decode_snapshot(*out);
-  check(again && again->entries.size() == s->entries.size());
+  check(bool(out));
+  // With the voice flag, the records follow the entries: written back, the frame is whole again.
+  const bool voice = bytes[snapshot_header_offset::reserved] & kSnapshotVoiceFlag;
+  const std::vector<uint8_t> whole = voice ? with_voice_records(*out, s->voice) : std::vector<uint8_t>(out->begin(), out->end());
+  check(whole.size() == bytes.size());
+  auto again = decode_snapshot(whole);
+  check(again && again->entries.size() == s->entries.size() && again->voice == s->voice);
+}
+
+void fuzz_voice(std::span<const uint8_t> bytes) {
+  auto v = decode_voice(bytes);
+  if (!v) return;
+  check(!v->payload.empty() && v->payload.size() <= kMaxVoicePayload && v->flags == 0);
+  const auto out = encode_voice(*v);
+  check(out.size() == bytes.size() && std::equal(out.begin(), out.end(), bytes.begin()));
 }
 
 void fuzz_client_text(std::string_view text) {
@@ -93,6 +108,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::span<const uint8_t> bytes(data, size);
   fuzz_pose(bytes);
   fuzz_snapshot(bytes);
+  fuzz_voice(bytes);
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   fuzz_client_text(text);
   fuzz_server_text(text);

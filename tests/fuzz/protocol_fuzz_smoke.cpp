@@ -26,7 +26,8 @@ int main(int argc, char** argv) {
   }
   const auto doc = nlohmann::json::parse(in);
   std::vector<std::vector<uint8_t>> seeds;
-  for (const char* section : {"poses", "bad_poses", "snapshots", "bad_snapshots"})
+  for (const char* section : {"poses", "bad_poses", "snapshots", "bad_snapshots", "voice_frames", "bad_voice_frames",
+                              "voice_snapshots"})
     for (const auto& v : doc[section])
       seeds.push_back(embody::protocol::golden::from_hex(v["hex"].get<std::string>()));
   for (const char* section : {"client_messages", "client_errors", "server_messages"})
