@@ -114,7 +114,8 @@ inline nlohmann::json next_of(WsClient& c, const std::set<std::string>& types,
 // hello, and from then on never reads, so whatever the server writes backs up at once.
 class RawStalledClient {
  public:
-  explicit RawStalledClient(uint16_t port, const std::string& room) {
+  // `hello_text`: its hello (default: a plain one for `room`).
+  explicit RawStalledClient(uint16_t port, const std::string& room, const std::string& hello_text = "") {
     fd_ = socket(AF_INET, SOCK_STREAM, 0);
     int small = 4096;
     setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);  // before connect: sets the window
@@ -133,7 +134,7 @@ class RawStalledClient {
     char ch;
     while (head.find("\r\n\r\n") == std::string::npos && recv(fd_, &ch, 1, 0) == 1) head += ch;
     if (head.rfind("HTTP/1.1 101", 0) != 0) throw std::runtime_error("no upgrade: " + head);
-    send_text(hello("stalled", room));
+    send_text(hello_text.empty() ? hello("stalled", room) : hello_text);
   }
   ~RawStalledClient() { close(fd_); }
 

@@ -244,6 +244,29 @@ TEST_F(VoiceTest, TheLimitsHoldWithTheirErrorCodes) {
   EXPECT_EQ(plain.close_code(), 1003);
 }
 
+// A listener that stops reading loses the voice with the snapshots that replace each other in its
+// slot (latest wins, counted as replaced); the others hear every frame.
+TEST_F(VoiceTest, ASlowListenerLosesOldVoiceAndNoOneElseDoes) {
+  WsClient a, b;
+  const uint32_t ida = join_with(a, port(), "a", "slow", json::array({"voice"}))["id"];
+  join_with(b, port(), "b", "slow", json::array({"voice"}));
+  RawStalledClient stalled(port(), "slow", hello_with("stalled", "slow", json::array({"voice"})));
+  const double replaced_before = metric(port(), "embody_voice_frames_dropped_total{reason=\"replaced\"}");
+  Heard hb;
+  std::thread r([&] { hb = listen(b, 2200ms); });
+  // A second of speech in the largest packets: the stalled socket's 4 KB window fills at once.
+  for (uint16_t seq = 1; seq <= 50; ++seq) {
+    const auto data = packet(ida, seq, p::kMaxVoicePayload);
+    a.send_binary(p::encode_voice(p::VoiceFrame{0, seq, seq, data}));
+    std::this_thread::sleep_for(20ms);
+  }
+  r.join();
+  EXPECT_EQ(hb.seqs_of(ida).size(), 50u);
+  EXPECT_EQ(hb.bad_snapshots, 0u);
+  EXPECT_TRUE(eventually(
+      [&] { return metric(port(), "embody_voice_frames_dropped_total{reason=\"replaced\"}") > replaced_before + 10; }, 2s));
+}
+
 // Voice before hello is hello_required, like any binary frame.
 TEST_F(VoiceTest, VoiceBeforeHelloIsRefused) {
   WsClient c;
