@@ -65,8 +65,9 @@ export async function startServer({ port = 0, args = [] } = {}) {
   };
 }
 
-// Debian's Chromium, headless, WebGL through SwiftShader, a fresh profile.
-export async function launchBrowser() {
+// Debian's Chromium, headless, WebGL through SwiftShader, a fresh profile. args: more command-line
+// switches for this browser (the voice test's fake microphone), after the common ones.
+export async function launchBrowser({ args = [] } = {}) {
   // launch() starts Chromium with a fresh temporary profile (its --user-data-dir) every time.
   const browser = await chromium.launch({
     executablePath: CHROMIUM,
@@ -78,13 +79,15 @@ export async function launchBrowser() {
       // Several pages render at once: keep timers and frames of the unfocused ones running.
       '--disable-background-timer-throttling', '--disable-renderer-backgrounding',
       '--disable-backgrounding-occluded-windows',
+      ...args,
     ],
   });
   return {
     browser,
     // Each page in its own context (its own window: no background-tab throttling, own storage).
-    async newPage({ emulateQuest = false, viewport = { width: 960, height: 540 } } = {}) {
-      const context = await browser.newContext({ viewport });
+    // permissions: granted to the page's origin (e.g. ['microphone']).
+    async newPage({ emulateQuest = false, viewport = { width: 960, height: 540 }, permissions = [] } = {}) {
+      const context = await browser.newContext({ viewport, permissions });
       const page = await context.newPage();
       page.on('pageerror', (e) => console.error(`[page error] ${e.message}`));
       page.on('console', (m) => {
