@@ -63,17 +63,21 @@ export class AvatarLibrary extends EventTarget {
     return this.catalog.has(id) ? 'known' : l.done ? 'missing' : 'pending';
   }
 
-  // -> Promise<{info, scene, nodeIndex: Map<Object3D, number>}>, cached per avatar id.
+  // -> Promise<{info, scene, nodeIndex, meshIndex, json}>, cached per avatar id: nodeIndex maps
+  // scene objects to glTF node indices, meshIndex the meshes three.js made of each primitive to
+  // their glTF mesh index, json is the file's glTF JSON (its extensions: VRM expressions).
   load(id) {
     const info = this.info(id);
     if (!info) return Promise.reject(new Error('empty avatar catalog'));
     if (!this.loading.has(info.id)) {
       const p = this.loader.loadAsync(info.url).then((gltf) => {
         const nodeIndex = new Map();
+        const meshIndex = new Map();
         for (const [object, assoc] of gltf.parser.associations) {
           if (object.isObject3D && assoc && assoc.nodes !== undefined && !nodeIndex.has(object)) nodeIndex.set(object, assoc.nodes);
+          if (object.isMesh && assoc && assoc.primitives !== undefined) meshIndex.set(object, assoc.meshes);
         }
-        return { info, scene: gltf.scene, nodeIndex };
+        return { info, scene: gltf.scene, nodeIndex, meshIndex, json: gltf.parser.json };
       });
       this.loading.set(info.id, p);
     }
@@ -86,7 +90,7 @@ export class AvatarLibrary extends EventTarget {
 }
 
 export class AvatarInstance {
-  constructor({ info, scene, nodeIndex }) {
+  constructor({ info, scene, nodeIndex, meshIndex = new Map(), json = null }) {
     this.info = info;
     this.id = info.id;
     this.root = new THREE.Group();
@@ -95,6 +99,8 @@ export class AvatarInstance {
     this.root.add(this.model);
     // The clone has the same structure: walk both in step to find each glTF node's copy.
     this.nodes = [];
+    this.primitives = [];  // glTF mesh index -> this instance's three.js meshes of it (mouth.js)
+    this.gltf = json;
     const a = [];
     const b = [];
     scene.traverse((o) => a.push(o));
@@ -102,6 +108,8 @@ export class AvatarInstance {
     a.forEach((o, i) => {
       const n = nodeIndex.get(o);
       if (n !== undefined && this.nodes[n] === undefined) this.nodes[n] = b[i];
+      const m = meshIndex.get(o);
+      if (m !== undefined) (this.primitives[m] ??= []).push(b[i]);
     });
     this.meshes = [];
     this.model.traverse((o) => {

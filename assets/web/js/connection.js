@@ -1,8 +1,8 @@
 // One WebSocket session with the server: hello, control messages, snapshots, and reconnect with
 // backoff. Knows the protocol (through the shared codec), nothing about rendering.
 import {
-  hello, ping, bye, setAvatar as setAvatarMessage, calibrate as calibrateMessage, encodePose, decodeSnapshot, parseServerMessage,
-  frameKind, FRAME_KIND, ERRORS,
+  hello, ping, bye, setAvatar as setAvatarMessage, calibrate as calibrateMessage, encodePose, encodeVoice, decodeSnapshot,
+  parseServerMessage, frameKind, FRAME_KIND, ERRORS, FEATURES,
 } from 'embody-protocol';
 
 // Refusals a retry cannot fix: the user has to change something (or the server's setup).
@@ -31,6 +31,7 @@ const HUMAN = {
   too_many_connections: 'The server is busy (too many connections); retrying.',
   server_shutdown: 'The server is restarting; reconnecting.',
   unknown_room: 'That room does not exist on this server.',
+  voice_forbidden: 'Your access token does not allow speaking in this room.',
 };
 
 export function describeError(code, message) {
@@ -38,7 +39,8 @@ export function describeError(code, message) {
 }
 
 export class Connection extends EventTarget {
-  // options: {url, name, room, avatar, token?, height?}
+  // options: {url, name, room, avatar, token?, height?, voice?} (voice: ask for the "voice"
+  // extension, when this page can play voices back)
   constructor(options) {
     super();
     this.options = { ...options };
@@ -84,7 +86,9 @@ export class Connection extends EventTarget {
     this.ws = ws;
     ws.onopen = () => {
       const { name, room, avatar, token, height } = this.options;
-      ws.send(hello({ name, room, avatar: avatar ?? '', token, height, features: ['hands'] }));
+      const { voice } = this.options;
+      const features = voice ? [FEATURES.HANDS, FEATURES.VOICE] : [FEATURES.HANDS];
+      ws.send(hello({ name, room, avatar: avatar ?? '', token, height, features }));
     };
     ws.onmessage = (ev) => this.onMessage(ev.data);
     ws.onclose = (ev) => this.onClose(ws, ev);
@@ -195,6 +199,21 @@ export class Connection extends EventTarget {
   // carry the hands block.
   get handsAccepted() {
     return !!this.welcome?.features?.includes('hands');
+  }
+
+  // Whether the server took the voice extension: only then may voice frames go, and only then do
+  // snapshots carry the others' voices.
+  get voiceAccepted() {
+    return !!this.welcome?.features?.includes(FEATURES.VOICE);
+  }
+
+  // frame: {seq, capture_ms, data} (one Opus packet, see encodeVoice). True when sent. Voice that
+  // would wait behind a slow link is dropped: late speech is worth less than a gap.
+  sendVoice(frame) {
+    if (!this.voiceAccepted || !this.ws || this.ws.readyState !== WebSocket.OPEN) return false;
+    if (this.ws.bufferedAmount > 4096) return false;
+    this.ws.send(encodeVoice(frame));
+    return true;
   }
 
   // pose: {seq, client_time_ms, head, left, right, buttons, hands?} (see encodePose). True when sent.

@@ -1,5 +1,5 @@
-// Embody web client: wires the connection, the room's avatars, input (VR or desktop), the HUD and
-// window.embody (the room state for tests and people debugging) together.
+// Embody web client: wires the connection, the room's avatars, input (VR or desktop), voice, the
+// HUD and window.embody (the room state for tests and people debugging) together.
 import * as THREE from 'three';
 import { Connection, describeError } from './connection.js';
 import { AvatarLibrary } from './avatars.js';
@@ -13,6 +13,8 @@ import { curlsFromButtons } from './hand-curls.js';
 import { CalibrationStep } from './calibration.js';
 import { CalibrationOverlay } from './calibration-overlay.js';
 import { createWorld, spawnPoint, simplifyMaterials } from './scene.js';
+import { Voice } from './voice.js';
+import { Mouth } from './mouth.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -43,6 +45,7 @@ let library = null;
 let joinScreen = null;
 let me = null;  // {name, room, avatar}
 let calibrationSent = null;  // the last calibrate sent, {height, arm_span}
+const voice = new Voice({ button: $('mic'), note: $('voice-note'), list: $('voice-peers'), peers: () => room.peers });
 
 // ---- users and their avatars ----
 
@@ -85,6 +88,7 @@ function ensureInstance(u) {
     inst.root.visible = false;  // until its first entry
     if (world.low) simplifyMaterials(inst.root);
     inst.hideHead(u.self);
+    u.mouth = u.self ? null : new Mouth(inst);  // moved by the voice heard from that user
     scene.add(inst.root);
     if (!u.self && !u.plate) {
       u.plate = makeNameplate(u.name);
@@ -102,6 +106,7 @@ function removeUser(id) {
   u.instance?.dispose();
   u.plate?.removeFromParent();
   room.users.delete(id);
+  voice.removePeer(id);
 }
 
 function clearRoom() {
@@ -129,7 +134,7 @@ function join({ name, room: roomName, avatar }) {
   $('hud').hidden = false;
   $('hud-avatar').value = me.avatar;
   const height = Number(params.get('height')) || undefined;
-  connection = new Connection({ url: wsUrl(), name: me.name, room: me.room, avatar: me.avatar, token: params.get('token') || undefined, height });
+  connection = new Connection({ url: wsUrl(), name: me.name, room: me.room, avatar: me.avatar, token: params.get('token') || undefined, height, voice: voice.wanted });
   connection.addEventListener('state', (ev) => onState(ev.detail));
   connection.addEventListener('welcome', (ev) => onWelcome(ev.detail));
   connection.addEventListener('snapshot', (ev) => onSnapshot(ev.detail.snapshot, ev.detail.received));
@@ -158,7 +163,8 @@ function join({ name, room: roomName, avatar }) {
   });
   connection.addEventListener('server-error', (ev) => {
     const e = ev.detail;
-    if (e.code === 'pose_rate' || e.code === 'pose_invalid') console.warn('embody:', e.code, e.message);
+    if (e.code.startsWith('voice_')) voice.serverError(e);
+    else if (e.code === 'pose_rate' || e.code === 'pose_invalid') console.warn('embody:', e.code, e.message);
     else status.message(describeError(e.code, e.message), e.fatal);
   });
   connection.addEventListener('disconnected', (ev) => {
@@ -197,6 +203,7 @@ function onWelcome(w) {
   clock.reset(room.tickRate);
   for (const p of w.peers) room.peers.set(p.id, p);
   userRecord(room.id);
+  voice.attach(connection);
   if (!room.spawned || !sameRoom) {
     const s = spawnPoint(w.peers.length);
     desktop.place(s.x, s.z, s.yaw);
@@ -211,6 +218,7 @@ let lastAck = -1;
 
 function onSnapshot(snap, received) {
   clock.observe(snap.tick, received);
+  voice.receive(snap.voice);
   for (const e of snap.entries) {
     if (!room.users.has(e.id) && !room.peers.has(e.id) && e.id !== room.id) continue;  // not announced yet
     const u = userRecord(e.id);
@@ -311,6 +319,7 @@ function frame(time, xrFrame) {
     const pose = xr.read(xrFrame);
     rig.updateMatrixWorld(true);
     if (pose) sendInput(now, pose, rig.matrixWorld);
+    voice.pushToTalk('xr', !!pose?.talk);
     updateCalibration(now, pose);
   } else if (room.id !== null) {
     const pose = desktop.update(dt, camera);
@@ -328,8 +337,13 @@ function frame(time, xrFrame) {
     u.instance.root.visible = true;
     u.hands.left = u.instance.worldOf('leftHand', _v)?.toArray() ?? null;
     u.hands.right = u.instance.worldOf('rightHand', _v)?.toArray() ?? null;
-    if (u.plate) placeNameplate(u.plate, u.instance);
+    u.mouth?.update(voice.levelOf(u.id), dt);
+    if (u.plate) {
+      placeNameplate(u.plate, u.instance);
+      u.plate.userData.setVoice(voice.speaking(u.id), voice.muted.has(u.id));
+    }
   }
+  voice.update(camera, room.users);
   mirrorGroup.visible = room.mirror;
   renderer.render(scene, camera);
 }
@@ -407,6 +421,7 @@ xr.addEventListener('end', () => {
   $('recalibrate').hidden = true;
   calibration.stop();
   calibrationOverlay.hide();
+  voice.pushToTalk('xr', false);
   rig.position.set(0, 0, 0);
   rig.rotation.set(0, 0, 0);
   world.resize();
@@ -416,6 +431,7 @@ xr.addEventListener('end', () => {
 $('leave').addEventListener('click', () => {
   connection?.stop();
   connection = null;
+  voice.detach();
   clearRoom();
   room.id = null;
   room.name = null;
@@ -454,6 +470,18 @@ window.embody = {
     return { phase: calibration.phase, sent: calibrationSent && { ...calibrationSent }, overlay: calibrationOverlay.visible };
   },
   get peers() { return [...room.peers.values()].map((p) => ({ ...p })); },
+  // Voice: the microphone (as its button), muting a peer for this listener only, and
+  // audio = {sent, received: {id: frames}, played, late, level: {id: 0..1 decoded RMS now},
+  // speaking, muted, output: {left, right} (smoothed RMS of what this page plays), latency: [ms
+  // from capture on the speaker to heard here, per packet played], mouth: {id: {kind, open}}, ...}.
+  get microphone() { return voice.microphone; },
+  set microphone(on) { voice.setMicrophone(on); },
+  mutePeer(id, on = true) { voice.mute(id, on); },
+  get audio() {
+    const mouth = {};
+    for (const u of room.users.values()) if (u.mouth) mouth[u.id] = { kind: u.mouth.kind, open: u.mouth.open };
+    return { ...voice.stats(), mouth };
+  },
   // The join screen's upload: {status: idle | uploading | ready | refused, id, code, message,
   // httpStatus, file, bytes, uploadMs, previewMs, markers: {left, right, centre}, summary}.
   get upload() {

@@ -35,6 +35,7 @@ export class XRInput extends EventTarget {
       valid: { head: false, left: false, right: false },
       hands: { left: null, right: null },          // curls from hand tracking, null for a controller
       tracked: { left: false, right: false },
+      talk: false,                                 // push-to-talk: A or X held (voice.js)
     };
   }
 
@@ -83,6 +84,7 @@ export class XRInput extends EventTarget {
     p.valid.right = false;
     p.tracked.left = p.tracked.right = false;
     p.hands.left = p.hands.right = null;
+    p.talk = false;
     for (const source of frame.session.inputSources) {
       const side = source.handedness;
       if (side !== 'left' && side !== 'right') continue;
@@ -96,6 +98,8 @@ export class XRInput extends EventTarget {
       const buttons = source.gamepad?.buttons ?? [];
       p.buttons[`${side}_trigger`] = toByte(buttons[0]?.value);
       p.buttons[`${side}_grip`] = toByte(buttons[1]?.value);
+      // xr-standard mapping: 4 is the lower face button (A on the right controller, X on the left).
+      if (buttons[4]?.pressed) p.talk = true;
     }
     return viewer ? p : null;
   }
