@@ -5,7 +5,7 @@
 find_program(NODE_EXECUTABLE node)
 find_program(CHROMIUM_EXECUTABLE NAMES chromium chromium-browser)
 
-set(_browser_tests vr desktop reconnect hands calibration upload people)
+set(_browser_tests vr desktop reconnect hands calibration upload people voice)
 set(_skip_reason "")
 if(NOT NODE_EXECUTABLE)
   set(_skip_reason "node not found (apt-get install nodejs)")
@@ -58,4 +58,9 @@ if(NODE_EXECUTABLE)
            COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/calibration_detect.test.mjs
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(browser_client_calibration PROPERTIES LABELS browser TIMEOUT 30)
+  # The voice playout schedule (jitter buffer) on made-up arrivals.
+  add_test(NAME browser_client_voice_jitter
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/voice_jitter.test.mjs
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(browser_client_voice_jitter PROPERTIES LABELS browser TIMEOUT 30)
 endif()
