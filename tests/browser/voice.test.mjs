@@ -159,6 +159,10 @@ test('voice: B hears A from A\'s side, sees A\'s mouth move, and nobody hears A 
     const median = percentile(sorted, 0.5);
     const p99 = percentile(sorted, 0.99);
     console.log(`voice latency: median ${median.toFixed(1)} ms, p99 ${p99.toFixed(1)} ms over ${sorted.length} packets (min ${sorted[0].toFixed(1)}, max ${sorted[sorted.length - 1].toFixed(1)})`);
+    // Where it goes: capture to the snapshot's arrival on B (the sender's page, the server's
+    // tick), the rest is B's decoding, playout delay and audio output.
+    const transit = [...(await audio(b)).transit].sort((x, y) => x - y);
+    console.log(`voice transit (capture to arrival on B): median ${percentile(transit, 0.5).toFixed(1)} ms, p99 ${percentile(transit, 0.99).toFixed(1)} ms`);
     assert.ok(sorted[0] > 0, `heard before it was captured? min ${sorted[0]} ms`);
     assert.ok(median < 400, `median latency ${median} ms`);
     assert.ok(p99 < 1000, `p99 latency ${p99} ms`);

@@ -30,6 +30,7 @@ export class VoicePlayback {
     this.output = { left: 0, right: 0 };
     this.peers = new Map();  // speaker id -> state (see peer())
     this.latency = [];       // ms, capture on the speaker to heard here, the last LATENCY_SAMPLES packets
+    this.transit = [];       // ms, capture on the speaker to its snapshot's arrival here, as many
     this.lastUpdate = 0;
     this.worker = new Worker(new URL('./voice-decoder-worker.js', import.meta.url));
     this.worker.postMessage({ config: decoderConfig() });
@@ -74,9 +75,12 @@ export class VoicePlayback {
   // turnaround (and however long this page's main thread is busy, a slow frame on a slow
   // machine) is part of the transit the jitter buffer measures.
   receive(records) {
+    const now = Date.now();
     for (const r of records) {
       const p = this.peer(r.speaker);
       p.received++;
+      this.transit.push(now - unwrapMs(r.capture_ms));
+      if (this.transit.length > LATENCY_SAMPLES) this.transit.shift();
       // Muted, or no clock to schedule on (a suspended context): not decoded at all.
       if (p.muted || !this.running) continue;
       // The chunk's timestamp only pairs the decoder's output with this packet.

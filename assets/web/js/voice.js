@@ -215,6 +215,7 @@ export class Voice {
       received, played, late, dropped, level, speaking, delayMs, muted: [...this.muted],
       output: pb ? { ...pb.output } : { left: 0, right: 0 },
       latency: pb ? [...pb.latency] : [],
+      transit: pb ? [...pb.transit] : [],
     };
   }
 }
