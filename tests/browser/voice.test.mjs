@@ -114,6 +114,26 @@ test('voice: B hears A from A\'s side, sees A\'s mouth move, and nobody hears A 
       { timeout: 10000, what: 'B\'s left channel louder than its right' });
     console.log(`B facing the mirror, A on its left: output RMS left ${left.left.toFixed(4)}, right ${left.right.toFixed(4)}, ratio ${(left.left / left.right).toFixed(2)}`);
 
+    step('mouth-to-ear latency');
+    // Over the packets played from now on (before the mirror below: turning it on stalls a page
+    // on software GL for most of a second, which shows here as a talkspurt's worth of late packets).
+    const from = await audio(b).then((s) => ({ latency: s.latency.length, transit: s.transit.length }));
+    const lat = await waitFor(() => audio(b).then((s) => (s.latency.length >= from.latency + 200 ? s.latency.slice(from.latency) : null)),
+      { timeout: 15000, what: '200 more packets played on B' });
+    const sorted = [...lat].sort((x, y) => x - y);
+    const median = percentile(sorted, 0.5);
+    const p99 = percentile(sorted, 0.99);
+    console.log(`voice latency: median ${median.toFixed(1)} ms, p99 ${p99.toFixed(1)} ms over ${sorted.length} packets (min ${sorted[0].toFixed(1)}, max ${sorted[sorted.length - 1].toFixed(1)})`);
+    // Where it goes: capture to the snapshot's arrival on B (the sender's page, the server's
+    // tick), the rest is B's decoding, playout delay and audio output.
+    const transit = (await audio(b)).transit.slice(from.transit).sort((x, y) => x - y);
+    console.log(`voice transit (capture to arrival on B): median ${percentile(transit, 0.5).toFixed(1)} ms, p99 ${percentile(transit, 0.99).toFixed(1)} ms`);
+    assert.ok(sorted[0] > 0, `heard before it was captured? min ${sorted[0]} ms`);
+    assert.ok(median < 400, `median latency ${median} ms`);
+    assert.ok(p99 < 1000, `p99 latency ${p99} ms`);
+    const late = (await audio(b)).late[A];
+    console.log(`B: ${late} of A's packets missed their slot`);
+
     step('the mouth and the nameplate');
     const mouth = await waitFor(() => audio(b).then((s) => (s.mouth[A]?.open > 0.3 ? s.mouth[A] : null)),
       { timeout: 10000, what: 'A\'s mouth open on B' });
@@ -136,7 +156,12 @@ test('voice: B hears A from A\'s side, sees A\'s mouth move, and nobody hears A 
       return v?.speaking ? v : null;
     }), { what: 'the speaking mark on Alice\'s nameplate' });
     assert.equal(plate.muted, false);
+    // A stands beside B, out of B's view: the mirror shows A talking (then off again: it halves
+    // the frame rate on software GL).
+    await b.evaluate(() => { window.embody.mirror = true; });
+    await sleep(700);
     await b.screenshot({ path: outPath('voice-speaking.png') });
+    await b.evaluate(() => { window.embody.mirror = false; });
 
     step('B turns around (Q): A is now on B\'s right');
     await b.keyboard.down('KeyQ');
@@ -151,23 +176,6 @@ test('voice: B hears A from A\'s side, sees A\'s mouth move, and nobody hears A 
     const right = await waitFor(() => audio(b).then((s) => (s.output.right > 0.005 && s.output.right > 1.5 * s.output.left ? s.output : null)),
       { timeout: 10000, what: 'B\'s right channel louder than its left' });
     console.log(`B turned around, A on its right: output RMS left ${right.left.toFixed(4)}, right ${right.right.toFixed(4)}, ratio ${(right.right / right.left).toFixed(2)}`);
-
-    step('mouth-to-ear latency');
-    const lat = await waitFor(() => audio(b).then((s) => (s.latency.length >= 200 ? s.latency : null)),
-      { timeout: 15000, what: '200 packets played on B' });
-    const sorted = [...lat].sort((x, y) => x - y);
-    const median = percentile(sorted, 0.5);
-    const p99 = percentile(sorted, 0.99);
-    console.log(`voice latency: median ${median.toFixed(1)} ms, p99 ${p99.toFixed(1)} ms over ${sorted.length} packets (min ${sorted[0].toFixed(1)}, max ${sorted[sorted.length - 1].toFixed(1)})`);
-    // Where it goes: capture to the snapshot's arrival on B (the sender's page, the server's
-    // tick), the rest is B's decoding, playout delay and audio output.
-    const transit = [...(await audio(b)).transit].sort((x, y) => x - y);
-    console.log(`voice transit (capture to arrival on B): median ${percentile(transit, 0.5).toFixed(1)} ms, p99 ${percentile(transit, 0.99).toFixed(1)} ms`);
-    assert.ok(sorted[0] > 0, `heard before it was captured? min ${sorted[0]} ms`);
-    assert.ok(median < 400, `median latency ${median} ms`);
-    assert.ok(p99 < 1000, `p99 latency ${p99} ms`);
-    const late = (await audio(b)).late[A];
-    console.log(`B: ${late} of A's packets missed their slot`);
 
     step('B mutes A for itself: still received, no longer played');
     await b.click(`#voice-peers [data-peer="${A}"]`);
