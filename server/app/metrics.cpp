@@ -95,6 +95,7 @@ std::string Metrics::render() const {
     << "embody_voice_frames_dropped_total{reason=\"queue_full\"} " << voice_dropped_queue_full.load() << "\n"
     << "embody_voice_frames_dropped_total{reason=\"no_room\"} " << voice_dropped_no_room.load() << "\n"
     << "embody_voice_frames_dropped_total{reason=\"replaced\"} " << voice_dropped_replaced.load() << "\n";
+  line(s, "embody_voice_bytes_dropped_total", "counter", "voice packet bytes dropped, for every reason above", voice_dropped_bytes.load());
   if (redis_up.load() >= 0) line(s, "embody_redis_up", "gauge", "1 when the cluster directory (Redis) answers", redis_up.load());
   line(s, "embody_redirects_total", "counter", "clients sent to the node that owns their room", redirects.load());
   line(s, "embody_tls", "gauge", "1 when this server speaks https and wss (--tls-cert), 0 for plain http and ws", tls.load());

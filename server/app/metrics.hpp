@@ -57,6 +57,7 @@ struct Metrics {
   std::atomic<uint64_t> voice_dropped_queue_full{0};  // the speaker's queue held 8 frames no tick took
   std::atomic<uint64_t> voice_dropped_no_room{0};     // the speaker was between rooms
   std::atomic<uint64_t> voice_dropped_replaced{0};    // per listener: the snapshot was replaced unsent
+  std::atomic<uint64_t> voice_dropped_bytes{0};       // packet bytes of all of the above
   std::atomic<uint64_t> http_requests{0};
   std::atomic<int64_t> avatars{0};
   std::atomic<int64_t> avatars_refused{0};

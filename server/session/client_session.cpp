@@ -339,30 +339,26 @@ void ClientSession::handle_pose(std::span<const uint8_t> frame) {
 void ClientSession::handle_voice(std::span<const uint8_t> frame) {
   auto& m = ctx_.metrics;
   auto decoded = protocol::decode_voice(frame);
+  // A dropped frame counts once, and its packet's bytes (an invalid frame's: all of them).
+  const auto drop = [&](std::atomic<uint64_t>& reason) {
+    m.voice_dropped_bytes.fetch_add(decoded ? decoded->payload.size() : frame.size(), std::memory_order_relaxed);
+    reason.fetch_add(1, std::memory_order_relaxed);
+  };
   if (!decoded) {
-    m.voice_dropped_invalid.fetch_add(1, std::memory_order_relaxed);
+    drop(m.voice_dropped_invalid);
     return refuse(decoded.error());
   }
   if (!may_speak_) {
-    m.voice_dropped_forbidden.fetch_add(1, std::memory_order_relaxed);
+    drop(m.voice_dropped_forbidden);
     const double now = now_seconds();
     if (now - voice_forbidden_told_at_ < 1.0) return;
     voice_forbidden_told_at_ = now;
     return refuse(make_error(protocol_error::voice_forbidden,
                              "voice: this session's token does not allow speaking; its voice is not relayed"));
   }
-  if (!admit(InputKind::voice)) {
-    m.voice_dropped_rate.fetch_add(1, std::memory_order_relaxed);
-    return;
-  }
-  if (phase_.phase() != Phase::in_room || !user_) {
-    m.voice_dropped_no_room.fetch_add(1, std::memory_order_relaxed);
-    return;
-  }
-  if (!user_->voice.push(*decoded)) {
-    m.voice_dropped_queue_full.fetch_add(1, std::memory_order_relaxed);
-    return;
-  }
+  if (!admit(InputKind::voice)) return drop(m.voice_dropped_rate);
+  if (phase_.phase() != Phase::in_room || !user_) return drop(m.voice_dropped_no_room);
+  if (!user_->voice.push(*decoded)) return drop(m.voice_dropped_queue_full);
   m.voice_received.fetch_add(1, std::memory_order_relaxed);
 }
 
@@ -486,7 +482,10 @@ void ClientSession::offer_snapshot(SnapshotRef snapshot) {
       size_t records = 0, bytes = 0;
       const VoiceRun* own = nullptr;
       others_voice(old.buffer(), listener, records, bytes, own);
-      if (records) ctx_.metrics.voice_dropped_replaced.fetch_add(records, std::memory_order_relaxed);
+      if (records) {
+        ctx_.metrics.voice_dropped_replaced.fetch_add(records, std::memory_order_relaxed);
+        ctx_.metrics.voice_dropped_bytes.fetch_add(bytes, std::memory_order_relaxed);
+      }
     }
   }
   if (!wake_posted_.exchange(true, std::memory_order_acq_rel))

@@ -194,6 +194,7 @@ TEST_F(VoiceTest, TheLimitsHoldWithTheirErrorCodes) {
   const uint32_t ida = join_with(a, port(), "a", "limits", json::array({"voice"}))["id"];
   join_with(b, port(), "b", "limits", json::array({"voice"}));
   const double invalid_before = metric(port(), "embody_voice_frames_dropped_total{reason=\"invalid\"}");
+  const double bytes_before = metric(port(), "embody_voice_bytes_dropped_total");
 
   const auto expect_error = [&](std::span<const uint8_t> frame, const std::string& code, const std::string& message) {
     a.send_binary(frame);
@@ -211,6 +212,8 @@ TEST_F(VoiceTest, TheLimitsHoldWithTheirErrorCodes) {
   expect_error(flagged, "voice_invalid", "voice.flags: reserved bits set");
   EXPECT_TRUE(eventually(
       [&] { return metric(port(), "embody_voice_frames_dropped_total{reason=\"invalid\"}") >= invalid_before + 3; }, 2s));
+  // None of the three decoded: their whole frames count, 513 + 8 + 68 bytes.
+  EXPECT_GE(metric(port(), "embody_voice_bytes_dropped_total"), bytes_before + 513 + 8 + 68);
 
   // Still talking: a good frame after the bad ones is relayed.
   Heard first;
