@@ -64,27 +64,42 @@ TEST(Golden, Poses) {
   EXPECT_GE(with_hands, 1u);  // the hands extension has a vector
 }
 
-TEST(Golden, BadPoses) {
-  for (const auto& v : vectors()["bad_poses"]) {
+// `section`'s frames are each refused by `decode` with the recorded code and message.
+template <class Decode>
+void expect_refusals(const char* section, Decode decode) {
+  for (const auto& v : vectors()[section]) {
     SCOPED_TRACE(v["name"].get<std::string>());
-    auto r = decode_pose(golden::from_hex(v["hex"]));
+    const std::vector<uint8_t> bytes = golden::from_hex(v["hex"]);
+    auto r = decode(bytes);
     ASSERT_FALSE(r);
     EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
     EXPECT_EQ(r.error().message, v["message"].get<std::string>());
   }
 }
 
+// The frame the writer makes of `in` (empty when it refuses).
+std::vector<uint8_t> written(const Snapshot& in) {
+  std::vector<uint8_t> buffer(extended_snapshot_capacity(in.entries.size()));
+  SnapshotWriter w(buffer);
+  if (!w.begin(in.tick, in.entries.size())) return {};
+  for (const auto& e : in.entries)
+    if (!w.add(e)) return {};
+  auto bytes = w.finish();
+  if (!bytes) return {};
+  return {bytes->begin(), bytes->end()};
+}
+
+TEST(Golden, BadPoses) {
+  expect_refusals("bad_poses", [](const std::vector<uint8_t>& b) { return decode_pose(b); });
+}
+
 TEST(Golden, Snapshots) {
   for (const auto& v : vectors()["snapshots"]) {
     SCOPED_TRACE(v["name"].get<std::string>());
     const Snapshot in = golden::snapshot(v["snapshot"]);
-    std::vector<uint8_t> buffer(extended_snapshot_capacity(in.entries.size()));
-    SnapshotWriter w(buffer);
-    ASSERT_TRUE(w.begin(in.tick, in.entries.size()));
-    for (const auto& e : in.entries) ASSERT_TRUE(w.add(e));
-    auto bytes = w.finish();
-    ASSERT_TRUE(bytes);
-    EXPECT_EQ(golden::to_hex(*bytes), v["hex"].get<std::string>());
+    const std::vector<uint8_t> bytes = written(in);
+    ASSERT_FALSE(bytes.empty());
+    EXPECT_EQ(golden::to_hex(bytes), v["hex"].get<std::string>());
     auto decoded = decode_snapshot(golden::from_hex(v["hex"]));
     ASSERT_TRUE(decoded) << decoded.error().message;
     EXPECT_EQ(golden::snapshot(*decoded), v["decoded"]);
@@ -92,13 +107,7 @@ TEST(Golden, Snapshots) {
 }
 
 TEST(Golden, BadSnapshots) {
-  for (const auto& v : vectors()["bad_snapshots"]) {
-    SCOPED_TRACE(v["name"].get<std::string>());
-    auto r = decode_snapshot(golden::from_hex(v["hex"]));
-    ASSERT_FALSE(r);
-    EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
-    EXPECT_EQ(r.error().message, v["message"].get<std::string>());
-  }
+  expect_refusals("bad_snapshots", [](const std::vector<uint8_t>& b) { return decode_snapshot(b); });
 }
 
 TEST(Golden, VoiceFrames) {
@@ -117,31 +126,20 @@ TEST(Golden, VoiceFrames) {
 }
 
 TEST(Golden, BadVoiceFrames) {
-  for (const auto& v : vectors()["bad_voice_frames"]) {
-    SCOPED_TRACE(v["name"].get<std::string>());
-    const std::vector<uint8_t> bytes = golden::from_hex(v["hex"]);
-    auto r = decode_voice(bytes);
-    ASSERT_FALSE(r);
-    EXPECT_EQ(wire_code(r.error().code), v["code"].get<std::string>());
-    EXPECT_EQ(r.error().message, v["message"].get<std::string>());
-  }
+  expect_refusals("bad_voice_frames", [](const std::vector<uint8_t>& b) { return decode_voice(b); });
 }
 
 TEST(Golden, VoiceSnapshots) {
   for (const auto& v : vectors()["voice_snapshots"]) {
     SCOPED_TRACE(v["name"].get<std::string>());
     const Snapshot in = golden::snapshot(v["snapshot"]);
-    std::vector<uint8_t> buffer(extended_snapshot_capacity(in.entries.size()));
-    SnapshotWriter w(buffer);
-    ASSERT_TRUE(w.begin(in.tick, in.entries.size()));
-    for (const auto& e : in.entries) ASSERT_TRUE(w.add(e));
-    auto bytes = w.finish();
-    ASSERT_TRUE(bytes);
+    const std::vector<uint8_t> bytes = written(in);
+    ASSERT_FALSE(bytes.empty());
     std::vector<VoiceRecord> voice;
     for (const auto& r : v["voice"])
       voice.push_back({r["speaker"].get<uint32_t>(), r["seq"].get<uint16_t>(), r["capture_ms"].get<uint32_t>(),
                        golden::from_hex(r["data"])});
-    EXPECT_EQ(golden::to_hex(with_voice_records(*bytes, voice)), v["hex"].get<std::string>());
+    EXPECT_EQ(golden::to_hex(with_voice_records(bytes, voice)), v["hex"].get<std::string>());
     auto decoded = decode_snapshot(golden::from_hex(v["hex"]));
     ASSERT_TRUE(decoded) << decoded.error().message;
     EXPECT_EQ(decoded->voice, voice);

@@ -136,6 +136,23 @@ json pose_vectors() {
   return out;
 }
 
+// The vectors of frames a decoder refuses: each case's bytes with the decoder's code and message.
+// A case that decodes is a mistake in this file (thrown).
+using NamedFrames = std::vector<std::pair<std::string, std::vector<uint8_t>>>;
+template <class Decode>
+json refusal_vectors(const NamedFrames& cases, Decode decode) {
+  json out = json::array();
+  for (const auto& [name, bytes] : cases) {
+    auto r = decode(bytes);
+    if (r) throw std::runtime_error(name + " decoded");
+    out.push_back(json{{"name", name},
+                       {"hex", golden::to_hex(bytes)},
+                       {"code", wire_code(r.error().code)},
+                       {"message", r.error().message}});
+  }
+  return out;
+}
+
 json bad_pose_vectors() {
   struct Case {
     std::string name;
@@ -211,16 +228,9 @@ json bad_pose_vectors() {
     b[kPoseFrameSize] = 0x05;
     cases.push_back({"hands block reserved flag bit 2", b});
   }
-  json out = json::array();
-  for (const auto& c : cases) {
-    auto r = decode_pose(c.bytes);
-    if (r) throw std::runtime_error(c.name + " decoded");
-    out.push_back(json{{"name", c.name},
-                       {"hex", golden::to_hex(c.bytes)},
-                       {"code", wire_code(r.error().code)},
-                       {"message", r.error().message}});
-  }
-  return out;
+  NamedFrames named;
+  for (const auto& c : cases) named.push_back({c.name, c.bytes});
+  return refusal_vectors(named, [](const std::vector<uint8_t>& b) { return decode_pose(b); });
 }
 
 SnapshotEntry make_entry(uint32_t id, uint16_t ack, uint8_t flags, size_t bones, float seed) {
@@ -295,7 +305,7 @@ json snapshot_vectors() {
 
 json bad_snapshot_vectors() {
   auto one = write_snapshot(72, {make_entry(1, 2, 0, 21, 1)});
-  std::vector<std::pair<std::string, std::vector<uint8_t>>> cases;
+  NamedFrames cases;
   cases.push_back({"7 bytes (short header)", {one.begin(), one.begin() + 7}});
   {
     auto b = one;
@@ -357,16 +367,7 @@ json bad_snapshot_vectors() {
     b[1] = kSnapshotVoiceFlag | 0x01;
     cases.push_back({"voice flag and a reserved bit", b});
   }
-  json out = json::array();
-  for (const auto& [name, bytes] : cases) {
-    auto r = decode_snapshot(bytes);
-    if (r) throw std::runtime_error(name + " decoded");
-    out.push_back(json{{"name", name},
-                       {"hex", golden::to_hex(bytes)},
-                       {"code", wire_code(r.error().code)},
-                       {"message", r.error().message}});
-  }
-  return out;
+  return refusal_vectors(cases, [](const std::vector<uint8_t>& b) { return decode_snapshot(b); });
 }
 
 json voice_json(const VoiceRecord& r) {
@@ -401,7 +402,7 @@ json voice_frame_vectors() {
 json bad_voice_frame_vectors() {
   const std::vector<uint8_t> opus = {0x78, 0x0b, 0xe4, 0xc1};
   const auto good = encode_voice(VoiceFrame{0, 1, 1000, opus});
-  std::vector<std::pair<std::string, std::vector<uint8_t>>> cases;
+  NamedFrames cases;
   cases.push_back({"header only (8 bytes)", {good.begin(), good.begin() + 8}});
   cases.push_back({"513 bytes", encode_voice(VoiceFrame{0, 1, 1000, std::vector<uint8_t>(505, 1)})});
   {
@@ -414,16 +415,7 @@ json bad_voice_frame_vectors() {
     b[0] = 1;
     cases.push_back({"kind 1", b});
   }
-  json out = json::array();
-  for (const auto& [name, bytes] : cases) {
-    auto r = decode_voice(bytes);
-    if (r) throw std::runtime_error(name + " decoded");
-    out.push_back(json{{"name", name},
-                       {"hex", golden::to_hex(bytes)},
-                       {"code", wire_code(r.error().code)},
-                       {"message", r.error().message}});
-  }
-  return out;
+  return refusal_vectors(cases, [](const std::vector<uint8_t>& b) { return decode_voice(b); });
 }
 
 // Snapshots with the voice flag: the entries as in "snapshots", then the records.

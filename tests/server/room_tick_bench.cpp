@@ -21,6 +21,21 @@ namespace {
 using namespace embody;
 using namespace embody::server;
 
+// Every user's pose for `tick`: standing in a row, head and hands moving a little.
+void publish_poses(const std::vector<User*>& users, uint32_t tick) {
+  const float t = tick / 72.0f;
+  for (size_t i = 0; i < users.size(); ++i) {
+    PoseInput in;
+    in.seq = static_cast<uint16_t>(tick);
+    const float x = static_cast<float>(i) * 1.5f;
+    in.frame.head = {true, vec3(x + 0.05f * std::sin(t), 1.6f, 0.0f), quat(1, 0, 0, 0)};
+    in.frame.left = {true, vec3(x - 0.3f, 1.1f + 0.1f * std::sin(2 * t), -0.3f), quat(1, 0, 0, 0)};
+    in.frame.right = {true, vec3(x + 0.3f, 1.1f + 0.1f * std::cos(2 * t), -0.3f), quat(1, 0, 0, 0)};
+    in.tracked_flags = 7;
+    users[i]->pose.publish(in);
+  }
+}
+
 void BM_RoomTick(benchmark::State& state) {
   static std::unique_ptr<AvatarRegistry> loaded = AvatarRegistry::load(test::source_dir() / "assets" / "avatars", 20u << 20);
   static const std::vector<const Avatar*> avatars = loaded->list();
@@ -41,17 +56,7 @@ void BM_RoomTick(benchmark::State& state) {
   uint32_t tick = 0;
   for (auto _ : state) {
     ++tick;
-    const float t = tick / 72.0f;
-    for (size_t i = 0; i < n; ++i) {
-      PoseInput in;
-      in.seq = static_cast<uint16_t>(tick);
-      const float x = static_cast<float>(i) * 1.5f;
-      in.frame.head = {true, vec3(x + 0.05f * std::sin(t), 1.6f, 0.0f), quat(1, 0, 0, 0)};
-      in.frame.left = {true, vec3(x - 0.3f, 1.1f + 0.1f * std::sin(2 * t), -0.3f), quat(1, 0, 0, 0)};
-      in.frame.right = {true, vec3(x + 0.3f, 1.1f + 0.1f * std::cos(2 * t), -0.3f), quat(1, 0, 0, 0)};
-      in.tracked_flags = 7;
-      users[i]->pose.publish(in);
-    }
+    publish_poses(ptrs, tick);
     auto bytes = build_room_snapshot(ptrs, tick, 1.0f / 72.0f, writer, entry, totals);
     benchmark::DoNotOptimize(bytes.data());
   }
@@ -85,20 +90,11 @@ void BM_RoomTickVoice(benchmark::State& state) {
   size_t records = 0;
   for (auto _ : state) {
     ++tick;
-    const float t = tick / 72.0f;
-    for (size_t i = 0; i < n; ++i) {
-      PoseInput in;
-      in.seq = static_cast<uint16_t>(tick);
-      const float x = static_cast<float>(i) * 1.5f;
-      in.frame.head = {true, vec3(x + 0.05f * std::sin(t), 1.6f, 0.0f), quat(1, 0, 0, 0)};
-      in.frame.left = {true, vec3(x - 0.3f, 1.1f + 0.1f * std::sin(2 * t), -0.3f), quat(1, 0, 0, 0)};
-      in.frame.right = {true, vec3(x + 0.3f, 1.1f + 0.1f * std::cos(2 * t), -0.3f), quat(1, 0, 0, 0)};
-      in.tracked_flags = 7;
-      users[i]->pose.publish(in);
-      // A talker's 50 packets a second at 72 ticks a second: one on 50 of every 72 ticks.
-      if (i < talkers && (tick * 50) / 72 != ((tick - 1) * 50) / 72)
+    publish_poses(ptrs, tick);
+    // A talker's 50 packets a second at 72 ticks a second: one on 50 of every 72 ticks.
+    if ((tick * 50) / 72 != ((tick - 1) * 50) / 72)
+      for (size_t i = 0; i < talkers; ++i)
         (void)users[i]->voice.push(protocol::VoiceFrame{0, static_cast<uint16_t>(tick), tick, packet});
-    }
     const size_t voice_room = voice_section_capacity(ptrs);
     SnapshotRef snapshot = pool.acquire(protocol::snapshot_capacity(n) + voice_room);
     SnapshotBuffer& buffer = SnapshotPool::writable(snapshot);
