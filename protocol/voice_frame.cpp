@@ -8,13 +8,17 @@ namespace embody::protocol {
 
 namespace off = voice_frame_offset;
 
-std::vector<uint8_t> encode_voice(const VoiceFrame& frame) {
-  std::vector<uint8_t> out(voice_frame_size(frame.payload.size()));
+void encode_voice(const VoiceFrame& frame, std::span<uint8_t> out) {
   le::put_u8(out.data() + off::kind, static_cast<uint8_t>(FrameKind::voice));
   le::put_u8(out.data() + off::flags, frame.flags);
   le::put_u16(out.data() + off::seq, frame.seq);
   le::put_u32(out.data() + off::capture_ms, frame.capture_ms);
   std::copy(frame.payload.begin(), frame.payload.end(), out.begin() + off::payload);
+}
+
+std::vector<uint8_t> encode_voice(const VoiceFrame& frame) {
+  std::vector<uint8_t> out(voice_frame_size(frame.payload.size()));
+  encode_voice(frame, out);
   return out;
 }
 

@@ -56,6 +56,8 @@ constexpr size_t voice_record_size(size_t payload) { return kVoiceRecordHeaderSi
 
 // Writes the frame (its payload as given, not checked: a test may send a bad one on purpose).
 std::vector<uint8_t> encode_voice(const VoiceFrame& frame);
+// The same into `out`, exactly voice_frame_size(frame.payload.size()) bytes: no allocation.
+void encode_voice(const VoiceFrame& frame, std::span<uint8_t> out);
 
 // Validates a voice frame. Errors: bad_frame_kind (first byte != 3, checked first; a server has
 // routed the frame by its kind already), voice_invalid ("voice: 8 bytes, expected 9..512", "voice:

@@ -22,26 +22,33 @@ struct SnapshotParts {
   std::span<const std::span<const uint8_t>> used() const { return {parts.data(), count}; }
 };
 
-// The recipient's voice: how many records and packet bytes are not its own.
-inline void others_voice(const SnapshotBuffer& b, uint32_t recipient, size_t& records, size_t& bytes,
-                         const VoiceRun*& own) {
-  records = bytes = 0;
-  own = nullptr;
+// What of a buffer's voice is not the recipient's own: how many records and packet bytes, and
+// the recipient's own run (null: it did not speak this tick).
+struct OthersVoice {
+  size_t records = 0, bytes = 0;
+  const VoiceRun* own = nullptr;
+};
+
+inline OthersVoice others_voice(const SnapshotBuffer& b, uint32_t recipient) {
+  OthersVoice out;
   for (const VoiceRun& run : b.runs()) {
     if (run.speaker == recipient) {
-      own = &run;
+      out.own = &run;
       continue;
     }
-    records += run.records;
-    bytes += run.payload_bytes;
+    out.records += run.records;
+    out.bytes += run.payload_bytes;
   }
+  return out;
 }
 
 inline SnapshotParts snapshot_parts(const SnapshotBuffer& b, uint32_t recipient, bool wants_voice) {
   SnapshotParts out;
   const uint8_t* p = b.data();
-  const VoiceRun* own = nullptr;
-  if (wants_voice) others_voice(b, recipient, out.voice_records, out.voice_bytes, own);
+  const OthersVoice others = wants_voice ? others_voice(b, recipient) : OthersVoice{};
+  const VoiceRun* own = others.own;
+  out.voice_records = others.records;
+  out.voice_bytes = others.bytes;
   if (out.voice_records == 0) {
     out.parts[out.count++] = {p, b.size()};
     return out;

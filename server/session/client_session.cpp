@@ -244,7 +244,7 @@ void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch)
   if (hello.height) calibration_.height = static_cast<float>(*hello.height);
   told_height_ = hello.height.has_value();
   told_arm_span_ = false;
-  // Features belong to the session; the only one this server knows is "hands" (others ignored).
+  // Features belong to the session; this server knows "hands" and "voice" (others are ignored).
   const auto asked = [&](std::string_view feature) {
     return std::find(hello.features.begin(), hello.features.end(), feature) != hello.features.end();
   };
@@ -335,7 +335,7 @@ void ClientSession::handle_pose(std::span<const uint8_t> frame) {
 }
 
 // A voice frame (PROTOCOL.md 4.5): checked, then queued for the room's next tick, which relays it
-// to the others. Never decoded.
+// to the others. Its Opus packet is never decoded here.
 void ClientSession::handle_voice(std::span<const uint8_t> frame) {
   auto& m = ctx_.metrics;
   auto decoded = protocol::decode_voice(frame);
@@ -479,12 +479,10 @@ void ClientSession::offer_snapshot(SnapshotRef snapshot) {
   if (SnapshotRef old = snapshot_.offer(std::move(snapshot))) {
     ctx_.metrics.snapshots_replaced.fetch_add(1, std::memory_order_relaxed);
     if (const uint32_t listener = voice_listener_.load(std::memory_order_relaxed)) {
-      size_t records = 0, bytes = 0;
-      const VoiceRun* own = nullptr;
-      others_voice(old.buffer(), listener, records, bytes, own);
-      if (records) {
-        ctx_.metrics.voice_dropped_replaced.fetch_add(records, std::memory_order_relaxed);
-        ctx_.metrics.voice_dropped_bytes.fetch_add(bytes, std::memory_order_relaxed);
+      const OthersVoice lost = others_voice(old.buffer(), listener);
+      if (lost.records) {
+        ctx_.metrics.voice_dropped_replaced.fetch_add(lost.records, std::memory_order_relaxed);
+        ctx_.metrics.voice_dropped_bytes.fetch_add(lost.bytes, std::memory_order_relaxed);
       }
     }
   }

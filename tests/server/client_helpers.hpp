@@ -37,6 +37,17 @@ inline uint32_t join(WsClient& c, uint16_t port, const std::string& name, const 
   return nlohmann::json::parse(*w)["id"];
 }
 
+// Connects, says hello_with `features` (null: none) and `token` (empty: none), and returns the
+// welcome. Throws when none comes within 5 s.
+inline nlohmann::json join_with(WsClient& c, uint16_t port, const std::string& name, const std::string& room,
+                                const nlohmann::json& features, const std::string& token = "") {
+  c.connect(port);
+  c.send_text(hello_with(name, room, features, token));
+  auto w = c.read_type("welcome", std::chrono::seconds(5));
+  if (!w) throw std::runtime_error("no welcome for " + name);
+  return nlohmann::json::parse(*w);
+}
+
 // A value of /metrics (first sample of that name), or NaN.
 inline double metric(uint16_t port, const std::string& name) {
   std::istringstream in(http_get(port, "/metrics").body);

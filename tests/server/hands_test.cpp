@@ -14,6 +14,7 @@
 #include <embody/protocol/pose_frame.hpp>
 #include <embody/protocol/snapshot_frame.hpp>
 #include <embody/protocol/snapshot_scan.hpp>
+#include "client_helpers.hpp"
 #include "server_process.hpp"
 #include "test_messages.hpp"
 #include "ws_test_client.hpp"
@@ -24,22 +25,6 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 namespace p = protocol;
-
-std::string hello_with(const std::string& name, const std::string& room, const json& features) {
-  json h = json::parse(hello(name, room));
-  if (!features.is_null()) h["features"] = features;
-  return h.dump();
-}
-
-// Connects, says hello with `features` (null: none) and returns the welcome.
-json join_with(WsClient& c, uint16_t port, const std::string& name, const std::string& room,
-               const json& features) {
-  c.connect(port);
-  c.send_text(hello_with(name, room, features));
-  auto w = c.read_type("welcome", 5s);
-  if (!w) throw std::runtime_error("no welcome for " + name);
-  return json::parse(*w);
-}
 
 // A pinch: thumb and index of both hands curled toward each other, from hand tracking.
 p::HandsBlock pinch() {

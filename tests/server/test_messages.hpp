@@ -15,6 +15,15 @@ inline std::string hello(const std::string& name, const std::string& room) {
       .dump();
 }
 
+// The same hello asking for `features` (null: none) and, when not empty, carrying `token`.
+inline std::string hello_with(const std::string& name, const std::string& room, const nlohmann::json& features,
+                              const std::string& token = "") {
+  nlohmann::json h = nlohmann::json::parse(hello(name, room));
+  if (!features.is_null()) h["features"] = features;
+  if (!token.empty()) h["token"] = token;
+  return h.dump();
+}
+
 inline protocol::PoseFrame standing_pose(uint16_t seq) {
   protocol::PoseFrame p;
   p.flags = protocol::pose_head_valid | protocol::pose_left_valid | protocol::pose_right_valid;

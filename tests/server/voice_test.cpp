@@ -25,23 +25,6 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 namespace p = protocol;
 
-std::string hello_with(const std::string& name, const std::string& room, const json& features,
-                       const std::string& token = "") {
-  json h = json::parse(hello(name, room));
-  if (!features.is_null()) h["features"] = features;
-  if (!token.empty()) h["token"] = token;
-  return h.dump();
-}
-
-json join_with(WsClient& c, uint16_t port, const std::string& name, const std::string& room, const json& features,
-               const std::string& token = "") {
-  c.connect(port);
-  c.send_text(hello_with(name, room, features, token));
-  auto w = c.read_type("welcome", 5s);
-  if (!w) throw std::runtime_error("no welcome for " + name);
-  return json::parse(*w);
-}
-
 // A packet that says who sent it and which one it is, so that a relay that mixes them up shows.
 std::vector<uint8_t> packet(uint32_t speaker, uint16_t seq, size_t size = 60) {
   std::vector<uint8_t> b(size);

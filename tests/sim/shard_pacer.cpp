@@ -85,14 +85,11 @@ void Shard::Impl::send_voice(SimUser& u, const LinkPtr& l, int64_t now_ns) {
   constexpr int64_t kFrameNs = 20'000'000;
   constexpr size_t kPacketBytes = 60;
   u.next_voice_ns = std::max(u.next_voice_ns + kFrameNs, now_ns);
-  std::array<uint8_t, protocol::voice_frame_size(kPacketBytes)> frame;
   const uint16_t seq = u.next_voice_seq++;
-  frame[protocol::voice_frame_offset::kind] = static_cast<uint8_t>(protocol::FrameKind::voice);
-  frame[protocol::voice_frame_offset::flags] = 0;
-  protocol::le::put_u16(frame.data() + protocol::voice_frame_offset::seq, seq);
-  protocol::le::put_u32(frame.data() + protocol::voice_frame_offset::capture_ms, static_cast<uint32_t>(now_ns / 1'000'000));
-  for (size_t i = 0; i < kPacketBytes; ++i)
-    frame[protocol::voice_frame_offset::payload + i] = static_cast<uint8_t>(u.index * 131 + seq * 17 + i * 7);
+  std::array<uint8_t, kPacketBytes> packet;
+  for (size_t i = 0; i < kPacketBytes; ++i) packet[i] = static_cast<uint8_t>(u.index * 131 + seq * 17 + i * 7);
+  std::array<uint8_t, protocol::voice_frame_size(kPacketBytes)> frame;
+  protocol::encode_voice({0, seq, static_cast<uint32_t>(now_ns / 1'000'000), packet}, frame);
   if (!send_frame(l, u, ws::op_binary, frame)) return;
   bytes_out += frame.size();
   ++voice_sent;
