@@ -30,6 +30,11 @@ struct Limits {
   size_t max_avatar_bytes = 20u << 20;   // avatar files over this are refused (at start, and uploads)
   size_t max_uploads = 200;              // uploaded avatars kept (the oldest no one wears goes first)
   double uploads_per_minute = 6.0;       // POST /api/avatars from one address
+  // Each avatar file is loaded in a worker process of its own (avatars/avatar_worker_client).
+  // At most three run at once (two uploads, one fetch; at start, two), so 3 x 256 MB and the
+  // server's own fit a 1 GB container; the largest corpus avatars peak far below it.
+  size_t avatar_worker_memory_mb = 256;
+  uint32_t avatar_worker_seconds = 10;
   float max_tracking_radius_m = 50.0f;   // poses further from the room origin are refused
   // A WebSocket's kernel send buffer (0: the OS default, often megabytes). Small, so that a slow
   // reader's snapshots wait in our one-deep slot, where a newer one replaces them, instead of
@@ -57,6 +62,7 @@ struct Config {
   std::string allowed_origins;           // comma-separated; empty: any Origin may connect
   std::string tls_cert;                  // PEM certificate chain; with tls_key: https and wss on `port`
   std::string tls_key;                   // PEM private key of tls_cert; both or neither
+  std::string avatar_worker;             // the avatar worker program; empty: beside this binary
   Limits limits;
 };
 

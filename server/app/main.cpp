@@ -14,8 +14,9 @@
 
 #include <unistd.h>
 
-#include "app/avatar_registry.hpp"
-#include "app/avatar_uploads.hpp"
+#include "avatars/avatar_loader.hpp"
+#include "avatars/avatar_registry.hpp"
+#include "avatars/avatar_uploads.hpp"
 #include "app/config.hpp"
 #include "app/logging.hpp"
 #include "app/metrics.hpp"
@@ -46,9 +47,37 @@ class ServerIoContext : public net::io_context {
   using net::execution_context::shutdown;
 };
 
-// Loads and classifies every avatar once; logs what was refused.
-std::unique_ptr<AvatarRegistry> load_avatars(const std::filesystem::path& dir, const Config& config, Metrics& metrics) {
-  std::unique_ptr<AvatarRegistry> avatars = AvatarRegistry::load(dir, config.limits.max_avatar_bytes);
+// The avatar worker's limits, and what its sandbox holds on this machine (a probe run, logged).
+WorkerSettings worker_settings(const Config& config) {
+  WorkerSettings w;
+  if (!config.avatar_worker.empty()) w.program = config.avatar_worker;
+  w.memory_bytes = config.limits.avatar_worker_memory_mb << 20;
+  w.cpu_seconds = config.limits.avatar_worker_seconds;
+  return w;
+}
+
+void log_worker_sandbox(const AvatarWorkerClient& worker) {
+  const WorkerRun probe = worker.probe();
+  const auto& w = worker.settings();
+  if (probe.status != WorkerRun::Status::answered) {
+    spdlog::error("avatar worker {}: {}; every avatar file will be refused", w.program.string(),
+                  refusal_message(probe, w));
+    return;
+  }
+  const auto& s = probe.answer->sandbox;
+  auto on = [](bool b) { return b ? "on" : "off"; };
+  spdlog::info("avatar worker {}: memory {} MB ({}), cpu {} s ({}), wall {:.0f} s, no files {}, landlock {}, seccomp {}{}{}",
+               w.program.string(), w.memory_bytes >> 20, s.memory_limit ? "address space" : "resident, watched",
+               w.cpu_seconds, on(s.cpu_limit), w.wall_seconds, on(s.no_files), on(s.landlock), on(s.seccomp),
+               s.note.empty() ? "" : "; ", s.note);
+  if (probe.answer->reason.find("let this process open") != std::string::npos) spdlog::warn("avatar worker: {}", probe.answer->reason);
+}
+
+// Loads and classifies every avatar once, each in a worker; logs what was refused.
+std::unique_ptr<AvatarRegistry> load_avatars(const std::filesystem::path& dir, const AvatarLoader& loader, Metrics& metrics) {
+  std::unique_ptr<AvatarRegistry> avatars = AvatarRegistry::load(
+      dir, [&loader](const std::filesystem::path& file, const std::string& id) { return loader.load_file(file, id); },
+      std::max(1u, std::min(2u, std::thread::hardware_concurrency())));
   for (const auto& r : avatars->refused()) spdlog::warn("avatar refused: {}", r.reason);
   for (const Avatar* a : avatars->list())
     spdlog::info("avatar '{}': {} joints, {} body slots, height {:.2f}", a->id, a->skeleton.joint_count(), a->bone_count,
@@ -246,9 +275,13 @@ int main(int argc, char** argv) {
   const std::filesystem::path assets = config.assets;
   HttpSite site;
   if (!locate_site(assets, site)) return 2;
-  std::unique_ptr<AvatarRegistry> avatar_registry = load_avatars(assets / "avatars", config, metrics);
+  const AvatarWorkerClient avatar_worker(worker_settings(config));
+  log_worker_sandbox(avatar_worker);
+  const AvatarLoader avatar_loader(avatar_worker, metrics,
+                                   embody::worker::FileLimits{.max_bytes = config.limits.max_avatar_bytes});
+  std::unique_ptr<AvatarRegistry> avatar_registry = load_avatars(assets / "avatars", avatar_loader, metrics);
   AvatarRegistry& avatars = *avatar_registry;
-  AvatarUploads uploads(avatars, metrics, upload_settings(config, site), shared_avatar_store(config));
+  AvatarUploads uploads(avatars, avatar_loader, metrics, upload_settings(config, site), shared_avatar_store(config));
   if (size_t kept = uploads.load_kept()) spdlog::info("{} uploaded avatars kept under {}", kept, uploads.settings().dir.string());
   metrics.avatars = static_cast<int64_t>(avatars.size());
 

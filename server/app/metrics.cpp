@@ -1,5 +1,7 @@
 #include "app/metrics.hpp"
 
+#include <algorithm>
+
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -39,6 +41,13 @@ void Metrics::count_upload_refused(const std::string& reason) {
   ++uploads_refused_[reason];
 }
 
+void Metrics::count_avatar_worker_run(const std::string& result, double seconds, size_t peak_resident_bytes) {
+  std::lock_guard lock(errors_mutex_);
+  ++worker_runs_[result];
+  worker_seconds_ += seconds;
+  worker_peak_resident_ = std::max(worker_peak_resident_, peak_resident_bytes);
+}
+
 uint64_t Metrics::errors(const std::string& code) const {
   std::lock_guard lock(errors_mutex_);
   auto it = errors_.find(code);
@@ -68,6 +77,15 @@ std::string Metrics::render() const {
   {
     std::lock_guard lock(errors_mutex_);
     for (const auto& [reason, n] : uploads_refused_) s << "embody_avatars_refused_total{reason=\"" << reason << "\"} " << n << "\n";
+    s << "# HELP embody_avatar_worker_runs_total avatar files loaded in a worker process, by result\n"
+         "# TYPE embody_avatar_worker_runs_total counter\n";
+    for (const auto& [result, n] : worker_runs_) s << "embody_avatar_worker_runs_total{result=\"" << result << "\"} " << n << "\n";
+    s << "# HELP embody_avatar_worker_seconds_total wall-clock time of every avatar worker run\n"
+         "# TYPE embody_avatar_worker_seconds_total counter\nembody_avatar_worker_seconds_total "
+      << worker_seconds_ << "\n";
+    s << "# HELP embody_avatar_worker_peak_resident_bytes the most resident memory any avatar worker was seen using\n"
+         "# TYPE embody_avatar_worker_peak_resident_bytes gauge\nembody_avatar_worker_peak_resident_bytes "
+      << worker_peak_resident_ << "\n";
   }
   line(s, "embody_ticks_total", "counter", "room ticks run", ticks.load());
   line(s, "embody_tick_overruns_total", "counter", "room ticks that missed their deadline", tick_overruns.load());

@@ -77,12 +77,18 @@ struct Metrics {
   uint64_t errors(const std::string& code) const;
   // An upload refused, by its error code (too_large, unsupported_type, not_humanoid, ...).
   void count_upload_refused(const std::string& reason);
+  // One avatar worker run (avatars/avatar_loader), by its result: loaded, bad_model,
+  // not_humanoid, or how it failed (crashed, memory, cpu_time, wall_time, bad_answer, unavailable).
+  void count_avatar_worker_run(const std::string& result, double seconds, size_t peak_resident_bytes);
   std::string render() const;
 
  private:
   mutable std::mutex errors_mutex_;
   std::map<std::string, uint64_t> errors_;
   std::map<std::string, uint64_t> uploads_refused_;
+  std::map<std::string, uint64_t> worker_runs_;
+  double worker_seconds_ = 0;
+  size_t worker_peak_resident_ = 0;
 };
 
 using embody::process_cpu_seconds;

@@ -1,5 +1,5 @@
 // The cluster's shared store of uploaded avatars, in the Redis the room directory already uses
-// (app/shared_avatar_store.hpp says what it is for). Why Redis and not a fetch from the node that
+// (avatars/shared_avatar_store.hpp says what it is for). Why Redis and not a fetch from the node that
 // took the upload: every node reaches Redis already, while nodes need not reach each other (their
 // public URLs are for clients, and behind NAT or in containers often do not lead back in); and an
 // avatar stays wearable after the node that took it is gone.
@@ -7,7 +7,7 @@
 // Layout: embody:avatar:<id> is a hash {name, uploaded_at, bytes}; embody:avatars a sorted set of
 // the ids by upload time. The store keeps at most `max_kept` avatars (the oldest go first), so
 // Redis holds at most max-uploads x max-avatar-bytes for them. Each node still keeps its own copy
-// under --data and evicts it on its own (app/avatar_uploads).
+// under --data and evicts it on its own (avatars/avatar_uploads).
 //
 // One connection, made on first use and again after a failure (at most once a second), used from
 // one thread only.
@@ -17,7 +17,7 @@
 #include <cstdint>
 #include <string>
 
-#include "app/shared_avatar_store.hpp"
+#include "avatars/shared_avatar_store.hpp"
 
 struct redisContext;
 

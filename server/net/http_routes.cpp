@@ -2,7 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "app/avatar_registry.hpp"
+#include "avatars/avatar_registry.hpp"
 #include "app/metrics.hpp"
 #include "net/static_files.hpp"
 

@@ -9,7 +9,7 @@
 #include <chrono>
 #include <type_traits>
 
-#include "app/avatar_registry.hpp"
+#include "avatars/avatar_registry.hpp"
 #include "app/config.hpp"
 #include "app/metrics.hpp"
 #include "net/http_routes.hpp"

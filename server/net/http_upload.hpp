@@ -8,7 +8,7 @@
 #include <string>
 #include <string_view>
 
-#include "app/avatar_uploads.hpp"
+#include "avatars/avatar_uploads.hpp"
 
 namespace embody::server {
 

@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <string>
 
-#include "app/avatar_registry.hpp"
+#include "avatars/avatar_registry.hpp"
 #include <embody/ik/calibration_estimator.hpp>
 #include <embody/ik/solver.hpp>
 #include <embody/protocol/hands_block.hpp>

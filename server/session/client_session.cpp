@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <spdlog/spdlog.h>
 
-#include "app/avatar_registry.hpp"
-#include "app/avatar_uploads.hpp"
+#include "avatars/avatar_registry.hpp"
+#include "avatars/avatar_uploads.hpp"
 #include "app/config.hpp"
 #include "app/metrics.hpp"
 #include "cluster/cluster_directory.hpp"
@@ -83,7 +83,7 @@ ClientSession::ClientSession(net::any_io_executor strand, SessionContext context
 
 ClientSession::~ClientSession() { wear(nullptr); }
 
-// Counts who wears what, so that an upload someone wears is never evicted (app/avatar_uploads).
+// Counts who wears what, so that an upload someone wears is never evicted (avatars/avatar_uploads).
 // Counted first and looked up again after: an eviction between the lookup and the count unlisted
 // it, and this session then wears nothing new (false).
 bool ClientSession::wear(const Avatar* avatar) {

@@ -18,7 +18,7 @@
 #include <string_view>
 #include <unistd.h>
 
-#include "app/avatar_registry.hpp"
+#include "avatars/avatar_registry.hpp"
 #include "app/config.hpp"
 #include "app/metrics.hpp"
 #include "fuzz_check.hpp"

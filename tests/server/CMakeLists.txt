@@ -30,9 +30,23 @@ add_executable(server_unit_tests
   unit/voice_relay_test.cpp
   unit/config_test.cpp
   unit/room_lifecycle_test.cpp
+  unit/worker_format_test.cpp
 )
 target_link_libraries(server_unit_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main)
 gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)
+
+# The avatar worker as real processes: the real one, and scripts that crash, hang, spin or lie.
+add_executable(avatar_worker_tests avatar_worker_test.cpp)
+target_link_libraries(avatar_worker_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(avatar_worker_tests embody-avatar-worker)
+gtest_discover_tests(avatar_worker_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# Hostile files (issue 26) through the upload route and among the bundled avatars.
+add_executable(hostile_upload_tests hostile_upload_test.cpp)
+target_link_libraries(hostile_upload_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+  GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(hostile_upload_tests embody-server)
+gtest_discover_tests(hostile_upload_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
 
 add_executable(upload_tests upload_test.cpp)
 target_link_libraries(upload_tests PRIVATE embody_ws_test_client embody_server_core embody_test_support

@@ -10,7 +10,7 @@
 #include <memory>
 #include <vector>
 
-#include "app/avatar_registry.hpp"
+#include "avatars/avatar_registry.hpp"
 #include "rooms/room_snapshot.hpp"
 #include "rooms/snapshot_parts.hpp"
 #include "rooms/voice_relay.hpp"

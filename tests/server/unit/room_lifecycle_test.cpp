@@ -11,7 +11,7 @@
 #include <thread>
 #include <vector>
 
-#include "app/avatar_registry.hpp"
+#include "avatars/avatar_registry.hpp"
 #include "app/metrics.hpp"
 #include "rooms/room_manager.hpp"
 #include "test_paths.hpp"

@@ -1,4 +1,4 @@
-#include "app/content_hash.hpp"
+#include "avatars/content_hash.hpp"
 
 #include <openssl/evp.h>
 

@@ -1,4 +1,4 @@
-#include "app/avatar_uploads.hpp"
+#include "avatars/avatar_uploads.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -11,8 +11,9 @@
 
 #include <embody/avatar/gltf_loader.hpp>
 
-#include "app/avatar_registry.hpp"
-#include "app/content_hash.hpp"
+#include "avatars/avatar_loader.hpp"
+#include "avatars/avatar_registry.hpp"
+#include "avatars/content_hash.hpp"
 #include "app/metrics.hpp"
 
 namespace embody::server {
@@ -23,8 +24,11 @@ namespace {
 
 constexpr size_t kIdHexDigits = 24;  // 96 bits of SHA-256
 
-std::string error_body(const std::string& code, const std::string& message) {
-  return nlohmann::json{{"code", code}, {"message", message}}.dump();
+std::string error_body(const std::string& code, const std::string& message, const std::string& failure) {
+  nlohmann::json body = {{"code", code}, {"message", message}};
+  if (!failure.empty()) body["failure"] = failure;
+  // The message may quote a stranger's file (names, URIs): invalid UTF-8 is replaced.
+  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 std::string lower(std::string_view s) {
@@ -99,15 +103,16 @@ bool upload_type_allowed(std::string_view content_type) {
   return v == "model/gltf-binary" || v == "model/gltf+json" || v == "application/octet-stream" || v == "model/vrm";
 }
 
-AvatarUploads::AvatarUploads(AvatarRegistry& registry, Metrics& metrics, UploadSettings settings,
+AvatarUploads::AvatarUploads(AvatarRegistry& registry, const AvatarLoader& loader, Metrics& metrics, UploadSettings settings,
                              std::unique_ptr<SharedAvatarStore> shared)
-    : registry_(registry), metrics_(metrics), settings_(std::move(settings)), shared_(std::move(shared)) {
+    : registry_(registry), loader_(loader), metrics_(metrics), settings_(std::move(settings)), shared_(std::move(shared)) {
   std::error_code ec;
   fs::create_directories(settings_.dir / "incoming", ec);
   if (ec) spdlog::error("uploads: cannot create {}: {}", (settings_.dir / "incoming").string(), ec.message());
   // Bodies a stopped server was receiving are of no use to anyone.
   for (const auto& e : fs::directory_iterator(settings_.dir / "incoming", ec)) fs::remove(e.path(), ec);
-  worker_ = std::thread([this] { run(); });
+  for (unsigned i = 0; i < std::max(1u, settings_.upload_threads); ++i) threads_.emplace_back([this] { run_uploads(); });
+  for (unsigned i = 0; i < std::max(1u, settings_.fetch_threads); ++i) threads_.emplace_back([this] { run_fetches(); });
 }
 
 AvatarUploads::~AvatarUploads() { stop(); }
@@ -122,7 +127,9 @@ void AvatarUploads::stop() {
     unfetched.swap(fetches_);
   }
   jobs_cv_.notify_all();
-  if (worker_.joinable()) worker_.join();
+  fetches_cv_.notify_all();
+  for (auto& t : threads_)
+    if (t.joinable()) t.join();
   for (auto& job : left) {
     std::error_code ec;
     fs::remove(job.request.body_file, ec);
@@ -161,7 +168,7 @@ size_t AvatarUploads::load_kept() {
   if (shared_ && kept) {
     std::lock_guard lock(jobs_mutex_);
     share_kept_ = true;
-    jobs_cv_.notify_one();
+    fetches_cv_.notify_one();
   }
   return kept;
 }
@@ -191,9 +198,10 @@ fs::path AvatarUploads::incoming_path() {
   return settings_.dir / "incoming" / ("body-" + std::to_string(incoming_counter_.fetch_add(1)) + "-" + std::to_string(unix_now()));
 }
 
-UploadReply AvatarUploads::refuse(unsigned status, const std::string& code, const std::string& message) {
+UploadReply AvatarUploads::refuse(unsigned status, const std::string& code, const std::string& message,
+                                  const std::string& failure) {
   metrics_.count_upload_refused(code);
-  return {status, error_body(code, message)};
+  return {status, error_body(code, message, failure)};
 }
 
 void AvatarUploads::submit(UploadRequest request, std::function<void(UploadReply)> done) {
@@ -225,7 +233,7 @@ void AvatarUploads::fetch(const std::string& id, std::function<void(bool found)>
       if (fetches_.size() < settings_.fetch_queue) {
         fetches_.push_back({id, {}});
         fetches_.back().waiting.push_back(std::move(done));
-        jobs_cv_.notify_one();
+        fetches_cv_.notify_one();
         return;
       }
     }
@@ -233,41 +241,52 @@ void AvatarUploads::fetch(const std::string& id, std::function<void(bool found)>
   done(false);
 }
 
-void AvatarUploads::run() {
+void AvatarUploads::run_uploads() {
   for (;;) {
     Job job;
+    {
+      std::unique_lock lock(jobs_mutex_);
+      jobs_cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
+      if (stopping_) return;
+      job = std::move(jobs_.front());
+      jobs_.pop_front();
+    }
+    const auto start = std::chrono::steady_clock::now();
+    UploadReply reply = process(job.request);
+    std::error_code ec;
+    fs::remove(job.request.body_file, ec);  // moved into place on success: nothing left to remove
+    spdlog::info("upload: {} in {:.0f} ms", reply.status,
+                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    job.done(std::move(reply));
+  }
+}
+
+// A session waits on a fetch (its hello): these threads take nothing else, so no queue of
+// uploads stands before it.
+void AvatarUploads::run_fetches() {
+  for (;;) {
     Fetch fetch;
     bool share = false;
     {
       std::unique_lock lock(jobs_mutex_);
-      jobs_cv_.wait(lock, [&] { return stopping_ || !jobs_.empty() || !fetches_.empty() || share_kept_; });
+      fetches_cv_.wait(lock, [&] { return stopping_ || !fetches_.empty() || share_kept_; });
       if (stopping_) return;
-      // A session waits on a fetch (its hello): those go first.
       if (!fetches_.empty()) {
         fetch = std::move(fetches_.front());
         fetches_.pop_front();
-      } else if (!jobs_.empty()) {
-        job = std::move(jobs_.front());
-        jobs_.pop_front();
       } else {
         share = std::exchange(share_kept_, false);
       }
     }
-    const auto start = std::chrono::steady_clock::now();
-    auto elapsed_ms = [&] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count(); };
     if (share) {
       share_kept();
-    } else if (!fetch.id.empty()) {
-      const bool found = fetch_now(fetch.id);
-      spdlog::info("avatar store: {} {} in {:.0f} ms", fetch.id, found ? "fetched" : "not to be had", elapsed_ms());
-      for (auto& done : fetch.waiting) done(found);
-    } else {
-      UploadReply reply = process(job.request);
-      std::error_code ec;
-      fs::remove(job.request.body_file, ec);  // moved into place on success: nothing left to remove
-      spdlog::info("upload: {} in {:.0f} ms", reply.status, elapsed_ms());
-      job.done(std::move(reply));
+      continue;
     }
+    const auto start = std::chrono::steady_clock::now();
+    const bool found = fetch_now(fetch.id);
+    spdlog::info("avatar store: {} {} in {:.0f} ms", fetch.id, found ? "fetched" : "not to be had",
+                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    for (auto& done : fetch.waiting) done(found);
   }
 }
 
@@ -280,13 +299,18 @@ UploadReply AvatarUploads::process(const UploadRequest& request) {
     nlohmann::json entry = catalog_entry(*known);
     add_report(*known, entry);
     // Costs one round trip when the store has it (the usual case).
-    if (shared_) shared_->put(id, known->name, known->uploaded_at, *bytes);
+    if (shared_) {
+      std::lock_guard lock(shared_mutex_);
+      shared_->put(id, known->name, known->uploaded_at, *bytes);
+    }
     return {200, entry.dump()};
   }
   UploadReply reply = accept(*bytes, id, clean_name(request.name, id), unix_now(), &request.body_file);
   if (reply.status == 201) {
     metrics_.avatars_uploaded.fetch_add(1, std::memory_order_relaxed);
     const Avatar* kept = registry_.find(id);
+    std::unique_lock lock(shared_mutex_, std::defer_lock);
+    if (shared_) lock.lock();
     if (shared_ && !shared_->put(id, kept->name, kept->uploaded_at, *bytes))
       spdlog::warn("upload: {} is kept on this node only (the cluster's store did not take it)", id);
   }
@@ -296,17 +320,8 @@ UploadReply AvatarUploads::process(const UploadRequest& request) {
 BuiltAvatar AvatarUploads::build_upload(const std::vector<unsigned char>& bytes, const std::string& source,
                                         const fs::path& file, const std::string& id, const std::string& name,
                                         int64_t uploaded_at) const {
-  LoadOptions options;
-  options.max_bytes = settings_.max_bytes;
-  options.max_nodes = settings_.max_nodes, options.max_accessors = settings_.max_accessors, options.max_meshes = settings_.max_meshes;
-  BuiltAvatar built;
-  try {
-    // No base folder: an uploaded .gltf must carry its buffers inside; it may not name files here.
-    built = build_avatar(load_skeleton_from_memory(bytes, source, "", options), file, id);
-  } catch (const AvatarLoadError& e) {
-    built.refusal = BuiltAvatar::Refusal::bad_model;
-    built.reason = e.what();
-  }
+  // In the worker, with no folder: an uploaded .gltf must carry its buffers inside.
+  BuiltAvatar built = loader_.load_bytes(bytes, source, file, id);
   if (!built.avatar) return built;
   built.avatar->uploaded = true;
   built.avatar->name = name;
@@ -321,14 +336,19 @@ UploadReply AvatarUploads::accept(const std::vector<unsigned char>& bytes, const
   if (extension.empty()) return refuse(422, "bad_model", "not a glTF file (neither GLB magic nor a JSON object)");
   const fs::path file = settings_.dir / (id + extension);
   BuiltAvatar built = build_upload(bytes, "the upload", file, id, name, uploaded_at);
-  if (!built.avatar) return refuse(422, built.refusal == BuiltAvatar::Refusal::not_humanoid ? "not_humanoid" : "bad_model", built.reason);
+  if (!built.avatar)
+    return refuse(422, built.refusal == BuiltAvatar::Refusal::not_humanoid ? "not_humanoid" : "bad_model", built.reason,
+                  built.failure);
 
+  // Room made, file kept and listed as one step: two upload threads keeping files at once would
+  // otherwise both evict for the same free place.
+  std::lock_guard keeping(keep_mutex_);
   evict_to_make_room();
   std::error_code ec;
   if (body_file) {
     fs::rename(*body_file, file, ec);
   } else {
-    const fs::path tmp = settings_.dir / (id + extension + ".tmp");
+    const fs::path tmp = settings_.dir / (id + extension + "." + std::to_string(incoming_counter_.fetch_add(1)) + ".tmp");
     std::ofstream out(tmp, std::ios::binary);
     out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
     out.close();
@@ -340,7 +360,7 @@ UploadReply AvatarUploads::accept(const std::vector<unsigned char>& bytes, const
   const nlohmann::json meta = {{"file", file.filename().string()}, {"name", name}, {"uploaded_at", uploaded_at},
                                {"bytes", bytes.size()}};
   {
-    const fs::path tmp = settings_.dir / (id + ".json.tmp");
+    const fs::path tmp = settings_.dir / (id + ".json." + std::to_string(incoming_counter_.fetch_add(1)) + ".tmp");
     std::ofstream(tmp) << meta.dump() << "\n";
     fs::rename(tmp, settings_.dir / (id + ".json"), ec);  // whole or not at all
   }
@@ -357,7 +377,11 @@ UploadReply AvatarUploads::accept(const std::vector<unsigned char>& bytes, const
 // store anyone could write to must not be able to swap one avatar for another).
 bool AvatarUploads::fetch_now(const std::string& id) {
   if (registry_.find(id)) return true;
-  std::optional<SharedAvatar> shared = shared_->get(id);
+  std::optional<SharedAvatar> shared;
+  {
+    std::lock_guard lock(shared_mutex_);
+    shared = shared_->get(id);
+  }
   if (!shared) return false;
   if (shared->bytes.empty() || sha256_hex(shared->bytes).substr(0, kIdHexDigits) != id) {
     spdlog::warn("avatar store: the bytes under {} do not hash to it; not taken", id);
@@ -379,6 +403,7 @@ void AvatarUploads::share_kept() {
   for (const Avatar* a : registry_.list()) {
     if (!a->uploaded) continue;
     auto bytes = read_file(a->file, settings_.max_bytes);
+    std::lock_guard lock(shared_mutex_);
     if (bytes && shared_->put(a->id, a->name, a->uploaded_at, *bytes)) ++shared;
     else ++failed;
   }

@@ -1,5 +1,5 @@
 // The avatars this node serves: every file under <assets>/avatars, loaded and classified once at
-// start, and the avatars users upload (app/avatar_uploads), added while it runs. An Avatar, once
+// start, and the avatars users upload (avatars/avatar_uploads), added while it runs. An Avatar, once
 // listed, is never freed or changed: sessions and rooms on any thread keep plain pointers to it.
 // The list and the catalog JSON change under a lock that only lookups at join time and the
 // catalog route take (never the tick).
@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
@@ -56,13 +57,26 @@ struct BuiltAvatar {
   std::unique_ptr<Avatar> avatar;       // null when refused
   enum class Refusal { none, bad_model, not_humanoid } refusal = Refusal::none;
   std::string reason;                   // when refused
+  // When the avatar worker did not answer (avatars/avatar_worker_client): "crashed", "memory",
+  // "cpu_time", "wall_time", "bad_answer" or "unavailable"; empty when it did.
+  std::string failure;
 };
+
+// The avatar for a skeleton and its humanoid map, both already checked: its URL, the files served
+// beside it (`external`: a .gltf's buffers and images, relative to its folder), the IK rig and the
+// finger rig.
+BuiltAvatar build_avatar(Skeleton skeleton, HumanoidMap humanoid, const std::filesystem::path& file, const std::string& id,
+                         std::vector<std::string> external);
+// Loads and classifies in this process: for files this machine's owner put there and trusts
+// (tests, benchmarks, tools). The server loads every file through its avatar worker instead
+// (avatars/avatar_loader.hpp).
 BuiltAvatar build_avatar(const std::filesystem::path& file, const std::string& id, const LoadOptions& options);
-// The same for a skeleton already loaded (an upload, read from memory without external files).
-BuiltAvatar build_avatar(Skeleton skeleton, const std::filesystem::path& file, const std::string& id);
 
 // One avatar's entry in /api/avatars (also the body of an upload's 201).
 nlohmann::json catalog_entry(const Avatar& a);
+
+// Makes the avatar of one file under the avatars folder (id: from its name).
+using AvatarBuilder = std::function<BuiltAvatar(const std::filesystem::path& file, const std::string& id)>;
 
 class AvatarRegistry {
  public:
@@ -70,6 +84,10 @@ class AvatarRegistry {
   // and non-humanoids, remembering why. Metadata overrides come from `dir`/avatars.json when present:
   // {"<id>": {"name": "...", "license": "...", "default": true, "mannequin": true}}; the one marked default (else
   // the first in id order) is what a client that names no avatar wears.
+  // `build` makes each avatar; up to `parallel` files at once (it must be thread-safe then).
+  static std::unique_ptr<AvatarRegistry> load(const std::filesystem::path& dir, const AvatarBuilder& build,
+                                              unsigned parallel = 1);
+  // The same, each file loaded in this process (trusted files only: tests, benchmarks).
   static std::unique_ptr<AvatarRegistry> load(const std::filesystem::path& dir, size_t max_bytes);
 
   const Avatar* find(const std::string& id) const;

@@ -1,7 +1,10 @@
-#include "app/avatar_registry.hpp"
+#include "avatars/avatar_registry.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <fstream>
+#include <set>
+#include <thread>
 #include <mutex>
 #include <nlohmann/json.hpp>
 
@@ -32,11 +35,10 @@ std::string make_id(const fs::path& file) {
 
 nlohmann::json vec_json(const vec3& v) { return {v.x, v.y, v.z}; }
 
-// The files a model's URL may fetch beside it: the model file itself when it is served under
-// its folder, and a .gltf's external buffers and images (relative URIs, as the file writes them).
-std::vector<std::string> referenced_files(const fs::path& file, bool served_by_name) {
+// A trusted .gltf's external buffers and images (relative URIs, as the file writes them), for
+// the in-process build; the server has the worker list them (avatars/avatar_loader.cpp).
+std::vector<std::string> external_files(const fs::path& file) {
   std::vector<std::string> files;
-  if (served_by_name) files.push_back(file.filename().string());
   if (file.extension() != ".gltf") return files;
   std::ifstream in(file);
   auto doc = nlohmann::json::parse(in, nullptr, false);
@@ -77,34 +79,37 @@ nlohmann::json fingers_json(const FingerRig& rig) {
 }  // namespace
 
 BuiltAvatar build_avatar(const fs::path& file, const std::string& id, const LoadOptions& options) {
+  BuiltAvatar built;
   Skeleton skeleton;
   try {
     skeleton = load_skeleton(file.string(), options);
   } catch (const AvatarLoadError& e) {
-    BuiltAvatar built;
     built.refusal = BuiltAvatar::Refusal::bad_model;
     built.reason = e.what();
     return built;
   }
-  return build_avatar(std::move(skeleton), file, id);
+  HumanoidMap humanoid = classify(skeleton);
+  if (!humanoid.humanoid) {
+    built.refusal = BuiltAvatar::Refusal::not_humanoid;
+    built.reason = "not a humanoid: " + humanoid.reason;
+    return built;
+  }
+  return build_avatar(std::move(skeleton), std::move(humanoid), file, id, external_files(file));
 }
 
-BuiltAvatar build_avatar(Skeleton skeleton, const fs::path& file, const std::string& id) {
+BuiltAvatar build_avatar(Skeleton skeleton, HumanoidMap humanoid, const fs::path& file, const std::string& id,
+                         std::vector<std::string> external) {
   BuiltAvatar built;
   auto avatar = std::make_unique<Avatar>();
   avatar->file = file;
   avatar->id = id;
   avatar->skeleton = std::move(skeleton);
-  avatar->humanoid = classify(avatar->skeleton);
-  if (!avatar->humanoid.humanoid) {
-    built.refusal = BuiltAvatar::Refusal::not_humanoid;
-    built.reason = "not a humanoid: " + avatar->humanoid.reason;
-    return built;
-  }
+  avatar->humanoid = std::move(humanoid);
   const bool in_folder = file.filename() == "scene.gltf" || file.filename() == "scene.glb";
   const bool served_by_name = in_folder || file.extension() == ".gltf";
   avatar->url = "/avatars/" + avatar->id + (served_by_name ? "/" + file.filename().string() : "");
-  avatar->files = referenced_files(file, served_by_name);
+  if (served_by_name) avatar->files.push_back(file.filename().string());
+  if (file.extension() == ".gltf") avatar->files.insert(avatar->files.end(), external.begin(), external.end());
   avatar->name = avatar->id;
   avatar->license = "see the avatar's source";
   avatar->bone_count = avatar->humanoid.body_slots().size();
@@ -139,6 +144,12 @@ nlohmann::json catalog_entry(const Avatar& a) {
 }
 
 std::unique_ptr<AvatarRegistry> AvatarRegistry::load(const fs::path& dir, size_t max_bytes) {
+  LoadOptions options;
+  options.max_bytes = max_bytes;
+  return load(dir, [options](const fs::path& file, const std::string& id) { return build_avatar(file, id, options); });
+}
+
+std::unique_ptr<AvatarRegistry> AvatarRegistry::load(const fs::path& dir, const AvatarBuilder& build, unsigned parallel) {
   auto reg = std::make_unique<AvatarRegistry>();
   nlohmann::json meta = nlohmann::json::object();
   if (std::ifstream in(dir / "avatars.json"); in) {
@@ -148,17 +159,31 @@ std::unique_ptr<AvatarRegistry> AvatarRegistry::load(const fs::path& dir, size_t
       meta = nlohmann::json::object();
     }
   }
-  LoadOptions options;
-  options.max_bytes = max_bytes;
+  std::vector<std::pair<fs::path, std::string>> files;  // file, id
+  std::set<std::string> ids;
   for (const auto& file : avatar_files(dir)) {
     std::string id = make_id(file);
-    while (reg->by_id_.count(id)) id += "_";
-    BuiltAvatar built = build_avatar(file, id, options);
-    if (!built.avatar) {
-      reg->refused_.push_back({file, built.reason});
+    while (ids.count(id)) id += "_";
+    ids.insert(id);
+    files.emplace_back(file, id);
+  }
+  // Each file is built by whichever of `parallel` threads takes it next; the results keep the
+  // files' order, so what the registry lists does not depend on who was faster.
+  std::vector<BuiltAvatar> built(files.size());
+  std::atomic<size_t> next{0};
+  auto take = [&] {
+    for (size_t i; (i = next.fetch_add(1)) < files.size();) built[i] = build(files[i].first, files[i].second);
+  };
+  std::vector<std::thread> threads;
+  for (unsigned t = 1; t < std::max(1u, parallel) && t < files.size(); ++t) threads.emplace_back(take);
+  take();
+  for (auto& t : threads) t.join();
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (!built[i].avatar) {
+      reg->refused_.push_back({files[i].first, built[i].reason});
       continue;
     }
-    Avatar& a = *built.avatar;
+    Avatar& a = *built[i].avatar;
     if (auto m = meta.find(a.id); m != meta.end() && m->is_object()) {
       a.name = m->value("name", a.name);
       a.license = m->value("license", a.license);
@@ -167,7 +192,7 @@ std::unique_ptr<AvatarRegistry> AvatarRegistry::load(const fs::path& dir, size_t
       if (a.is_default) reg->fallback_ = &a;
     }
     reg->by_id_[a.id] = &a;
-    reg->avatars_.push_back(std::move(built.avatar));
+    reg->avatars_.push_back(std::move(built[i].avatar));
   }
   std::sort(reg->avatars_.begin(), reg->avatars_.end(), [](const auto& a, const auto& b) { return a->id < b->id; });
   if (!reg->fallback_ && !reg->avatars_.empty()) reg->fallback_ = reg->avatars_.front().get();

@@ -2,7 +2,7 @@
 // an upload puts its bytes here; a node asked for an avatar it does not have (a user who uploaded
 // on another node and was sent here by the room directory) gets them from here, checks them and
 // classifies them itself. The Redis implementation is cluster/redis_avatar_store. Both calls
-// block: they run on the upload thread only (app/avatar_uploads), never on I/O or the tick.
+// block: they run on the upload thread only (avatars/avatar_uploads), never on I/O or the tick.
 #pragma once
 
 #include <cstdint>
