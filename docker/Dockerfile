@@ -23,9 +23,10 @@ COPY server/ server/
 # recompiles only what changed (docker buildx and podman/buildah keep the cache between builds).
 RUN --mount=type=cache,target=/src/build,id=embody-server-build,sharing=locked \
     cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DEMBODY_TESTS=OFF -DEMBODY_SIM=OFF \
- && cmake --build build --target embody-server embody-avatar \
+ && cmake --build build --target embody-server embody-avatar-worker embody-avatar \
  && mkdir -p /out \
  && strip --strip-debug -o /out/embody-server build/bin/embody-server \
+ && strip --strip-debug -o /out/embody-avatar-worker build/bin/embody-avatar-worker \
  && strip --strip-debug -o /out/embody-avatar build/bin/embody-avatar
 
 # ---- web: three.js from the npm registry (node_modules/ stays out of the build context) ----
@@ -64,13 +65,13 @@ RUN apt-get update -q \
  && groupadd --system --gid 10001 embody \
  && useradd --system --uid 10001 --gid embody --home-dir /app --shell /usr/sbin/nologin embody
 WORKDIR /app
-COPY --from=build /out/embody-server /out/embody-avatar /app/bin/
+COPY --from=build /out/embody-server /out/embody-avatar-worker /out/embody-avatar /app/bin/
 # The layout the server expects: <assets>/web, <assets>/avatars, <assets>/../protocol/js, <assets>/../node_modules.
 COPY --from=web /web/node_modules/ /app/node_modules/
 COPY protocol/js/ /app/protocol/js/
 COPY assets/ /app/assets/
 # Fails the build when a shared library is missing from this stage.
-RUN ! ldd /app/bin/embody-server /app/bin/embody-avatar | grep 'not found' \
+RUN ! ldd /app/bin/embody-server /app/bin/embody-avatar-worker /app/bin/embody-avatar | grep 'not found' \
  && /app/bin/embody-server --help >/dev/null \
  && install -d -o embody -g embody /app/data
 ENV PATH=/app/bin:$PATH \
