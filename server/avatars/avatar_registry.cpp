@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <fstream>
 #include <set>
 #include <thread>
@@ -232,10 +233,22 @@ bool AvatarRegistry::retire(const std::string& id) {
   auto it = std::find_if(avatars_.begin(), avatars_.end(), [&](const auto& a) { return a->id == id; });
   if (it == avatars_.end() || !(*it)->uploaded || (*it)->wearers.load() > 0 || it->get() == fallback_) return false;
   by_id_.erase(id);
-  retired_.push_back(std::move(*it));
+  const auto now = std::chrono::steady_clock::now();
+  retired_.push_back({std::move(*it), now});
   avatars_.erase(it);
+  // Freed once no one has worn one for a grace period: whoever found it (a hello, a download)
+  // had a moment to start wearing it, and a wearer is counted before it re-checks the registry
+  // (ClientSession::wear), so after that no one holds it. Evictions no longer pile up for ever.
+  std::erase_if(retired_, [&](const Retired& r) {
+    return r.avatar->wearers.load() == 0 && now - r.since > retired_grace_;
+  });
   rebuild_catalog();
   return true;
+}
+
+size_t AvatarRegistry::retired() const {
+  std::shared_lock lock(mutex_);
+  return retired_.size();
 }
 
 size_t AvatarRegistry::size() const {

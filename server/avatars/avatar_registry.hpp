@@ -6,6 +6,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -94,8 +95,12 @@ class AvatarRegistry {
   // Lists `a` (its id must be new: false, and nothing changes, when it is not).
   bool add(std::unique_ptr<Avatar> a);
   // Unlists an uploaded avatar that no one wears (false when it is not one). The Avatar itself
-  // stays in memory: a session that found it a moment ago may still be about to wear it.
+  // stays in memory for a grace period (a session that found it a moment ago may still be about
+  // to wear it); the next retire frees those that no one has worn for that long.
   bool retire(const std::string& id);
+  // Unlisted avatars still in memory.
+  size_t retired() const;
+  void set_retired_grace(std::chrono::steady_clock::duration grace) { retired_grace_ = grace; }
   size_t size() const;
   // Every listed avatar, in id order (a copy of the pointers: they stay valid).
   std::vector<const Avatar*> list() const;
@@ -111,7 +116,12 @@ class AvatarRegistry {
 
   mutable std::shared_mutex mutex_;
   std::vector<std::unique_ptr<Avatar>> avatars_;  // id order
-  std::vector<std::unique_ptr<Avatar>> retired_;
+  struct Retired {
+    std::unique_ptr<Avatar> avatar;
+    std::chrono::steady_clock::time_point since;
+  };
+  std::vector<Retired> retired_;
+  std::chrono::steady_clock::duration retired_grace_ = std::chrono::seconds(60);
   std::map<std::string, const Avatar*> by_id_;
   Avatar* fallback_ = nullptr;
   std::vector<RefusedAvatar> refused_;            // at load; not changed afterwards

@@ -31,6 +31,7 @@ add_executable(server_unit_tests
   unit/config_test.cpp
   unit/room_lifecycle_test.cpp
   unit/worker_format_test.cpp
+  unit/avatar_registry_test.cpp
 )
 target_link_libraries(server_unit_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main)
 gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -185,6 +186,29 @@ TEST(HostileUploadTest, HostileFilesAmongTheBundledOnesAreRefusedAtStart) {
     EXPECT_NE(log.find(std::string("avatar refused: ") + (assets / "avatars" / name).string()), std::string::npos) << name << "\n"
                                                                                                                  << log;
   fs::remove_all(assets);
+}
+
+// A name an uploader chose goes into the log: with --log-format json each line stays one JSON
+// object (the old logger wrote the quote and the backslash as they were).
+TEST(HostileUploadTest, AnUploadersNameCannotBreakAJsonLogLine) {
+  ServerProcess server({"--log-format", "json"});
+  const HttpResult r = upload(server.port(), read_bytes(source_dir() / "assets" / "avatars" / "kaykit_knight.glb"),
+                              "model/gltf-binary", "?name=a%22b%5Cc%7D%22%2C%22level%22%3A%22x");
+  ASSERT_EQ(r.status, 201) << r.body;
+  std::istringstream lines(server.log());
+  int objects = 0;
+  bool named = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("{\"time\"", 0) != 0) continue;
+    const json j = json::parse(line, nullptr, false);
+    EXPECT_TRUE(j.is_object()) << line;
+    if (!j.is_object()) continue;
+    ++objects;
+    EXPECT_NE(j.value("level", ""), "x") << line;
+    named |= j.value("msg", "").find("a\"b\\c}\",\"level\":\"x") != std::string::npos;
+  }
+  EXPECT_GT(objects, 5);
+  EXPECT_TRUE(named) << server.log();
 }
 
 }  // namespace
