@@ -19,6 +19,9 @@ class TokenBucket {
     tokens_ -= 1.0;
     return true;
   }
+  // When the bucket is full again if nothing more is taken: from then on it is the same as a
+  // fresh one (a table of buckets may forget it). Before the first take: 0.
+  double full_at() const { return started_ ? last_ + (burst_ - tokens_) / rate_ : 0.0; }
   double rate() const { return rate_; }
   double burst() const { return burst_; }
 

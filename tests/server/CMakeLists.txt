@@ -20,7 +20,8 @@ add_dependencies(cluster_tests embody-server)
 gtest_discover_tests(cluster_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 
 # The server's own parts without sockets: the session phase machine, input policing, token
-# buckets, LatestValue, the snapshot pool, config precedence, room lifecycle, tokens.
+# buckets, LatestValue, the snapshot pool, config precedence, room lifecycle, tokens, address
+# groups and the per-address rate table.
 add_executable(server_unit_tests
   unit/jwt_test.cpp
   unit/session_phase_test.cpp
@@ -30,6 +31,8 @@ add_executable(server_unit_tests
   unit/voice_relay_test.cpp
   unit/config_test.cpp
   unit/room_lifecycle_test.cpp
+  unit/address_group_test.cpp
+  unit/rate_table_test.cpp
 )
 target_link_libraries(server_unit_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main)
 gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)
