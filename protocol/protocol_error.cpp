@@ -44,6 +44,8 @@ constexpr std::array kErrors{
               "the server has its maximum number of connections"},
     ErrorInfo{E::rate_limited, "rate_limited", false, 0,
               "control messages of one kind arrive faster than their rate limit; the excess is dropped"},
+    ErrorInfo{E::room_creation_rate, "room_creation_rate", false, 0,
+              "creating the room would pass the rooms one address may create a minute; joining a room that exists is not limited"},
     ErrorInfo{E::frame_too_large, "frame_too_large", true, cc::too_big,
               "a WebSocket message is larger than the frame limit"},
     ErrorInfo{E::bad_frame_kind, "bad_frame_kind", true, cc::unsupported_data,

@@ -36,6 +36,7 @@ enum class protocol_error : int {
   too_many_rooms,
   too_many_connections,
   rate_limited,
+  room_creation_rate,
   // 40-59: binary frames
   frame_too_large = 40,
   bad_frame_kind,

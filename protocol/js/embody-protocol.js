@@ -77,6 +77,7 @@ export const ERRORS = Object.freeze({
   too_many_rooms: { fatal: false, close_code: 0 },
   too_many_connections: { fatal: true, close_code: 1013 },
   rate_limited: { fatal: false, close_code: 0 },
+  room_creation_rate: { fatal: false, close_code: 0 },
   frame_too_large: { fatal: true, close_code: 1009 },
   bad_frame_kind: { fatal: true, close_code: 1003 },
   bad_frame_size: { fatal: true, close_code: 1002 },

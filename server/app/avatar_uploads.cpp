@@ -167,7 +167,7 @@ size_t AvatarUploads::load_kept() {
 }
 
 std::optional<UploadReply> AvatarUploads::admit(std::string_view content_type, std::optional<uint64_t> content_length,
-                                                const std::string& address, double now) {
+                                                const AddressGroup& sender, double now) {
   if (!upload_type_allowed(content_type))
     return refuse(415, "unsupported_type",
                   "Content-Type '" + std::string(content_type) +
@@ -177,13 +177,12 @@ std::optional<UploadReply> AvatarUploads::admit(std::string_view content_type, s
     return refuse(413, "too_large",
                   "the file is " + std::to_string(*content_length) + " bytes, over max-avatar-bytes (" +
                       std::to_string(settings_.max_bytes) + ")");
-  std::lock_guard lock(rates_mutex_);
-  if (rates_.size() > 10000) rates_.clear();  // a bound on the table, not on anyone's rate for long
-  const double burst = std::max(1.0, settings_.per_minute);
-  auto [it, fresh] = rates_.try_emplace(address, settings_.per_minute / 60.0, burst);
-  if (!it->second.take(now))
+  const RateTable::Verdict rate = rates_.take(sender, now);
+  if (rate == RateTable::Verdict::empty)
     return refuse(429, "too_many_uploads",
-                  "at most " + std::to_string(static_cast<int>(burst)) + " uploads a minute from one address; wait a little");
+                  "at most " + std::to_string(static_cast<int>(rates_.burst())) + " uploads a minute from one address; wait a little");
+  if (rate == RateTable::Verdict::table_full)
+    return refuse(429, "too_many_uploads", "too many addresses are uploading at once; wait a little");
   return std::nullopt;
 }
 

@@ -28,7 +28,7 @@
 #include <unordered_map>
 
 #include "app/shared_avatar_store.hpp"
-#include "session/token_bucket.hpp"
+#include "session/rate_table.hpp"
 
 namespace embody::server {
 
@@ -79,9 +79,10 @@ class AvatarUploads {
   size_t load_kept();
 
   // The checks made before any body byte is read (an I/O thread): the type (415), the declared
-  // size (413), the sender's rate (429). nullopt: read the body.
+  // size (413), the sender's rate (429: per address group, session/rate_table.hpp). nullopt: read
+  // the body.
   std::optional<UploadReply> admit(std::string_view content_type, std::optional<uint64_t> content_length,
-                                   const std::string& address, double now);
+                                   const AddressGroup& sender, double now);
   // A fresh path for a body being received (under dir/incoming).
   std::filesystem::path incoming_path();
   // Queues the received body for the upload thread; `done` is called there with the reply (or
@@ -135,8 +136,7 @@ class AvatarUploads {
   bool stopping_ = false;
   const std::unique_ptr<SharedAvatarStore> shared_;  // upload thread only
 
-  std::mutex rates_mutex_;
-  std::unordered_map<std::string, TokenBucket> rates_;
+  RateTable rates_{settings_.per_minute / 60.0, settings_.per_minute < 1.0 ? 1.0 : settings_.per_minute};
   std::atomic<uint64_t> incoming_counter_{0};
   std::thread worker_;  // last: starts once the rest is built
 };

@@ -83,6 +83,8 @@ const std::vector<Option>& options() {
       limit<size_t>("max-http-connections", "connections that are not WebSockets (HTTP, upgrades, TLS handshakes); past it new ones are closed at once",
                     &Limits::max_http_connections, 1, 1000000),
       limit<size_t>("max-handshakes-per-ip", "of those, connections from one address at once", &Limits::max_handshakes_per_ip, 1, 1000000),
+      limit<size_t>("max-connections-per-ip", "open WebSockets from one address (an IPv6 /64 counts as one)", &Limits::max_connections_per_ip, 1, 1000000),
+      limit<double>("max-rooms-per-minute", "rooms one address may create a minute (as many at once; joining a room is not counted)", &Limits::max_rooms_per_minute, 0.1, 1000000.0),
       limit<uint32_t>("stall-timeout-ms", "close a client that has not drained for this long", &Limits::stall_timeout_ms, 100, 600000),
       limit<uint32_t>("hello-timeout-ms", "time a client has to say hello", &Limits::hello_timeout_ms, 100, 600000),
       limit<uint32_t>("tls-handshake-timeout-ms", "with TLS: time a connection has to finish its handshake", &Limits::tls_handshake_timeout_ms, 100, 600000),

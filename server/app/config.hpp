@@ -24,6 +24,14 @@ struct Limits {
   size_t max_connections = 5000;         // open WebSockets (too_many_connections past it)
   size_t max_http_connections = 512;     // connections not (yet) WebSockets: HTTP, upgrades, TLS handshakes
   size_t max_handshakes_per_ip = 64;     // of those, from one address at once
+  // Per address group (an IPv4 address or an IPv6 /64; session/address_group.hpp). 100 open
+  // WebSockets: a school's few classes (of about 30 headsets each) behind one NAT fit; one address
+  // alone cannot take more than a fiftieth of max_connections.
+  size_t max_connections_per_ip = 100;
+  // Rooms one address group may create a minute (as many at once); joining a room that exists is
+  // never counted. 60: a class opening a room per group at once fits, and one address needs over
+  // a quarter of an hour to create max_rooms.
+  double max_rooms_per_minute = 60.0;
   uint32_t stall_timeout_ms = 5000;      // a client that has not drained its snapshots this long is closed
   uint32_t hello_timeout_ms = 10000;     // time allowed between upgrade and hello
   uint32_t tls_handshake_timeout_ms = 5000;  // with TLS: time a new connection has to finish its handshake

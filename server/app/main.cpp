@@ -27,6 +27,7 @@
 #include "net/tls_context.hpp"
 #include "rooms/room_manager.hpp"
 #include "session/client_session.hpp"
+#include "session/rate_table.hpp"
 #include "session/session_registry.hpp"
 
 extern char** environ;
@@ -262,14 +263,16 @@ int main(int argc, char** argv) {
                       if (cluster) cluster->release(room);
                     });
   SessionRegistry sessions;
-  ConnectionLimiter limiter(config.limits.max_http_connections, config.limits.max_handshakes_per_ip, &metrics.http_connections);
+  ConnectionLimiter limiter(config.limits.max_http_connections, config.limits.max_handshakes_per_ip,
+                            config.limits.max_connections_per_ip, &metrics.http_connections);
+  RateTable room_creations(config.limits.max_rooms_per_minute / 60.0, std::max(1.0, config.limits.max_rooms_per_minute));
   site.avatars = &avatars;
   site.uploads = &uploads;
   site.metrics = &metrics;
   site.health = [&] { return health(shutting_down, cluster.get(), avatars, metrics); };
   ConnectionContext ctx{config.limits, config.allowed_origins, metrics, site, limiter,
                         SessionContext{config.limits, config.auth_secret, avatars, rooms, nullptr, metrics, sessions,
-                                       next_user_id, shutting_down, &uploads}};
+                                       next_user_id, shutting_down, &uploads, &room_creations}};
 
   // 3. Listen, join the cluster (before the first accept), accept.
   std::shared_ptr<Listener> listener = open_listener(ioc, config, ctx, tls);

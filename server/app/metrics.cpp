@@ -105,10 +105,11 @@ std::string Metrics::render() const {
   line(s, "embody_http_requests_total", "counter", "HTTP requests served", http_requests.load());
   line(s, "embody_http_connections", "gauge", "open connections that are not WebSockets (HTTP, upgrades, TLS handshakes)",
        http_connections.load());
-  s << "# HELP embody_connections_refused_total connections closed at accept, by the limit they passed\n"
+  s << "# HELP embody_connections_refused_total connections closed at accept or refused at the upgrade, by the limit they passed\n"
        "# TYPE embody_connections_refused_total counter\n"
     << "embody_connections_refused_total{reason=\"max_http_connections\"} " << refused_http_cap.load() << "\n"
-    << "embody_connections_refused_total{reason=\"max_handshakes_per_ip\"} " << refused_per_ip.load() << "\n";
+    << "embody_connections_refused_total{reason=\"max_handshakes_per_ip\"} " << refused_per_ip.load() << "\n"
+    << "embody_connections_refused_total{reason=\"max_connections_per_ip\"} " << refused_ws_per_ip.load() << "\n";
   line(s, "embody_accept_errors_total", "counter", "failed accepts (out of file descriptors, ...); each backs off", accept_errors.load());
   s << "# HELP embody_errors_total protocol errors sent, by code\n# TYPE embody_errors_total counter\n";
   {

@@ -70,6 +70,7 @@ struct Metrics {
   std::atomic<int64_t> http_connections{0};       // connections that are not WebSockets
   std::atomic<uint64_t> refused_http_cap{0};      // closed at accept: max-http-connections reached
   std::atomic<uint64_t> refused_per_ip{0};        // closed at accept: max-handshakes-per-ip reached
+  std::atomic<uint64_t> refused_ws_per_ip{0};     // upgrades refused: max-connections-per-ip reached
   std::atomic<uint64_t> accept_errors{0};         // accept() failures (EMFILE, ...): each one backs off
   Histogram tick_seconds;
 

@@ -1,6 +1,8 @@
-// One connection speaking HTTP/1.1: serves routes, or upgrades /ws to a WebSocketSession on the
-// same stream (the WebSocket side then no longer counts against max-http-connections). A template on the byte stream (PlainStream for http, TlsStream for https, whose
-// handshake the listener has already done), instantiated for both in http_session.cpp.
+// One connection speaking HTTP/1.1: serves routes, or upgrades /ws to a WsConnection on the same
+// stream. An upgrade takes a WebSocket slot of its address (max-connections-per-ip) and gives its
+// HTTP slot back; one refused there keeps the HTTP slot until its refusal has closed. A template
+// on the byte stream (PlainStream for http, TlsStream for https, whose handshake the listener has
+// already done), instantiated for both in http_session_plain.cpp and http_session_tls.cpp.
 #pragma once
 
 #include <chrono>
@@ -21,8 +23,8 @@ namespace embody::server {
 template <class Stream>
 class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
  public:
-  // `slot`: this connection's place under max-http-connections, given back when it ends or
-  // becomes a WebSocket.
+  // `slot`: this connection's place under max-http-connections and max-handshakes-per-ip, given
+  // back when it ends or becomes a WebSocket.
   HttpSession(Stream&& stream, ConnectionContext ctx, ConnectionSlot slot);
   void run();
 

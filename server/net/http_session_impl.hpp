@@ -66,18 +66,16 @@ void HttpSession<Stream>::begin_upload() {
   const auto wall = std::chrono::system_clock::now().time_since_epoch();
   if (auto refused = check_upload_token(h, ctx_.session.auth_secret, uploads, std::chrono::duration_cast<std::chrono::seconds>(wall).count()))
     return write_json(refused->status, std::move(refused->body), false);
-  beast::error_code ec;
-  const auto peer = beast::get_lowest_layer(stream_).socket().remote_endpoint(ec);
-  const std::string address = ec ? std::string("?") : peer.address().to_string();
   const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
   std::optional<uint64_t> declared;
   if (auto n = header_parser_->content_length()) declared = *n;
-  if (auto refused = uploads.admit(h[http::field::content_type], declared, address, now))
+  if (auto refused = uploads.admit(h[http::field::content_type], declared, slot_.group(), now))
     return write_json(refused->status, std::move(refused->body), false);  // the body is never read: close after
   upload_parser_.emplace(std::move(*header_parser_));
   header_parser_.reset();
   upload_parser_->body_limit(uploads.settings().max_bytes);  // counted as it streams, chunked or not
   upload_file_ = uploads.incoming_path();
+  beast::error_code ec;
   upload_parser_->get().body().open(upload_file_.c_str(), beast::file_mode::write, ec);
   if (ec) return write_json(500, uploads.refuse(500, "storage", "cannot store the upload: " + ec.message()).body, false);
   // A slow sender has two minutes for the whole body; it holds one HTTP connection, nothing else.
@@ -165,10 +163,13 @@ void HttpSession<Stream>::on_read(beast::error_code ec, size_t) {
         return;
       }
       // The WebSocket has its own timeouts from here on; it takes the stream (and, for TLS, the
-      // session keys) over as it is.
+      // session keys) over as it is, and the slot: its address's WebSocket slot (the HTTP one is
+      // given back), or, past max-connections-per-ip, the HTTP slot it came with, held while the
+      // session says too_many_connections and closes.
       beast::get_lowest_layer(stream_).expires_never();
-      slot_.release();
-      std::make_shared<WsConnection<Stream>>(std::move(stream_), ctx_)->run(std::move(req));
+      Refusal refusal = Refusal::none;
+      if (ConnectionSlot ws_slot = ctx_.limiter.acquire_websocket(slot_.group(), refusal)) slot_ = std::move(ws_slot);
+      std::make_shared<WsConnection<Stream>>(std::move(stream_), ctx_, std::move(slot_))->run(std::move(req));
       return;
     }
   }

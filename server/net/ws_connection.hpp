@@ -9,7 +9,10 @@
 //   most one (latest wins) and the write path takes it when nothing else is waiting.
 // - Once close() was called nothing goes out but the queued texts and the close frame.
 // - A template on the byte stream (PlainStream for ws, TlsStream for wss), instantiated for both
-//   in ws_connection.cpp; rooms see only the session.
+//   in ws_connection_plain.cpp and ws_connection_tls.cpp; rooms see only the session.
+// - It holds its connection slot (net/connection_limiter.hpp) until the socket is done: a
+//   WebSocket slot of its address group, or, when the upgrade was past max-connections-per-ip,
+//   the HTTP slot it came with (the session then refuses it with too_many_connections).
 #pragma once
 
 #include <boost/asio/steady_timer.hpp>
@@ -22,6 +25,7 @@
 #include <string>
 
 #include "net/connection_context.hpp"
+#include "net/connection_limiter.hpp"
 #include "net/net.hpp"
 #include "net/streams.hpp"
 #include "rooms/snapshot_parts.hpp"
@@ -35,8 +39,9 @@ class ClientSession;
 template <class Stream>
 class WsConnection final : public SessionTransport, public std::enable_shared_from_this<WsConnection<Stream>> {
  public:
-  // `stream` is the connection the upgrade request came on (for TLS: already handshaken).
-  WsConnection(Stream&& stream, ConnectionContext ctx);
+  // `stream` is the connection the upgrade request came on (for TLS: already handshaken);
+  // `slot` its place (a WebSocket slot, or the HTTP one of an upgrade refused per address).
+  WsConnection(Stream&& stream, ConnectionContext ctx, ConnectionSlot slot);
   ~WsConnection() override;
 
   void run(beast::http::request<beast::http::string_body> req);
@@ -60,6 +65,7 @@ class WsConnection final : public SessionTransport, public std::enable_shared_fr
 
   beast::websocket::stream<Stream> ws_;
   ConnectionContext ctx_;
+  ConnectionSlot slot_;
   std::shared_ptr<ClientSession> session_;
   beast::flat_buffer read_buffer_;
   net::steady_timer timer_;

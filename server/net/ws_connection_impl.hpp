@@ -25,8 +25,9 @@ constexpr auto kTimerPeriod = std::chrono::milliseconds(250);
 }  // namespace
 
 template <class Stream>
-WsConnection<Stream>::WsConnection(Stream&& stream, ConnectionContext ctx)
-    : ws_(std::move(stream)), ctx_(ctx), session_(std::make_shared<ClientSession>(ws_.get_executor(), ctx.session)),
+WsConnection<Stream>::WsConnection(Stream&& stream, ConnectionContext ctx, ConnectionSlot slot)
+    : ws_(std::move(stream)), ctx_(ctx), slot_(std::move(slot)),
+      session_(std::make_shared<ClientSession>(ws_.get_executor(), ctx.session, slot_.group())),
       timer_(ws_.get_executor()) {}
 
 template <class Stream>
@@ -66,7 +67,10 @@ void WsConnection<Stream>::on_accept(beast::error_code ec) {
   last_heard_ = Clock::now();
   timer_.expires_after(kTimerPeriod);
   timer_.async_wait(beast::bind_front_handler(&WsConnection::on_timer, this->shared_from_this()));
-  session_->on_open();
+  // An upgrade past max-connections-per-ip came with its HTTP slot, not a WebSocket one.
+  const bool over_address_cap = slot_.kind() != SlotKind::websocket;
+  if (over_address_cap) ctx_.metrics.refused_ws_per_ip.fetch_add(1, std::memory_order_relaxed);
+  session_->on_open(over_address_cap);
   do_read();
 }
 
@@ -229,6 +233,7 @@ void WsConnection<Stream>::finish() {
   counted_ = false;
   text_queue_.clear();
   session_->on_transport_closed();
+  slot_.release();  // the socket is done: its address may open another
 }
 
 }  // namespace embody::server

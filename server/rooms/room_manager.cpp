@@ -8,11 +8,12 @@ RoomManager::RoomManager(boost::asio::io_context& ioc, Metrics& metrics, RoomSet
                          std::function<void(const std::string&)> on_dropped)
     : ioc_(ioc), metrics_(metrics), settings_(settings), max_rooms_(max_rooms), on_dropped_(std::move(on_dropped)) {}
 
-std::shared_ptr<Room> RoomManager::get_or_create(const std::string& name) {
+std::shared_ptr<Room> RoomManager::get_or_create(const std::string& name, const std::function<bool()>& may_create) {
   std::lock_guard lock(mutex_);
   auto it = rooms_.find(name);
   if (it == rooms_.end()) {
     if (rooms_.size() >= max_rooms_) return nullptr;
+    if (may_create && !may_create()) return nullptr;
     auto room = std::make_shared<Room>(ioc_, *this, metrics_, settings_, name);
     it = rooms_.emplace(name, room).first;
     metrics_.rooms.fetch_add(1, std::memory_order_relaxed);

@@ -28,8 +28,9 @@ class RoomManager {
               std::function<void(const std::string&)> on_dropped = {});
 
   // The room, created (and its tick started) when new, with one claim taken for the caller's
-  // request_join; nullptr when max_rooms is reached.
-  std::shared_ptr<Room> get_or_create(const std::string& name);
+  // request_join; nullptr when max_rooms is reached, or when the room would be new and
+  // `may_create` (if given; asked under the manager's lock, only then) says no.
+  std::shared_ptr<Room> get_or_create(const std::string& name, const std::function<bool()>& may_create = {});
   // Posted by a room whose last member left: dropped if it is still empty and unclaimed.
   void room_emptied(const std::shared_ptr<Room>& room);
   // Another node owns the room now: forgotten here at once (new joins look it up again) and told

@@ -16,6 +16,7 @@
 #include "rooms/room.hpp"
 #include "rooms/room_manager.hpp"
 #include "rooms/user.hpp"
+#include "session/rate_table.hpp"
 #include "session/session_registry.hpp"
 #include <embody/ik/tracking_validation.hpp>
 
@@ -78,8 +79,9 @@ std::optional<InputKind> input_kind(MessageKind kind) {
 
 }  // namespace
 
-ClientSession::ClientSession(net::any_io_executor strand, SessionContext context)
-    : strand_(std::move(strand)), ctx_(context), policy_(context.limits.max_pose_rate, context.limits.max_voice_rate) {}
+ClientSession::ClientSession(net::any_io_executor strand, SessionContext context, AddressGroup peer)
+    : strand_(std::move(strand)), ctx_(context), peer_(peer),
+      policy_(context.limits.max_pose_rate, context.limits.max_voice_rate) {}
 
 ClientSession::~ClientSession() { wear(nullptr); }
 
@@ -107,10 +109,15 @@ double ClientSession::now_seconds() const {
 
 // --- Transport events --------------------------------------------------------------------------
 
-void ClientSession::on_open() {
+void ClientSession::on_open(bool over_address_cap) {
   opened_at_ = Clock::now();
   ctx_.sessions.add(shared_from_this());
   if (ctx_.shutting_down) return close_with(kCloseGoingAway, "server is shutting down");
+  if (over_address_cap)
+    return refuse(make_error(protocol_error::too_many_connections,
+                             "this address (" + peer_.to_string() + ") has its maximum of " +
+                                 std::to_string(ctx_.limits.max_connections_per_ip) +
+                                 " open connections (max-connections-per-ip); close one or try again later"));
   if (static_cast<size_t>(ctx_.metrics.connections.load()) > ctx_.limits.max_connections)
     refuse(make_error(protocol_error::too_many_connections,
                       "this server has its maximum of " + std::to_string(ctx_.limits.max_connections) +
@@ -398,7 +405,23 @@ void ClientSession::on_claim(const std::string& room_name, uint64_t generation, 
 }
 
 void ClientSession::join_local(const std::string& room_name) {
-  auto room = ctx_.rooms.get_or_create(room_name);
+  // A new room takes a token of this address group's bucket (asked only when the room would be
+  // created, under the manager's lock); a room that exists is joined without one.
+  RateTable::Verdict creation = RateTable::Verdict::taken;
+  const auto may_create = [&] {
+    if (ctx_.room_creations) creation = ctx_.room_creations->take(peer_, now_seconds());
+    return creation == RateTable::Verdict::taken;
+  };
+  auto room = ctx_.rooms.get_or_create(room_name, may_create);
+  if (!room && creation != RateTable::Verdict::taken)
+    return refuse_resolution(
+        make_error(protocol_error::room_creation_rate,
+                   creation == RateTable::Verdict::empty
+                       ? "this address (" + peer_.to_string() + ") created its maximum of " +
+                             std::to_string(static_cast<int>(ctx_.room_creations->burst())) +
+                             " rooms a minute (max-rooms-per-minute); join a room that exists or wait a little"
+                       : "too many addresses are creating rooms at once; join a room that exists or wait a little"),
+        room_name);
   if (!room)
     return refuse_resolution(make_error(protocol_error::too_many_rooms,
                                         "this server has its maximum of " + std::to_string(ctx_.limits.max_rooms) + " rooms"),

@@ -12,6 +12,8 @@
 // - It holds its transport weakly: a session that outlives its connection (a room's post in
 //   flight) sends nothing more.
 // - One User record per room visit (rooms/user.hpp): a join makes a fresh one.
+// - A join that would create a room takes a token of the peer's address group
+//   (SessionContext::room_creations, max-rooms-per-minute); joining a room that exists takes none.
 #pragma once
 
 #include <boost/asio/any_io_executor.hpp>
@@ -29,6 +31,7 @@
 #include "rooms/room_member.hpp"
 #include "rooms/snapshot_parts.hpp"
 #include "rooms/snapshot_pool.hpp"
+#include "session/address_group.hpp"
 #include "session/input_policy.hpp"
 #include "session/jwt.hpp"
 #include "session/session_context.hpp"
@@ -45,12 +48,15 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
  public:
   using Clock = std::chrono::steady_clock;
 
-  ClientSession(boost::asio::any_io_executor strand, SessionContext context);
+  // `peer`: the address group the connection came from (room creation is counted by it).
+  ClientSession(boost::asio::any_io_executor strand, SessionContext context, AddressGroup peer = {});
   ~ClientSession() override;
 
   // --- From the transport, on the strand.
   void attach(std::weak_ptr<SessionTransport> transport);
-  void on_open();
+  // over_address_cap: the upgrade passed max-connections-per-ip; the session refuses it
+  // (too_many_connections) and closes.
+  void on_open(bool over_address_cap = false);
   void on_text(std::string_view text);
   void on_binary(std::span<const uint8_t> frame);
   void on_oversized(size_t bytes);
@@ -107,6 +113,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
 
   boost::asio::any_io_executor strand_;
   SessionContext ctx_;
+  const AddressGroup peer_;
   std::weak_ptr<SessionTransport> transport_;
   SessionPhase phase_;
   InputPolicy policy_;

@@ -1,7 +1,8 @@
 // What a client session needs from the rest of the server, and nothing more: limits, the avatar
 // catalog, the rooms, the cluster directory (null on a single node), metrics, the registry that
 // shutdown closes sessions through, the process-wide id counter and shutdown flag, and the
-// uploads (in a cluster, where an avatar uploaded on another node is fetched from).
+// uploads (in a cluster, where an avatar uploaded on another node is fetched from), and the rate
+// of rooms created per address group.
 #pragma once
 
 #include <atomic>
@@ -17,6 +18,7 @@ class AvatarUploads;
 class RoomManager;
 class ClusterDirectory;
 class SessionRegistry;
+class RateTable;
 
 struct SessionContext {
   const Limits& limits;
@@ -29,6 +31,7 @@ struct SessionContext {
   std::atomic<uint32_t>& next_user_id;
   const std::atomic<bool>& shutting_down;
   AvatarUploads* uploads = nullptr;          // null: no fetching (tests, or none wired)
+  RateTable* room_creations = nullptr;       // max-rooms-per-minute per address group; null: none
 };
 
 }  // namespace embody::server

@@ -28,6 +28,7 @@ fi
 rm -f "$OUT/port"
 nice -n "$NICE" "$BUILD/bin/embody-server" --assets "$ROOT/assets" --host 127.0.0.1 --port 0 --port-file "$OUT/port" \
   --threads 2 --tick-rate "$RATE" --max-connections $((USERS + 100)) --max-users-per-room 25 --log-level warn \
+  --max-handshakes-per-ip $((USERS + 100)) --max-connections-per-ip $((USERS + 100)) --max-rooms-per-minute $((USERS / 25 + 100)) \
   >"$OUT/profile-server.log" 2>&1 &
 PID=$!
 trap 'kill -TERM $PID 2>/dev/null || true' EXIT

@@ -96,10 +96,12 @@ for n in $USERS; do
             --threads "$SIM_THREADS" --quiet)
 
   log "$n users in $rooms rooms: embody-server"
-  # Every simulated user comes from 127.0.0.1: the per-address handshake cap (a defence against
-  # one attacker's many sockets) must not count them as one (servers before it lack the flag).
+  # Every simulated user comes from 127.0.0.1: the per-address caps (a defence against one
+  # attacker's many sockets and rooms) must not count them as one (servers before them lack the flags).
   per_ip=()
   "$SERVER" --help | grep -q max-handshakes-per-ip && per_ip=(--max-handshakes-per-ip $((n + 100)))
+  "$SERVER" --help | grep -q max-connections-per-ip &&
+    per_ip+=(--max-connections-per-ip $((n + 100)) --max-rooms-per-minute $((rooms + 100)))
   start_target "server-$n" "$SERVER" --assets "$ROOT/assets" --host 127.0.0.1 --threads "$SERVER_THREADS" \
     --tick-rate "$RATE" --max-connections $((n + 100)) --max-users-per-room "$ROOM_SIZE" --log-level warn "${per_ip[@]}"
   nice -n "$NICE" "$SIM" --url "ws://127.0.0.1:$PORT/ws" "${sim_args[@]}" --motion $MOTION --json "$OUT/sim-$n.json" \

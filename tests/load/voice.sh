@@ -38,7 +38,8 @@ run_one() {  # users talkers tag
   rm -f "$OUT/voice-port"
   nice -n "$NICE" "$SERVER" --assets "$ROOT/assets" --host 127.0.0.1 --port 0 --port-file "$OUT/voice-port" \
     --threads "$SERVER_THREADS" --max-connections $((n + 100)) --max-users-per-room "$ROOM_SIZE" \
-    --max-handshakes-per-ip $((n + 100)) --log-level warn >"$OUT/voice-server.log" 2>&1 &
+    --max-handshakes-per-ip $((n + 100)) --max-connections-per-ip $((n + 100)) --max-rooms-per-minute $((rooms + 100)) \
+    --log-level warn >"$OUT/voice-server.log" 2>&1 &
   local pid=$!
   for _ in $(seq 1 200); do [ -s "$OUT/voice-port" ] && break; sleep 0.05; done
   local talk=()

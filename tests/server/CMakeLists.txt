@@ -21,7 +21,7 @@ gtest_discover_tests(cluster_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 R
 
 # The server's own parts without sockets: the session phase machine, input policing, token
 # buckets, LatestValue, the snapshot pool, config precedence, room lifecycle, tokens, address
-# groups and the per-address rate table.
+# groups, the per-address rate table and connection limiter.
 add_executable(server_unit_tests
   unit/jwt_test.cpp
   unit/session_phase_test.cpp
@@ -33,6 +33,7 @@ add_executable(server_unit_tests
   unit/room_lifecycle_test.cpp
   unit/address_group_test.cpp
   unit/rate_table_test.cpp
+  unit/connection_limiter_test.cpp
 )
 target_link_libraries(server_unit_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main)
 gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)

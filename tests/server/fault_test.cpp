@@ -127,7 +127,8 @@ TEST(FaultTest, StalledReaderIsClosedWhileTheRoomKeepsItsRate) {
 TEST(FaultTest, TwoHundredClientsDroppingAtOnceAreNoticed) {
   // A long hello timeout: connections that never said hello are found by the pings alone. A long
   // stall timeout: the silent ones must be found by the keep-alive pings, not by their backlog.
-  ServerProcess server({"--hello-timeout-ms", "120000", "--stall-timeout-ms", "600000"});
+  // All 200 (and the survivors) come from 127.0.0.1: past max-connections-per-ip's default.
+  ServerProcess server({"--hello-timeout-ms", "120000", "--stall-timeout-ms", "600000", "--max-connections-per-ip", "1000"});
   const uint16_t port = server.port();
   constexpr int kRooms = 4, kPerRoom = 50, kSilentPerRoom = 12;  // 48 silent + 152 closed = 200
   std::vector<std::unique_ptr<WsClient>> survivors;

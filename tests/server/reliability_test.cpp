@@ -250,7 +250,9 @@ TEST(ReliabilityTest, JoinAfterUnreadPingsDoesNotUseFreedSnapshots) {
 // threads of 100 tries: concurrent, the race is hit far more often (on the old server here the
 // room kept 10 to 64 ghosts of 400 in every run; 64 is a full room).
 TEST(ReliabilityTest, HelloThenImmediateCloseLeavesNoGhost) {
-  ServerProcess server;
+  // Every try may create the room again (it empties between them), all from 127.0.0.1: past
+  // max-rooms-per-minute's default, which is not what this test is about.
+  ServerProcess server({"--max-rooms-per-minute", "100000"});
   const uint16_t port = server.port();
   constexpr int kThreads = 4, kTries = 100;
   const int done = hello_then_drop(port, "ghost", kThreads, kTries);

@@ -169,6 +169,19 @@ void WsClient::connect(uint16_t port, const std::string& target, const std::stri
   ws.read_message_max(16 << 20);
 }
 
+void WsClient::connect_from(const std::string& from, uint16_t port, const std::string& target) {
+  auto& ws = std::get<PlainWs>(impl_->ws);
+  auto& s = beast::get_lowest_layer(ws);
+  s.socket().open(tcp::v4());
+  s.socket().bind(tcp::endpoint(net::ip::make_address(from), 0));
+  s.expires_after(std::chrono::seconds(5));
+  s.connect(loopback(port));
+  s.socket().set_option(tcp::no_delay(true));
+  ws.handshake("127.0.0.1:" + std::to_string(port), target);
+  s.expires_never();
+  ws.read_message_max(16 << 20);
+}
+
 void WsClient::connect_tls(uint16_t port, const std::string& ca_file, const std::string& target) {
   impl_->tls = client_context(ca_file);
   auto& ws = impl_->ws.emplace<TlsWs>(impl_->ioc, *impl_->tls);

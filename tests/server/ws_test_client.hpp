@@ -50,6 +50,9 @@ class WsClient {
   WsClient& operator=(WsClient&&) noexcept;
   // Connects to ws://127.0.0.1:port/ws; throws on failure.
   void connect(uint16_t port, const std::string& target = "/ws", const std::string& origin = "");
+  // The same from the local address `from` (the socket is bound to it before connecting: on
+  // Linux loopback answers all of 127/8, so 127.0.0.2 is another client address).
+  void connect_from(const std::string& from, uint16_t port, const std::string& target = "/ws");
   // Connects to wss://localhost:port/ws over 127.0.0.1, trusting only the certificate in
   // `ca_file` and checking that it names localhost; throws on failure.
   void connect_tls(uint16_t port, const std::string& ca_file, const std::string& target = "/ws");

@@ -17,6 +17,7 @@ const GIVE_UP_CLOSE = new Set([4401, 4403, 4426, 1002, 1003]);
 const HUMAN = {
   room_full: 'This room is full. Try another room name.',
   too_many_rooms: 'The server has too many rooms open right now. Join an existing room or try later.',
+  room_creation_rate: 'Too many new rooms from your network just now. Join an existing room or try again in a minute.',
   protocol_version: 'This page speaks a protocol version the server does not: reload the page.',
   token_missing: 'This server needs an access token (none given).',
   token_malformed: 'The access token is not valid.',

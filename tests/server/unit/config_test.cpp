@@ -50,6 +50,24 @@ TEST(Config, ConfigFileFromTheEnvironmentAndFlagEqualsForm) {
   std::filesystem::remove(file);
 }
 
+TEST(Config, PerAddressLimitsReadLikeEveryOtherSetting) {
+  EXPECT_EQ(Limits{}.max_connections_per_ip, 100u);
+  EXPECT_DOUBLE_EQ(Limits{}.max_rooms_per_minute, 60.0);
+  const auto file = write_file("max-connections-per-ip = 7\nmax-rooms-per-minute = 9\n");
+  Env env({"EMBODY_MAX_ROOMS_PER_MINUTE=12"});
+  auto r = parse_config({"--config", file.string()}, env.envp());
+  ASSERT_TRUE(r.config) << r.message;
+  EXPECT_EQ(r.config->limits.max_connections_per_ip, 7u);       // file
+  EXPECT_DOUBLE_EQ(r.config->limits.max_rooms_per_minute, 12);  // environment over file
+  r = parse_config({"--max-connections-per-ip", "3", "--max-rooms-per-minute=0.5"}, env.envp());
+  ASSERT_TRUE(r.config) << r.message;
+  EXPECT_EQ(r.config->limits.max_connections_per_ip, 3u);
+  EXPECT_DOUBLE_EQ(r.config->limits.max_rooms_per_minute, 0.5);  // flag
+  EXPECT_FALSE(parse_config({"--max-connections-per-ip", "0"}, env.envp()).config);
+  EXPECT_FALSE(parse_config({"--max-rooms-per-minute", "0"}, env.envp()).config);
+  std::filesystem::remove(file);
+}
+
 TEST(Config, BadInputIsRefusedNamingWhatIsWrong) {
   Env env({});
   struct Case {
@@ -78,7 +96,8 @@ TEST(Config, HelpListsEverySettingWithItsVariable) {
   auto r = parse_config({"--help"}, env.envp());
   EXPECT_FALSE(r.config);
   EXPECT_EQ(r.exit_code, 0);
-  for (const char* name : {"--max-connections", "--max-http-connections", "--max-handshakes-per-ip", "EMBODY_TICK_RATE"})
+  for (const char* name : {"--max-connections", "--max-http-connections", "--max-handshakes-per-ip", "--max-connections-per-ip",
+                           "EMBODY_MAX_CONNECTIONS_PER_IP", "--max-rooms-per-minute", "EMBODY_TICK_RATE"})
     EXPECT_NE(r.message.find(name), std::string::npos) << name;
 }
 
