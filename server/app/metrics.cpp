@@ -64,6 +64,8 @@ std::string Metrics::render() const {
   line(s, "embody_avatars_refused", "gauge", "avatar files refused at start", avatars_refused.load());
   line(s, "embody_avatars_uploaded_total", "counter", "avatars uploaded (POST /api/avatars answered 201)", avatars_uploaded.load());
   line(s, "embody_avatars_fetched_total", "counter", "avatars uploaded on other nodes, taken from the cluster's store", avatars_fetched.load());
+  line(s, "embody_avatar_fetches_total", "counter", "fetches from the cluster's store asked for an avatar id this node lacks",
+       avatar_fetches.load());
   s << "# HELP embody_avatars_refused_total uploads refused, by error code\n# TYPE embody_avatars_refused_total counter\n";
   {
     std::lock_guard lock(errors_mutex_);

@@ -63,6 +63,7 @@ struct Metrics {
   std::atomic<int64_t> avatars_refused{0};
   std::atomic<uint64_t> avatars_uploaded{0};      // POST /api/avatars answered 201
   std::atomic<uint64_t> avatars_fetched{0};       // uploads of other nodes taken from the cluster's store
+  std::atomic<uint64_t> avatar_fetches{0};        // fetches of an unknown id asked for (hello, set_avatar, GET)
   std::atomic<int64_t> redis_up{-1};              // -1: no cluster configured
   std::atomic<uint64_t> redirects{0};
   std::atomic<int64_t> tls{0};                    // 1: https and wss (--tls-cert)

@@ -178,6 +178,7 @@ void HttpSession<Stream>::on_read(beast::error_code ec, size_t) {
   AvatarUploads* uploads = ctx_.site.uploads;
   if (auto id = catalog_entry_id(req); id && uploads && uploads->shares() && !ctx_.site.avatars->find(*id)) {
     auto held = std::make_shared<HttpRequest>(std::move(req));
+    ctx_.metrics.avatar_fetches.fetch_add(1, std::memory_order_relaxed);
     uploads->fetch(*id, [self = this->shared_from_this(), held](bool) {
       net::post(self->stream_.get_executor(), [self, held] { self->answer(*held); });
     });

@@ -218,19 +218,12 @@ bool ClientSession::admit(InputKind kind) {
   return false;
 }
 
+// 1. The token (with --auth-secret), 2. the avatar, fetched from the cluster's store only for a
+// hello whose token verified (and checked again when the fetch answers: it may have expired),
+// 3. who this is, 4. the room.
 void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch) {
   ++fetch_generation_;  // a fetch for an earlier message is answered to nobody
-  const Avatar* avatar = ctx_.avatars.find(hello.avatar);
-  if (!avatar) {
-    if (!after_fetch && can_fetch(hello.avatar))
-      return fetch_then(hello.avatar, [hello](ClientSession& self) {
-        if (self.phase_.phase() == Phase::connected) self.handle_hello(hello, true);
-      });
-    if (!hello.avatar.empty())
-      return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
-    avatar = ctx_.avatars.fallback();
-    if (!avatar) return refuse(make_error(protocol_error::internal, "this server has no avatars"));
-  }
+  // 1. The token.
   std::string name = hello.name;
   std::optional<TokenClaims> claims;
   if (!ctx_.auth_secret.empty()) {
@@ -243,6 +236,19 @@ void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch)
     claims = std::move(*verified);
     name = claims->subject;  // the token, not the client, says who this is
   }
+  // 2. The avatar.
+  const Avatar* avatar = ctx_.avatars.find(hello.avatar);
+  if (!avatar) {
+    if (!after_fetch && can_fetch(hello.avatar))
+      return fetch_then(hello.avatar, [hello](ClientSession& self) {
+        if (self.phase_.phase() == Phase::connected) self.handle_hello(hello, true);
+      });
+    if (!hello.avatar.empty())
+      return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
+    avatar = ctx_.avatars.fallback();
+    if (!avatar) return refuse(make_error(protocol_error::internal, "this server has no avatars"));
+  }
+  // 3. Who this is.
   if (!wear(avatar)) return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
   claims_ = std::move(claims);
   user_id_ = ctx_.next_user_id.fetch_add(1);
@@ -260,6 +266,7 @@ void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch)
   may_speak_ = !claims_ || claims_->speak;
   voice_listener_.store(wants_voice_ ? user_id_ : 0, std::memory_order_relaxed);
   phase_.apply(PhaseEvent::hello_accepted);
+  // 4. The room.
   resolve_room(hello.room);
 }
 
@@ -287,16 +294,22 @@ void ClientSession::handle_set_avatar(const std::string& avatar_id, bool after_f
 }
 
 bool ClientSession::can_fetch(const std::string& avatar_id) const {
-  return ctx_.uploads && ctx_.uploads->shares() && !avatar_id.empty();
+  return ctx_.uploads && ctx_.uploads->shares() && !avatar_id.empty() && !fetch_under_way_ &&
+         fetches_started_ < kMaxAvatarFetches;
 }
 
 void ClientSession::fetch_then(const std::string& avatar_id, std::function<void(ClientSession&)> then) {
   const uint64_t generation = fetch_generation_;
+  ++fetches_started_;
+  fetch_under_way_ = true;
+  ctx_.metrics.avatar_fetches.fetch_add(1, std::memory_order_relaxed);
   std::weak_ptr<ClientSession> weak = weak_from_this();
   ctx_.uploads->fetch(avatar_id, [weak, generation, strand = strand_, then = std::move(then)](bool) mutable {
     net::post(strand, [weak, generation, then = std::move(then)] {
       auto self = weak.lock();
-      if (self && self->fetch_generation_ == generation) then(*self);
+      if (!self) return;
+      self->fetch_under_way_ = false;
+      if (self->fetch_generation_ == generation) then(*self);
     });
   });
 }

@@ -12,6 +12,9 @@
 // - It holds its transport weakly: a session that outlives its connection (a room's post in
 //   flight) sends nothing more.
 // - One User record per room visit (rooms/user.hpp): a join makes a fresh one.
+// - Avatar fetches from the cluster's store (an id this node lacks) start only for a hello whose
+//   token verified, or a set_avatar after it, one at a time and kMaxAvatarFetches per session;
+//   past them an unknown id is unknown_avatar.
 // - A join that would create a room takes a token of the peer's address group
 //   (SessionContext::room_creations, max-rooms-per-minute); joining a room that exists takes none.
 #pragma once
@@ -47,6 +50,8 @@ struct User;
 class ClientSession final : public RoomMember, public std::enable_shared_from_this<ClientSession> {
  public:
   using Clock = std::chrono::steady_clock;
+
+  static constexpr int kMaxAvatarFetches = 4;  // a session's fetches of unknown avatar ids, in all
 
   // `peer`: the address group the connection came from (room creation is counted by it).
   ClientSession(boost::asio::any_io_executor strand, SessionContext context, AddressGroup peer = {});
@@ -89,6 +94,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   void handle_set_avatar(const std::string& avatar_id, bool after_fetch = false);
   // In a cluster: an avatar id this node does not list may be an upload of another node. Asks
   // the store (off this strand), then runs `then` here unless the session moved on meanwhile.
+  // can_fetch: there is a store, and this session has a fetch left and none under way.
   bool can_fetch(const std::string& avatar_id) const;
   void fetch_then(const std::string& avatar_id, std::function<void(ClientSession&)> then);
   bool wear(const Avatar* avatar);
@@ -141,6 +147,8 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   uint64_t join_ticket_ = 0;             // the request_join whose answer is awaited
   uint64_t lookup_generation_ = 0;       // the cluster look-up whose answer is awaited
   uint64_t fetch_generation_ = 0;        // the avatar fetch whose answer is awaited
+  int fetches_started_ = 0;              // of kMaxAvatarFetches
+  bool fetch_under_way_ = false;         // one at a time
 
   // Snapshot hand-off from the room's tick (any thread) to the transport (this strand).
   SnapshotSlot snapshot_;

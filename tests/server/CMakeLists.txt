@@ -14,7 +14,8 @@ gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
 add_executable(cluster_tests cluster_test.cpp cluster_upload_test.cpp)
-target_link_libraries(cluster_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+# embody_server_core for session/jwt.hpp: tokens signed as a deployment's issuer would.
+target_link_libraries(cluster_tests PRIVATE embody_ws_test_client embody_protocol embody_server_core embody_test_support
   GTest::gtest_main nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
 add_dependencies(cluster_tests embody-server)
 gtest_discover_tests(cluster_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

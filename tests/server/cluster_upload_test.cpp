@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <hiredis/hiredis.h>
 
+#include <ctime>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -13,6 +14,7 @@
 #include "cluster_helpers.hpp"
 #include "redis_process.hpp"
 #include "server_process.hpp"
+#include "session/jwt.hpp"
 #include "test_paths.hpp"
 #include "upload_helpers.hpp"
 #include "ws_test_client.hpp"
@@ -181,6 +183,80 @@ TEST_F(ClusterUploadTest, BytesThatDoNotHashToTheirIdAreNotTaken) {
   // B still serves: a user joins with the default avatar.
   WsClient ok;
   EXPECT_GT(join(ok, b(), "fine", "guess-room"), 0u);
+}
+
+// Issue 26: an unknown avatar id in a hello started a fetch from the cluster's store before the
+// token was checked, so that anyone could keep a node's fetch slots (and its Redis) busy without
+// a token. Now the token comes first, and a session has kMaxAvatarFetches fetches, one at a time.
+class ClusterFetchTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!redis_available()) GTEST_SKIP() << "redis-server is not installed (apt-get install redis-server)";
+    redis_ = std::make_unique<RedisProcess>();
+    node_ = std::make_unique<ServerProcess>(std::vector<std::string>{
+        "--redis", redis_->address(), "--node-id", "node-a", "--lease-ms", "1500", "--auth-secret", kSecret});
+  }
+  static std::string token(const std::string& secret) {
+    return server::sign_token(R"({"sub":"ada","rooms":["*"],"exp":)" + std::to_string(std::time(nullptr) + 600) + "}", secret);
+  }
+  // A hello at the node wearing `avatar` with `token` (empty: none): the welcome or the error
+  // (an empty object: neither came).
+  json hello_with_token(WsClient& c, const std::string& avatar, const std::string& tok) {
+    json h = json::parse(hello_wearing("ada", "fetch-room", avatar));
+    if (!tok.empty()) h["token"] = tok;
+    c.connect(node_->port());
+    c.send_text(h.dump());
+    json reply = next_of(c, {"welcome", "error", "redirect"}, 10s);
+    return reply.is_object() ? reply : json::object();
+  }
+
+  static constexpr const char* kSecret = "s3cret";
+  std::unique_ptr<RedisProcess> redis_;
+  std::unique_ptr<ServerProcess> node_;
+};
+
+TEST_F(ClusterFetchTest, AHelloWithABadTokenGetsTheTokenErrorAndFetchesNothing) {
+  const std::string unknown = "0123456789abcdef01234567";  // 24 hex digits: an upload's id, in no store
+  struct Case {
+    std::string token, code;
+  };
+  for (const Case& c : std::vector<Case>{{"", "token_missing"},
+                                         {"garbage", "token_malformed"},
+                                         {token("not-the-secret"), "token_bad_signature"}}) {
+    WsClient ws;
+    const json e = hello_with_token(ws, unknown, c.token);
+    EXPECT_EQ(e.value("code", ""), c.code) << e.dump();
+  }
+  EXPECT_EQ(metric(node_->port(), "embody_avatar_fetches_total"), 0);
+  EXPECT_EQ(node_->log().find("avatar store: " + unknown), std::string::npos) << "the store was asked for " << unknown;
+  // With a valid token the same hello asks the store, once, and hears unknown_avatar.
+  WsClient ws;
+  const json e = hello_with_token(ws, unknown, token(kSecret));
+  EXPECT_EQ(e.value("code", ""), "unknown_avatar") << e.dump();
+  EXPECT_EQ(metric(node_->port(), "embody_avatar_fetches_total"), 1);
+  EXPECT_NE(node_->log().find("avatar store: " + unknown + " not to be had"), std::string::npos);
+}
+
+TEST_F(ClusterFetchTest, ASessionFetchesAtMostFourUnknownAvatars) {
+  // Five unknown ids, one after the other, in a hello and then set_avatar (within their rates):
+  // the first four are asked of the store, the fifth is not; each is unknown_avatar, and the
+  // session goes on.
+  WsClient ws;
+  EXPECT_EQ(hello_with_token(ws, "000000000000000000000000", token(kSecret)).value("code", ""), "unknown_avatar");
+  json h = json::parse(hello_wearing("ada", "fetch-room", "embody_mixamo_t"));
+  h["token"] = token(kSecret);
+  ws.send_text(h.dump());
+  ASSERT_EQ(next_of(ws, {"welcome", "error"}, 10s).value("type", ""), "welcome");
+  for (int i = 1; i < 5; ++i) {
+    const std::string id = "00000000000000000000000" + std::to_string(i);
+    ws.send_text(json{{"type", "set_avatar"}, {"avatar", id}}.dump());
+    const json e = next_of(ws, {"error"}, 10s);
+    EXPECT_EQ(e.is_object() ? e.value("code", "") : "(none)", "unknown_avatar") << i << ": " << e.dump();
+    EXPECT_EQ(metric(node_->port(), "embody_avatar_fetches_total"), std::min(i + 1, 4)) << i;
+  }
+  EXPECT_EQ(node_->log().find("avatar store: 000000000000000000000004"), std::string::npos);
+  ws.send_text(R"({"type":"ping","t":1})");
+  EXPECT_FALSE(next_of(ws, {"pong"}).is_null());
 }
 
 }  // namespace
