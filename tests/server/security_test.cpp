@@ -87,17 +87,23 @@ TEST_F(SecurityTest, OtherOriginsAreRefusedAtTheUpgrade) {
 
 using namespace std::chrono_literals;
 
-// The first text message of `c` (snapshots skipped), as JSON; null when none comes.
+// The first text message of `c` (snapshots skipped), as JSON; an empty object when none comes.
 json first_text(WsClient& c, std::chrono::milliseconds within = 5s) {
   auto m = c.read_until([](const WsMessage& m) { return !m.binary; }, within);
-  return m ? json::parse(m->data) : json{};
+  return m ? json::parse(m->data) : json::object();
 }
 
-// Says hello from `from` for `room`; the welcome or the error (null: neither came).
+// The next welcome or error of `c`; an empty object when neither comes.
+json next_reply(WsClient& c) {
+  json reply = next_of(c, {"welcome", "error"});
+  return reply.is_object() ? reply : json::object();
+}
+
+// Says hello from `from` for `room`; the welcome or the error (an empty object: neither came).
 json hello_from(WsClient& c, const std::string& from, uint16_t port, const std::string& name, const std::string& room) {
   c.connect_from(from, port);
   c.send_text(hello(name, room));
-  return next_of(c, {"welcome", "error"});
+  return next_reply(c);
 }
 
 TEST(AddressLimits, WebSocketsPastTheCapOfOneAddressAreRefusedWhileAnotherAddressConnects) {
@@ -168,14 +174,14 @@ TEST(AddressLimits, OneAddressCreatesAtMostItsRoomsAMinuteAndStillJoinsRoomsThat
   EXPECT_NE(e.value("message", "").find("max-rooms-per-minute"), std::string::npos) << e.dump();
   // A corrected hello into a room that exists is welcome.
   a.send_text(hello("a", "shared"));
-  json w = next_of(a, {"welcome", "error"});
+  json w = next_reply(a);
   ASSERT_EQ(w["type"], "welcome") << w.dump();
   EXPECT_EQ(w["peers"].size(), 1u);
   // Joins: to a new room refused, to a room that exists (one the same address made) welcome.
   a.send_text(R"({"type":"join","room":"new-4"})");
-  EXPECT_EQ(next_of(a, {"welcome", "error"}).value("code", ""), "room_creation_rate");
+  EXPECT_EQ(next_reply(a).value("code", ""), "room_creation_rate");
   a.send_text(R"({"type":"join","room":"new-0"})");
-  EXPECT_EQ(next_of(a, {"welcome", "error"}).value("type", ""), "welcome");
+  EXPECT_EQ(next_reply(a).value("type", ""), "welcome");
   // Another address still creates rooms (it has made one of its three).
   WsClient b;
   EXPECT_EQ(hello_from(b, "127.0.0.2", port, "b", "b-new")["type"], "welcome");
