@@ -6,7 +6,10 @@
 // limit of one that drained its bucket. Past the hard bound, while every bucket in it is still
 // refilling, a group not in the table is refused (table_full) rather than any limit forgotten.
 // Entries are kept in the order their buckets refill: forgetting the refilled ones costs
-// O(log n) each, once, and nothing scans the table.
+// O(log n) each, once, and nothing scans the table. A take forgets at most kForgetPerTake of them
+// (a whole table refilling at once cost one take 9.5 ms at 100,000 groups, under the caller's
+// locks); a refilled bucket still held is as good as a new one, and a table at its bound with a
+// refilled bucket at the front frees that place before it refuses anyone.
 //
 // Thread-safe (one mutex; a take is a hash look-up and two ordered-map steps). Time is passed in
 // (seconds on any monotonic clock), as TokenBucket takes it, so tests drive it with made-up clocks.
@@ -25,10 +28,11 @@ namespace embody::server {
 
 class RateTable {
  public:
-  // About 200 bytes a group (two nodes, the bucket): some 20 MB at the bound. Only groups whose
-  // bucket is not yet full are held, so reaching it takes that many distinct groups within one
-  // refill time (10 s for one upload at 6 a minute, 1 s for one room at 60 a minute).
+  // About 160 bytes a group (two nodes, the bucket; measured): some 16 MB at the bound. Only groups
+  // whose bucket is not yet full are held, so reaching it takes that many distinct groups within
+  // one refill time (10 s for one upload at 6 a minute, 1 s for one room at 60 a minute).
   static constexpr size_t kDefaultMaxGroups = 100000;
+  static constexpr size_t kForgetPerTake = 32;
 
   enum class Verdict {
     taken,       // the group had a token: go on
@@ -58,7 +62,7 @@ class RateTable {
     return taken ? Verdict::taken : Verdict::empty;
   }
 
-  // Groups held (those whose bucket had not refilled at the last take).
+  // Groups held: those whose bucket is still refilling, and refilled ones not yet forgotten.
   size_t size() const {
     std::lock_guard lock(mutex_);
     return entries_.size();
@@ -75,7 +79,8 @@ class RateTable {
   };
 
   void forget_refilled(double now) {
-    while (!by_full_at_.empty() && by_full_at_.begin()->first <= now) {
+    for (size_t n = 0;
+         n < kForgetPerTake && !by_full_at_.empty() && by_full_at_.begin()->first <= now; ++n) {
       entries_.erase(by_full_at_.begin()->second);
       by_full_at_.erase(by_full_at_.begin());
     }

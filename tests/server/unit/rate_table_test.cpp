@@ -76,9 +76,12 @@ TEST(RateTable, RefilledBucketsAreForgottenAndOnlyThose) {
   for (int i = 0; i < 3; ++i) t.take(drained, 0.0);
   for (uint32_t i = 0; i < 1000; ++i) t.take(nth_v4(i), 0.0);  // one token each: full again at 1 s
   EXPECT_EQ(t.size(), 1001u);
-  EXPECT_EQ(t.take(nth_v4(5000), 1.5), Verdict::taken);  // the 1000 have refilled and are gone
-  EXPECT_EQ(t.size(), 2u);                               // the drained one (full at 3 s) is held
-  EXPECT_EQ(t.take(drained, 1.5), Verdict::taken);       // 1.5 tokens back, not 3
+  // At 1.5 s the 1000 have refilled: each take forgets kForgetPerTake of them, never more.
+  EXPECT_EQ(t.take(nth_v4(5000), 1.5), Verdict::taken);
+  EXPECT_EQ(t.size(), 1001u - RateTable::kForgetPerTake + 1);
+  for (uint32_t i = 1; i < 40; ++i) t.take(nth_v4(5000 + i), 1.5);
+  EXPECT_EQ(t.size(), 41u);  // the 40 new ones, and the drained one (full at 3 s) is held
+  EXPECT_EQ(t.take(drained, 1.5), Verdict::taken);  // 1.5 tokens back, not 3
   EXPECT_EQ(t.take(drained, 1.5), Verdict::empty);
 }
 
@@ -95,6 +98,16 @@ TEST(RateTable, PastTheHardBoundNewGroupsAreRefusedAndNoLimitIsForgotten) {
   // Once buckets refill (one token: 10 s), their places are free again.
   EXPECT_EQ(t.take(nth_v4(50000), 10.2), Verdict::taken);
   EXPECT_EQ(t.take(drained, 10.2), Verdict::taken);
+}
+
+TEST(RateTable, AFullTableWhoseBucketsAllRefillFreesPlacesAtOnce) {
+  // At the bound, every bucket refilled at the same moment: the next take forgets a few (not all
+  // 5000 under its lock) and is admitted, and so is everyone after it.
+  RateTable t(1.0, 1, 5000);
+  for (uint32_t i = 0; i < 5000; ++i) ASSERT_EQ(t.take(nth_v4(i), 0.0), Verdict::taken);
+  EXPECT_EQ(t.take(nth_v6(1), 0.5), Verdict::table_full);
+  for (uint32_t i = 0; i < 5000; ++i) ASSERT_EQ(t.take(nth_v6(i), 2.0), Verdict::taken) << i;
+  EXPECT_LE(t.size(), 5000u);
 }
 
 }  // namespace
