@@ -136,6 +136,7 @@ class AvatarUploads {
   bool stopping_ = false;
   const std::unique_ptr<SharedAvatarStore> shared_;  // upload thread only
 
+  // Uploads a minute per address group; after settings_, which it is made from.
   RateTable rates_{settings_.per_minute / 60.0, settings_.per_minute < 1.0 ? 1.0 : settings_.per_minute};
   std::atomic<uint64_t> incoming_counter_{0};
   std::thread worker_;  // last: starts once the rest is built
