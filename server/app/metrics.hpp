@@ -63,6 +63,7 @@ struct Metrics {
   std::atomic<int64_t> avatars_refused{0};
   std::atomic<uint64_t> avatars_uploaded{0};      // POST /api/avatars answered 201
   std::atomic<uint64_t> avatars_fetched{0};       // uploads of other nodes taken from the cluster's store
+  std::atomic<uint64_t> avatar_fetches{0};        // fetches of an unknown id asked for (hello, set_avatar, GET)
   std::atomic<int64_t> redis_up{-1};              // -1: no cluster configured
   std::atomic<uint64_t> redirects{0};
   std::atomic<int64_t> tls{0};                    // 1: https and wss (--tls-cert)
@@ -70,6 +71,7 @@ struct Metrics {
   std::atomic<int64_t> http_connections{0};       // connections that are not WebSockets
   std::atomic<uint64_t> refused_http_cap{0};      // closed at accept: max-http-connections reached
   std::atomic<uint64_t> refused_per_ip{0};        // closed at accept: max-handshakes-per-ip reached
+  std::atomic<uint64_t> refused_ws_per_ip{0};     // upgrades refused: max-connections-per-ip reached
   std::atomic<uint64_t> accept_errors{0};         // accept() failures (EMFILE, ...): each one backs off
   Histogram tick_seconds;
 

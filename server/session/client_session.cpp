@@ -16,6 +16,7 @@
 #include "rooms/room.hpp"
 #include "rooms/room_manager.hpp"
 #include "rooms/user.hpp"
+#include "session/rate_table.hpp"
 #include "session/session_registry.hpp"
 #include <embody/ik/tracking_validation.hpp>
 
@@ -78,8 +79,9 @@ std::optional<InputKind> input_kind(MessageKind kind) {
 
 }  // namespace
 
-ClientSession::ClientSession(net::any_io_executor strand, SessionContext context)
-    : strand_(std::move(strand)), ctx_(context), policy_(context.limits.max_pose_rate, context.limits.max_voice_rate) {}
+ClientSession::ClientSession(net::any_io_executor strand, SessionContext context, AddressGroup peer)
+    : strand_(std::move(strand)), ctx_(context), peer_(peer),
+      policy_(context.limits.max_pose_rate, context.limits.max_voice_rate) {}
 
 ClientSession::~ClientSession() { wear(nullptr); }
 
@@ -107,10 +109,15 @@ double ClientSession::now_seconds() const {
 
 // --- Transport events --------------------------------------------------------------------------
 
-void ClientSession::on_open() {
+void ClientSession::on_open(bool over_address_cap) {
   opened_at_ = Clock::now();
   ctx_.sessions.add(shared_from_this());
   if (ctx_.shutting_down) return close_with(kCloseGoingAway, "server is shutting down");
+  if (over_address_cap)
+    return refuse(make_error(protocol_error::too_many_connections,
+                             "this address (" + peer_.to_string() + ") has its maximum of " +
+                                 std::to_string(ctx_.limits.max_connections_per_ip) +
+                                 " open connections (max-connections-per-ip); close one or try again later"));
   if (static_cast<size_t>(ctx_.metrics.connections.load()) > ctx_.limits.max_connections)
     refuse(make_error(protocol_error::too_many_connections,
                       "this server has its maximum of " + std::to_string(ctx_.limits.max_connections) +
@@ -211,19 +218,12 @@ bool ClientSession::admit(InputKind kind) {
   return false;
 }
 
+// 1. The token (with --auth-secret), 2. the avatar, fetched from the cluster's store only for a
+// hello whose token verified (and checked again when the fetch answers: it may have expired),
+// 3. who this is, 4. the room.
 void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch) {
   ++fetch_generation_;  // a fetch for an earlier message is answered to nobody
-  const Avatar* avatar = ctx_.avatars.find(hello.avatar);
-  if (!avatar) {
-    if (!after_fetch && can_fetch(hello.avatar))
-      return fetch_then(hello.avatar, [hello](ClientSession& self) {
-        if (self.phase_.phase() == Phase::connected) self.handle_hello(hello, true);
-      });
-    if (!hello.avatar.empty())
-      return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
-    avatar = ctx_.avatars.fallback();
-    if (!avatar) return refuse(make_error(protocol_error::internal, "this server has no avatars"));
-  }
+  // 1. The token.
   std::string name = hello.name;
   std::optional<TokenClaims> claims;
   if (!ctx_.auth_secret.empty()) {
@@ -236,6 +236,19 @@ void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch)
     claims = std::move(*verified);
     name = claims->subject;  // the token, not the client, says who this is
   }
+  // 2. The avatar.
+  const Avatar* avatar = ctx_.avatars.find(hello.avatar);
+  if (!avatar) {
+    if (!after_fetch && can_fetch(hello.avatar))
+      return fetch_then(hello.avatar, [hello](ClientSession& self) {
+        if (self.phase_.phase() == Phase::connected) self.handle_hello(hello, true);
+      });
+    if (!hello.avatar.empty())
+      return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
+    avatar = ctx_.avatars.fallback();
+    if (!avatar) return refuse(make_error(protocol_error::internal, "this server has no avatars"));
+  }
+  // 3. Who this is.
   if (!wear(avatar)) return refuse(make_error(protocol_error::unknown_avatar, "hello.avatar: not in /api/avatars"));
   claims_ = std::move(claims);
   user_id_ = ctx_.next_user_id.fetch_add(1);
@@ -253,6 +266,7 @@ void ClientSession::handle_hello(const protocol::Hello& hello, bool after_fetch)
   may_speak_ = !claims_ || claims_->speak;
   voice_listener_.store(wants_voice_ ? user_id_ : 0, std::memory_order_relaxed);
   phase_.apply(PhaseEvent::hello_accepted);
+  // 4. The room.
   resolve_room(hello.room);
 }
 
@@ -280,16 +294,22 @@ void ClientSession::handle_set_avatar(const std::string& avatar_id, bool after_f
 }
 
 bool ClientSession::can_fetch(const std::string& avatar_id) const {
-  return ctx_.uploads && ctx_.uploads->shares() && !avatar_id.empty();
+  return ctx_.uploads && ctx_.uploads->shares() && !avatar_id.empty() && !fetch_under_way_ &&
+         fetches_started_ < kMaxAvatarFetches;
 }
 
 void ClientSession::fetch_then(const std::string& avatar_id, std::function<void(ClientSession&)> then) {
   const uint64_t generation = fetch_generation_;
+  ++fetches_started_;
+  fetch_under_way_ = true;
+  ctx_.metrics.avatar_fetches.fetch_add(1, std::memory_order_relaxed);
   std::weak_ptr<ClientSession> weak = weak_from_this();
   ctx_.uploads->fetch(avatar_id, [weak, generation, strand = strand_, then = std::move(then)](bool) mutable {
     net::post(strand, [weak, generation, then = std::move(then)] {
       auto self = weak.lock();
-      if (self && self->fetch_generation_ == generation) then(*self);
+      if (!self) return;
+      self->fetch_under_way_ = false;
+      if (self->fetch_generation_ == generation) then(*self);
     });
   });
 }
@@ -398,7 +418,23 @@ void ClientSession::on_claim(const std::string& room_name, uint64_t generation, 
 }
 
 void ClientSession::join_local(const std::string& room_name) {
-  auto room = ctx_.rooms.get_or_create(room_name);
+  // A new room takes a token of this address group's bucket (asked only when the room would be
+  // created, under the manager's lock); a room that exists is joined without one.
+  RateTable::Verdict creation = RateTable::Verdict::taken;
+  const auto may_create = [&] {
+    if (ctx_.room_creations) creation = ctx_.room_creations->take(peer_, now_seconds());
+    return creation == RateTable::Verdict::taken;
+  };
+  auto room = ctx_.rooms.get_or_create(room_name, may_create);
+  if (!room && creation != RateTable::Verdict::taken)
+    return refuse_resolution(
+        make_error(protocol_error::room_creation_rate,
+                   creation == RateTable::Verdict::empty
+                       ? "this address (" + peer_.to_string() + ") created its maximum of " +
+                             std::to_string(static_cast<int>(ctx_.room_creations->burst())) +
+                             " rooms a minute (max-rooms-per-minute); join a room that exists or wait a little"
+                       : "too many addresses are creating rooms at once; join a room that exists or wait a little"),
+        room_name);
   if (!room)
     return refuse_resolution(make_error(protocol_error::too_many_rooms,
                                         "this server has its maximum of " + std::to_string(ctx_.limits.max_rooms) + " rooms"),

@@ -12,6 +12,11 @@
 // - It holds its transport weakly: a session that outlives its connection (a room's post in
 //   flight) sends nothing more.
 // - One User record per room visit (rooms/user.hpp): a join makes a fresh one.
+// - Avatar fetches from the cluster's store (an id this node lacks) start only for a hello whose
+//   token verified, or a set_avatar after it, one at a time and kMaxAvatarFetches per session;
+//   past them an unknown id is unknown_avatar.
+// - A join that would create a room takes a token of the peer's address group
+//   (SessionContext::room_creations, max-rooms-per-minute); joining a room that exists takes none.
 #pragma once
 
 #include <boost/asio/any_io_executor.hpp>
@@ -29,6 +34,7 @@
 #include "rooms/room_member.hpp"
 #include "rooms/snapshot_parts.hpp"
 #include "rooms/snapshot_pool.hpp"
+#include "session/address_group.hpp"
 #include "session/input_policy.hpp"
 #include "session/jwt.hpp"
 #include "session/session_context.hpp"
@@ -45,12 +51,17 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
  public:
   using Clock = std::chrono::steady_clock;
 
-  ClientSession(boost::asio::any_io_executor strand, SessionContext context);
+  static constexpr int kMaxAvatarFetches = 4;  // a session's fetches of unknown avatar ids, in all
+
+  // `peer`: the address group the connection came from (room creation is counted by it).
+  ClientSession(boost::asio::any_io_executor strand, SessionContext context, AddressGroup peer = {});
   ~ClientSession() override;
 
   // --- From the transport, on the strand.
   void attach(std::weak_ptr<SessionTransport> transport);
-  void on_open();
+  // over_address_cap: the upgrade passed max-connections-per-ip; the session refuses it
+  // (too_many_connections) and closes.
+  void on_open(bool over_address_cap = false);
   void on_text(std::string_view text);
   void on_binary(std::span<const uint8_t> frame);
   void on_oversized(size_t bytes);
@@ -83,6 +94,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   void handle_set_avatar(const std::string& avatar_id, bool after_fetch = false);
   // In a cluster: an avatar id this node does not list may be an upload of another node. Asks
   // the store (off this strand), then runs `then` here unless the session moved on meanwhile.
+  // can_fetch: there is a store, and this session has a fetch left and none under way.
   bool can_fetch(const std::string& avatar_id) const;
   void fetch_then(const std::string& avatar_id, std::function<void(ClientSession&)> then);
   bool wear(const Avatar* avatar);
@@ -107,6 +119,7 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
 
   boost::asio::any_io_executor strand_;
   SessionContext ctx_;
+  const AddressGroup peer_;
   std::weak_ptr<SessionTransport> transport_;
   SessionPhase phase_;
   InputPolicy policy_;
@@ -134,6 +147,8 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
   uint64_t join_ticket_ = 0;             // the request_join whose answer is awaited
   uint64_t lookup_generation_ = 0;       // the cluster look-up whose answer is awaited
   uint64_t fetch_generation_ = 0;        // the avatar fetch whose answer is awaited
+  int fetches_started_ = 0;              // of kMaxAvatarFetches
+  bool fetch_under_way_ = false;         // one at a time
 
   // Snapshot hand-off from the room's tick (any thread) to the transport (this strand).
   SnapshotSlot snapshot_;

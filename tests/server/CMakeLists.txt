@@ -14,13 +14,15 @@ gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
 add_executable(cluster_tests cluster_test.cpp cluster_upload_test.cpp)
-target_link_libraries(cluster_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
+# embody_server_core for session/jwt.hpp: tokens signed as a deployment's issuer would.
+target_link_libraries(cluster_tests PRIVATE embody_ws_test_client embody_protocol embody_server_core embody_test_support
   GTest::gtest_main nlohmann_json::nlohmann_json PkgConfig::HIREDIS)
 add_dependencies(cluster_tests embody-server)
 gtest_discover_tests(cluster_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 
 # The server's own parts without sockets: the session phase machine, input policing, token
-# buckets, LatestValue, the snapshot pool, config precedence, room lifecycle, tokens.
+# buckets, LatestValue, the snapshot pool, config precedence, room lifecycle, tokens, address
+# groups, the per-address rate table and connection limiter.
 add_executable(server_unit_tests
   unit/jwt_test.cpp
   unit/session_phase_test.cpp
@@ -32,6 +34,9 @@ add_executable(server_unit_tests
   unit/room_lifecycle_test.cpp
   unit/worker_format_test.cpp
   unit/avatar_registry_test.cpp
+  unit/address_group_test.cpp
+  unit/rate_table_test.cpp
+  unit/connection_limiter_test.cpp
 )
 target_link_libraries(server_unit_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main)
 gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)
