@@ -7,6 +7,7 @@
 embody_library(embody_avatar avatar ${CMAKE_CURRENT_SOURCE_DIR}/avatar STATIC
   avatar/math.cpp
   avatar/skeleton.cpp
+  avatar/gltf_prescan.cpp
   avatar/gltf_loader.cpp
   avatar/vrm_bone_map.cpp
   avatar/humanoid.cpp

@@ -9,8 +9,12 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
+#include <set>
 #include <string_view>
+#include <unordered_set>
 
+#include <embody/avatar/gltf_prescan.hpp>
 #include <embody/avatar/vrm_bone_map.hpp>
 
 namespace embody {
@@ -65,6 +69,40 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
   return true;
 }
 
+// a + b and a * b in size_t, false when they wrap.
+bool add_size(size_t a, size_t b, size_t& out) { return !__builtin_add_overflow(a, b, &out); }
+bool mul_size(size_t a, size_t b, size_t& out) { return !__builtin_mul_overflow(a, b, &out); }
+
+// a + b (+ c) printed exactly, even where it does not fit in 64 bits.
+std::string exact_sum(size_t a, size_t b, size_t c = 0) {
+  unsigned __int128 v = static_cast<unsigned __int128>(a) + b + c;
+  std::string out;
+  do {
+    out.insert(out.begin(), static_cast<char>('0' + static_cast<int>(v % 10)));
+    v /= 10;
+  } while (v);
+  return out;
+}
+
+// The accessor elements one file may have read after parsing, and what is still left.
+class WorkBudget {
+ public:
+  WorkBudget(const std::string& file, size_t limit) : file_(file), limit_(limit) {}
+
+  // Takes `n` elements; throws when the file has asked for more than the limit.
+  void spend(size_t n) {
+    if (!limit_) return;
+    if (n > limit_ - used_)
+      fail(file_, "the skins and meshes ask for more than " + std::to_string(limit_) +
+                      " accessor elements to be read, the limit");
+    used_ += n;
+  }
+
+ private:
+  const std::string& file_;
+  size_t limit_, used_ = 0;
+};
+
 // A checked window onto one accessor's elements. `data == nullptr`: nothing to read, either all
 // zeros (no bufferView) or compressed (Draco, or a view on a data-less meshopt fallback buffer).
 struct AccessorView {
@@ -117,10 +155,29 @@ class ModelReader {
   // `dataless`: buffers that hold no data (meshopt fallbacks) -> the byteLength they declare.
   ModelReader(const tinygltf::Model& model, const std::string& file,
               const std::map<int, size_t>& dataless)
-      : model_(model), file_(file), dataless_(dataless) {}
+      : model_(model), file_(file), dataless_(dataless), checked_(model.accessors.size()) {}
 
-  // Validates accessors[index] against its bufferView and buffer; throws naming the exact place.
+  // Validates accessors[index] against its bufferView and buffer; throws naming the exact place
+  // (`used_by` says who named it). Each accessor is checked once; later calls return the view.
+  // Every sum and product is checked for wrapping: a file may say anything up to 2^64.
   AccessorView view(int index, const std::string& used_by) const {
+    if (index >= 0 && index < static_cast<int>(checked_.size()) && checked_[index])
+      return *checked_[index];
+    AccessorView v = check(index, used_by);
+    checked_[index] = v;
+    return v;
+  }
+
+  // The same, naming the user only when the accessor is not known good yet.
+  template <class Name>
+  AccessorView view_named(int index, const Name& used_by) const {
+    if (index >= 0 && index < static_cast<int>(checked_.size()) && checked_[index])
+      return *checked_[index];
+    return view(index, used_by());
+  }
+
+ private:
+  AccessorView check(int index, const std::string& used_by) const {
     const std::string where = "accessors[" + std::to_string(index) + "]";
     if (index < 0 || index >= static_cast<int>(model_.accessors.size()))
       fail(file_, used_by + " names " + where + ", which does not exist (" +
@@ -144,24 +201,33 @@ class ModelReader {
     const auto& buffer = model_.buffers[bv.buffer];
     const auto dataless = dataless_.find(bv.buffer);
     const size_t buffer_size = dataless != dataless_.end() ? dataless->second : buffer.data.size();
-    if (bv.byteOffset + bv.byteLength > buffer_size)
+    size_t view_end = 0;
+    if (!add_size(bv.byteOffset, bv.byteLength, view_end) || view_end > buffer_size)
       fail(file_, bv_where + " runs past the end of buffers[" + std::to_string(bv.buffer) +
-                      "] (needs " + std::to_string(bv.byteOffset + bv.byteLength) + " bytes, has " +
+                      "] (needs " + exact_sum(bv.byteOffset, bv.byteLength) + " bytes, has " +
                       std::to_string(buffer_size) + ")");
     v.stride = bv.byteStride ? bv.byteStride : element_size;
     if (v.stride < element_size) fail(file_, bv_where + " has a byteStride smaller than its elements");
-    const size_t needed = acc.count == 0 ? 0 : acc.byteOffset + v.stride * (acc.count - 1) + element_size;
-    if (needed > bv.byteLength)
-      fail(file_, where + " runs past the end of " + bv_where + " (needs " + std::to_string(needed) +
-                      " bytes, has " + std::to_string(bv.byteLength) + ")");
+    // byteOffset + stride * (count - 1) + element_size, each step checked.
+    size_t needed = 0;
+    bool fits = true;
+    if (acc.count > 0) {
+      size_t span = 0;
+      fits = mul_size(v.stride, acc.count - 1, span) && add_size(span, element_size, needed) &&
+             add_size(needed, acc.byteOffset, needed);
+    }
+    if (!fits || needed > bv.byteLength)
+      fail(file_, where + " runs past the end of " + bv_where + " (needs " +
+                      (fits ? std::to_string(needed) : "more than 2^64") + " bytes, has " +
+                      std::to_string(bv.byteLength) + ")");
     if (dataless == dataless_.end()) v.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
     return v;
   }
 
- private:
   const tinygltf::Model& model_;
   const std::string& file_;
   const std::map<int, size_t>& dataless_;
+  mutable std::vector<std::optional<AccessorView>> checked_;
 };
 
 void check_finite(const std::vector<double>& values, const std::string& file, const std::string& where) {
@@ -209,7 +275,11 @@ void read_nodes(const tinygltf::Model& model, const std::string& file, Skeleton&
     for (int c : src.children) {
       if (c < 0 || c >= n) fail(file, where + ".children names nodes[" + std::to_string(c) + "], which does not exist");
       if (c == i) fail(file, "cycle in the node tree: " + where + " is its own child");
-      if (sk.nodes[c].parent >= 0 && sk.nodes[c].parent != i)
+      // A child listed twice would be walked twice below it, and so on down: K entries per
+      // level make K^depth visits of every walk of the tree.
+      if (sk.nodes[c].parent == i)
+        fail(file, where + ".children names nodes[" + std::to_string(c) + "] twice");
+      if (sk.nodes[c].parent >= 0)
         fail(file, "nodes[" + std::to_string(c) + "] has two parents (nodes[" +
                        std::to_string(sk.nodes[c].parent) + "] and nodes[" + std::to_string(i) + "])");
       sk.nodes[c].parent = i;
@@ -219,18 +289,42 @@ void read_nodes(const tinygltf::Model& model, const std::string& file, Skeleton&
   if (long_names)
     sk.warnings.push_back(std::to_string(long_names) + " node names over " + std::to_string(kMaxNameBytes) +
                           " bytes were cut to that length");
-  // Single parents only, so a cycle is a loop of parent links: walk each chain at most n steps.
-  for (int i = 0; i < n; ++i) {
-    int steps = 0;
-    for (int p = sk.nodes[i].parent; p >= 0; p = sk.nodes[p].parent)
-      if (++steps > n) fail(file, "cycle in the node tree through nodes[" + std::to_string(i) + "]");
+  // Single parents only, so a cycle is a loop of parent links. Walk up from each node until a
+  // node already known to reach a root (or to be on this walk: the cycle): every node is walked
+  // once, so a 20,000-node chain costs 20,000 steps, not 20,000^2 / 2.
+  {
+    enum : uint8_t { kUnknown, kOnWalk, kReachesRoot };
+    std::vector<uint8_t> state(n, kUnknown);
+    std::vector<int> walk;
+    for (int i = 0; i < n; ++i) {
+      walk.clear();
+      int p = i;
+      while (p >= 0 && state[p] == kUnknown) {
+        state[p] = kOnWalk;
+        walk.push_back(p);
+        p = sk.nodes[p].parent;
+      }
+      if (p >= 0 && state[p] == kOnWalk)
+        fail(file, "cycle in the node tree through nodes[" + std::to_string(i) + "]");
+      for (int w : walk) state[w] = kReachesRoot;
+    }
   }
   const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
   if (scene < static_cast<int>(model.scenes.size())) {
+    std::vector<bool> listed(n, false);
+    size_t repeated = 0;
     for (int r : model.scenes[scene].nodes) {
       if (r < 0 || r >= n) fail(file, "scenes[" + std::to_string(scene) + "] names nodes[" + std::to_string(r) + "], which does not exist");
+      if (listed[r]) {
+        ++repeated;
+        continue;
+      }
+      listed[r] = true;
       sk.roots.push_back(r);
     }
+    if (repeated)
+      sk.warnings.push_back("scenes[" + std::to_string(scene) + "] names " + std::to_string(repeated) +
+                            " of its nodes more than once: each is taken once");
   }
   if (sk.roots.empty())
     for (int i = 0; i < n; ++i)
@@ -238,7 +332,8 @@ void read_nodes(const tinygltf::Model& model, const std::string& file, Skeleton&
   sk.update_world();
 }
 
-void read_skins(const tinygltf::Model& model, const std::string& file, const ModelReader& reader, Skeleton& sk) {
+void read_skins(const tinygltf::Model& model, const std::string& file, const ModelReader& reader,
+                WorkBudget& budget, Skeleton& sk) {
   const int n = static_cast<int>(sk.nodes.size());
   for (size_t s = 0; s < model.skins.size(); ++s) {
     const auto& src = model.skins[s];
@@ -257,6 +352,7 @@ void read_skins(const tinygltf::Model& model, const std::string& file, const Mod
       auto v = reader.view(src.inverseBindMatrices, where + ".inverseBindMatrices");
       if (v.components != 16 || v.count < src.joints.size())
         fail(file, where + ".inverseBindMatrices is not one MAT4 per joint");
+      if (v.data) budget.spend(src.joints.size());
       for (size_t j = 0; v.data && j < src.joints.size(); ++j) {
         mat4& m = skin.inverse_binds.emplace_back(1.0f);
         for (int c = 0; c < 16; ++c) m[c / 4][c % 4] = v.component(j, c);
@@ -305,40 +401,111 @@ std::string primitive_name(int mesh, size_t p) {
   return "meshes[" + std::to_string(mesh) + "].primitives[" + std::to_string(p) + "]";
 }
 
+// The joints a JOINTS_n / WEIGHTS_n pair gives some weight to: indices into a skin's joint list
+// (a fractional value counts as the index below it, as a cast does), each once, in the order the
+// vertices first name them. A value that is no index into any skin of the file ends the list in
+// `invalid`: whatever follows it cannot change which value a skin refuses first.
+struct WeightedJoints {
+  bool compressed = false;     // Draco or meshopt: nothing was read
+  std::vector<uint32_t> joints;
+  std::optional<float> invalid;
+};
+
+// One pass over a pair's elements (the same pair is read once however many nodes and skins use
+// it); `seen` is all false and as long as the longest joint list of the file's skins (the caller
+// clears what `joints` says). Throws when the two do not match.
+WeightedJoints weighted_joints(const AccessorView& jv, const AccessorView& wv, std::vector<bool>& seen,
+                               const std::string& file, const std::string& where,
+                               const std::string& js, const std::string& ws, WorkBudget& budget) {
+  WeightedJoints out;
+  if (!jv.data || !wv.data) {
+    out.compressed = true;
+    return out;
+  }
+  if (jv.count != wv.count || jv.components != 4 || wv.components != 4)
+    fail(file, where + ": " + js + " and " + ws + " do not match");
+  budget.spend(jv.count);
+  const size_t longest = seen.size();
+  for (size_t e = 0; e < jv.count; ++e)
+    for (int c = 0; c < 4; ++c) {
+      if (!(wv.component(e, c) > 0.0f)) continue;
+      const float joint = jv.component(e, c);
+      // Negative, NaN or past every list (a float that large is no size_t either).
+      if (!(joint >= 0.0f && joint < static_cast<float>(longest))) {
+        out.invalid = joint;
+        return out;
+      }
+      const auto index = static_cast<uint32_t>(joint);
+      if (index >= longest) {  // a float just below `longest` that rounds to it
+        out.invalid = joint;
+        return out;
+      }
+      if (!seen[index]) {
+        seen[index] = true;
+        out.joints.push_back(index);
+      }
+    }
+  return out;
+}
+
+// "joint 7" for a joint index as a file stores it; a value that is no index is printed as it is.
+std::string joint_text(float joint) {
+  if (joint >= 0.0f && joint < 9.2e18f) return std::to_string(static_cast<size_t>(joint));
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", static_cast<double>(joint));
+  return text;
+}
+
 // Marks joints that some vertex is weighted to (weighted = 1), the others of fully readable skins 0.
+// Each (JOINTS, WEIGHTS) pair is read once and each (skin, pair) mapped once, however many nodes
+// share the mesh; every visit of a primitive through a node costs one element of the budget.
 void read_weights(const tinygltf::Model& model, const std::string& file, const ModelReader& reader,
-                  const std::vector<int>& meshes, Skeleton& sk) {
+                  const std::vector<int>& meshes, WorkBudget& budget, Skeleton& sk) {
   bool compressed = false;
+  std::map<std::pair<int, int>, WeightedJoints> pairs;
+  std::set<std::tuple<int, int, int>> mapped;  // (skin, JOINTS accessor, WEIGHTS accessor)
+  size_t longest = 0;
+  for (const auto& skin : model.skins) longest = std::max(longest, skin.joints.size());
+  std::vector<bool> seen(longest, false);
   for (int i : meshes) {
     const auto& node = sk.nodes[i];
     if (node.skin < 0) continue;
     const auto& skin = model.skins[node.skin];
     const auto& mesh = model.meshes[node.mesh];
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+      budget.spend(1);
       const auto& prim = mesh.primitives[p];
-      const std::string where = primitive_name(node.mesh, p);
       for (int set = 0; set < 4; ++set) {
         const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
         auto j = prim.attributes.find(js);
         auto w = prim.attributes.find(ws);
         if (j == prim.attributes.end() || w == prim.attributes.end()) break;
-        auto jv = reader.view(j->second, where + "." + js);
-        auto wv = reader.view(w->second, where + "." + ws);
-        if (!jv.data || !wv.data) {  // Draco-compressed: weights stay unknown
+        const auto key = std::make_pair(j->second, w->second);
+        auto known = pairs.find(key);
+        if (known == pairs.end()) {
+          const std::string where = primitive_name(node.mesh, p);
+          auto jv = reader.view(j->second, where + "." + js);
+          auto wv = reader.view(w->second, where + "." + ws);
+          known = pairs.emplace(key, weighted_joints(jv, wv, seen, file, where, js, ws, budget)).first;
+          for (uint32_t joint : known->second.joints) seen[joint] = false;
+        }
+        const WeightedJoints& weighted = known->second;
+        if (weighted.compressed) {  // Draco-compressed: weights stay unknown
           compressed = true;
           continue;
         }
-        if (jv.count != wv.count || jv.components != 4 || wv.components != 4)
-          fail(file, where + ": " + js + " and " + ws + " do not match");
-        for (size_t e = 0; e < jv.count; ++e)
-          for (int c = 0; c < 4; ++c) {
-            if (!(wv.component(e, c) > 0.0f)) continue;
-            size_t joint = static_cast<size_t>(jv.component(e, c));
-            if (joint >= skin.joints.size())
-              fail(file, where + "." + js + " names joint " + std::to_string(joint) + " of skins[" +
-                             std::to_string(node.skin) + "], which has " + std::to_string(skin.joints.size()));
-            sk.nodes[skin.joints[joint]].weighted = 1;
-          }
+        if (!mapped.emplace(node.skin, key.first, key.second).second) continue;
+        budget.spend(weighted.joints.size());
+        auto refuse = [&](const std::string& joint) {
+          fail(file, primitive_name(node.mesh, p) + "." + js + " names joint " + joint +
+                         " of skins[" + std::to_string(node.skin) + "], which has " +
+                         std::to_string(skin.joints.size()));
+        };
+        for (uint32_t joint : weighted.joints) {
+          if (joint >= skin.joints.size()) refuse(std::to_string(joint));
+          sk.nodes[skin.joints[joint]].weighted = 1;
+        }
+        if (weighted.invalid) refuse(joint_text(*weighted.invalid));
       }
     }
   }
@@ -346,74 +513,67 @@ void read_weights(const tinygltf::Model& model, const std::string& file, const M
     if (node.is_joint && node.weighted < 0 && !compressed) node.weighted = 0;
 }
 
-// World-space mesh bounds in the rest pose, from each POSITION accessor's min/max.
+// A POSITION accessor's box: its min/max, else its elements' extent; nullopt when it has
+// neither (no data, or not VEC3).
+std::optional<std::pair<vec3, vec3>> position_box(const tinygltf::Accessor& acc, const AccessorView& v,
+                                                  const std::string& file, const std::string& where,
+                                                  WorkBudget& budget) {
+  vec3 lo, hi;
+  if (acc.minValues.size() >= 3 && acc.maxValues.size() >= 3) {
+    // Doubles past the float range would be undefined to convert: refuse them as not finite.
+    for (int c = 0; c < 3; ++c)
+      for (double d : {acc.minValues[c], acc.maxValues[c]})
+        if (!std::isfinite(d) || std::fabs(d) > std::numeric_limits<float>::max())
+          fail(file, where + " bounds are not finite");
+    lo = vec3(acc.minValues[0], acc.minValues[1], acc.minValues[2]);
+    hi = vec3(acc.maxValues[0], acc.maxValues[1], acc.maxValues[2]);
+  } else if (v.data && v.count > 0 && v.components == 3) {
+    budget.spend(v.count);
+    lo = hi = vec3(v.component(0, 0), v.component(0, 1), v.component(0, 2));
+    for (size_t e = 1; e < v.count; ++e) {
+      vec3 q(v.component(e, 0), v.component(e, 1), v.component(e, 2));
+      lo = glm::min(lo, q);
+      hi = glm::max(hi, q);
+    }
+  } else {
+    return std::nullopt;
+  }
+  if (!is_finite(lo) || !is_finite(hi)) fail(file, where + " bounds are not finite");
+  return std::make_pair(lo, hi);
+}
+
+// World-space mesh bounds in the rest pose, from each POSITION accessor's min/max. Each accessor's
+// box and each skin's placement is worked out once, however many nodes share them.
 void read_bounds(const tinygltf::Model& model, const std::string& file, const ModelReader& reader,
-                 const std::vector<int>& meshes, Skeleton& sk) {
+                 const std::vector<int>& meshes, WorkBudget& budget, Skeleton& sk) {
+  std::map<int, std::optional<std::pair<vec3, vec3>>> boxes;  // POSITION accessor -> its box
+  std::vector<std::optional<mat4>> placements(sk.skins.size());
   for (int i : meshes) {
     const auto& node = sk.nodes[i];
-    const mat4 placement = node.skin >= 0 ? skinned_mesh_placement(sk, node.skin) : node.rest_world;
+    mat4 placement = node.rest_world;
+    if (node.skin >= 0) {
+      auto& known = placements[node.skin];
+      if (!known) known = skinned_mesh_placement(sk, node.skin);
+      placement = *known;
+    }
     const auto& mesh = model.meshes[node.mesh];
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+      budget.spend(1);
       const auto& prim = mesh.primitives[p];
       auto pos = prim.attributes.find("POSITION");
       if (pos == prim.attributes.end()) continue;
-      const std::string where = primitive_name(node.mesh, p) + ".POSITION";
-      auto v = reader.view(pos->second, where);
-      const auto& acc = model.accessors[pos->second];
-      vec3 lo, hi;
-      if (acc.minValues.size() >= 3 && acc.maxValues.size() >= 3) {
-        lo = vec3(acc.minValues[0], acc.minValues[1], acc.minValues[2]);
-        hi = vec3(acc.maxValues[0], acc.maxValues[1], acc.maxValues[2]);
-      } else if (v.data && v.count > 0 && v.components == 3) {
-        lo = hi = vec3(v.component(0, 0), v.component(0, 1), v.component(0, 2));
-        for (size_t e = 1; e < v.count; ++e) {
-          vec3 q(v.component(e, 0), v.component(e, 1), v.component(e, 2));
-          lo = glm::min(lo, q);
-          hi = glm::max(hi, q);
-        }
-      } else {
-        continue;
+      auto box = boxes.find(pos->second);
+      if (box == boxes.end()) {
+        const std::string where = primitive_name(node.mesh, p) + ".POSITION";
+        auto v = reader.view(pos->second, where);
+        box = boxes.emplace(pos->second, position_box(model.accessors[pos->second], v, file, where, budget)).first;
       }
-      if (!is_finite(lo) || !is_finite(hi)) fail(file, where + " bounds are not finite");
+      if (!box->second) continue;
+      const auto& [lo, hi] = *box->second;
       for (int c = 0; c < 8; ++c)
         sk.bounds.add(transform_point(placement, vec3(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z)));
     }
   }
-}
-
-void check_glb_header(std::span<const uint8_t> bytes, const std::string& file) {
-  if (bytes.size() < 12) fail(file, "truncated GLB: " + std::to_string(bytes.size()) + " bytes, the header alone needs 12");
-  uint32_t length;
-  std::memcpy(&length, bytes.data() + 8, 4);
-  if (length > bytes.size())
-    fail(file, "truncated GLB: the header says " + std::to_string(length) + " bytes, the file has " + std::to_string(bytes.size()));
-}
-
-// The parts of a file that tinygltf reads: the JSON text and, for a GLB, the BIN chunk's payload
-// (empty when there is none). A GLB too damaged to split gives an empty `text`; tinygltf then
-// says what is wrong with it.
-struct GltfParts {
-  std::string_view text;
-  std::span<const uint8_t> bin;
-};
-
-GltfParts split_gltf(std::span<const uint8_t> bytes, bool binary) {
-  const auto* text = reinterpret_cast<const char*>(bytes.data());
-  if (!binary) return {std::string_view(text, bytes.size()), {}};
-  GltfParts parts;
-  if (bytes.size() < 20) return parts;
-  uint32_t length, json_length, bin_length;
-  std::memcpy(&length, bytes.data() + 8, 4);  // check_glb_header: length <= bytes.size()
-  std::memcpy(&json_length, bytes.data() + 12, 4);
-  if (std::memcmp(bytes.data() + 16, "JSON", 4) != 0 || 20ull + json_length > length) return parts;
-  parts.text = std::string_view(text + 20, json_length);
-  const size_t bin_header = 20 + json_length;
-  if (bin_header + 8 > length) return parts;
-  std::memcpy(&bin_length, bytes.data() + bin_header, 4);
-  if (std::memcmp(bytes.data() + bin_header + 4, "BIN", 4) == 0 &&
-      bin_header + 8 + bin_length <= length)
-    parts.bin = bytes.subspan(bin_header + 8, bin_length);
-  return parts;
 }
 
 // What the loader changed in the JSON before tinygltf read it, and what the reading must know.
@@ -576,13 +736,15 @@ bool stub_broken_images(json& j, const std::vector<size_t>& sizes,
 }
 
 // `bytes` (a GLB) with its JSON chunk replaced by `text`; the BIN chunk and anything after it as
-// they were.
+// they were. Empty when the result would not fit the header's 32-bit length.
 std::vector<uint8_t> with_json_chunk(std::span<const uint8_t> bytes, const GltfParts& parts,
                                      std::string text) {
   while (text.size() % 4) text.push_back(' ');
   std::vector<uint8_t> out;
-  const size_t rest = 20 + parts.text.size();
-  const uint32_t total = static_cast<uint32_t>(20 + text.size() + (bytes.size() - rest));
+  const size_t rest = 20 + parts.json.size();
+  const uint64_t whole = uint64_t(20) + text.size() + (bytes.size() - rest);
+  if (whole > std::numeric_limits<uint32_t>::max()) return out;
+  const uint32_t total = static_cast<uint32_t>(whole);
   const uint32_t new_length = static_cast<uint32_t>(text.size());
   out.insert(out.end(), bytes.begin(), bytes.begin() + 8);
   out.insert(out.end(), reinterpret_cast<const uint8_t*>(&total), reinterpret_cast<const uint8_t*>(&total) + 4);
@@ -595,10 +757,12 @@ std::vector<uint8_t> with_json_chunk(std::span<const uint8_t> bytes, const GltfP
 
 // Patches the JSON where tinygltf would refuse what three.js and Blender load; see each step.
 // Loading the file as it is (no patch) is always safe: tinygltf then refuses what it refuses.
-Prepared prepare(std::span<const uint8_t> bytes, const GltfParts& parts, bool binary) {
+// The pre-scan has bounded the JSON's depth (dump() recurses) and size.
+Prepared prepare(std::span<const uint8_t> bytes, const GltfParts& parts) {
+  const bool binary = parts.binary;
   Prepared out;
-  if (parts.text.empty()) return out;
-  json j = json::parse(parts.text, nullptr, false);
+  if (parts.json.empty()) return out;
+  json j = json::parse(parts.json, nullptr, false);
   if (!j.is_object()) return out;  // tinygltf says what is wrong with it
   // 1. Draco primitives: no indices.
   bool changed = drop_draco_indices(j);
@@ -612,6 +776,7 @@ Prepared prepare(std::span<const uint8_t> bytes, const GltfParts& parts, bool bi
   std::string text = j.dump(-1, ' ', false, json::error_handler_t::replace);
   out.bytes = binary ? with_json_chunk(bytes, parts, std::move(text))
                      : std::vector<uint8_t>(text.begin(), text.end());
+  if (out.bytes.empty()) out = {};  // past 4 GB patched: tinygltf reads the file as it is
   return out;
 }
 
@@ -627,10 +792,11 @@ void use_whole_bin_chunk(tinygltf::Model& model, std::span<const uint8_t> chunk,
   data.insert(data.end(), chunk.begin() + declared, chunk.end());
   for (size_t i = 0; i < model.bufferViews.size(); ++i) {
     const auto& bv = model.bufferViews[i];
-    if (bv.buffer != 0 || bv.byteOffset + bv.byteLength <= declared) continue;
+    size_t end = 0;
+    if (bv.buffer != 0 || (add_size(bv.byteOffset, bv.byteLength, end) && end <= declared)) continue;
     warnings.push_back(
         "buffers[0].byteLength is " + std::to_string(declared) + " but bufferViews[" +
-        std::to_string(i) + "] ends at byte " + std::to_string(bv.byteOffset + bv.byteLength) +
+        std::to_string(i) + "] ends at byte " + exact_sum(bv.byteOffset, bv.byteLength) +
         " of the " + std::to_string(chunk.size()) + "-byte BIN chunk: buffer 0 is the whole chunk");
     return;
   }
@@ -705,69 +871,250 @@ std::string explain_parse_error(const std::string& err) {
   return err;
 }
 
-// Runs tinygltf on the prepared file; its warnings go to `warnings`. Throws its error.
+// What tinygltf's file callbacks answer from: the files the caller handed over, under the name
+// tinygltf asks for (the uri percent-decoded, as tinygltf decodes it). Nothing else exists.
+struct GivenFiles {
+  std::map<std::string, const std::vector<uint8_t>*> buffers;
+  std::set<std::string> images;
+};
+
+// tinygltf's own decoding of a uri before it looks for the file (dlib's urldecode, byte for byte:
+// '+' is a space, "%XY" a byte, a bad hex digit counts as 0).
+std::string percent_decoded(const std::string& uri) {
+  auto hex = [](unsigned char c) -> unsigned {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return 0;
+  };
+  std::string out;
+  for (size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '+') {
+      out += ' ';
+    } else if (uri[i] == '%' && uri.size() > i + 2) {
+      out += static_cast<char>((hex(uri[i + 1]) << 4) | hex(uri[i + 2]));
+      i += 2;
+    } else {
+      out += uri[i];
+    }
+  }
+  return out;
+}
+
+GivenFiles given_files(const ExternalFiles& externals) {
+  GivenFiles given;
+  for (const auto& [uri, bytes] : externals.buffers) given.buffers.emplace(percent_decoded(uri), &bytes);
+  for (const auto& uri : externals.images) given.images.insert(percent_decoded(uri));
+  return given;
+}
+
+// tinygltf's file callbacks (FsCallbacks), which never touch the disk. tinygltf asks for
+// "<base>/<uri>" and then "./<uri>"; the base is always "", so the first is the decoded uri.
+bool given_exists(const std::string& path, void* user) {
+  const auto* given = static_cast<const GivenFiles*>(user);
+  return given->buffers.count(path) || given->images.count(path);
+}
+
+std::string given_path(const std::string& path, void*) { return path; }
+
+bool given_read(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+  const auto* given = static_cast<const GivenFiles*>(user);
+  if (auto it = given->buffers.find(path); it != given->buffers.end()) {
+    out->assign(it->second->begin(), it->second->end());
+    return true;
+  }
+  if (given->images.count(path)) {
+    out->assign(1, 0);  // images are never decoded: a byte stands in so that tinygltf does not warn
+    return true;
+  }
+  if (err) *err = "not given";
+  return false;
+}
+
+bool nothing_written(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+  if (err) *err = "the loader writes no file";
+  return false;
+}
+
+// Runs tinygltf on the prepared file, its file callbacks answering from `given` only; its
+// warnings go to `warnings`. Throws its error.
 tinygltf::Model parse_model(std::span<const uint8_t> input, bool binary, const std::string& name,
-                            const std::string& base_dir, std::vector<std::string>& warnings) {
+                            const GivenFiles& given, std::vector<std::string>& warnings) {
   tinygltf::TinyGLTF gltf;
   gltf.SetImageLoader(skip_image, nullptr);
+  gltf.SetFsCallbacks(tinygltf::FsCallbacks{given_exists, given_path, given_read, nothing_written,
+                                            const_cast<GivenFiles*>(&given)});
   tinygltf::Model model;
   std::string err, warn;
+  // split_gltf_file and load_from have checked the sizes: they fit tinygltf's 32-bit lengths.
   const bool ok = binary ? gltf.LoadBinaryFromMemory(&model, &err, &warn, input.data(),
-                                                     static_cast<unsigned>(input.size()), base_dir)
+                                                     static_cast<unsigned>(input.size()), "")
                          : gltf.LoadASCIIFromString(&model, &err, &warn,
                                                     reinterpret_cast<const char*>(input.data()),
-                                                    static_cast<unsigned>(input.size()), base_dir);
+                                                    static_cast<unsigned>(input.size()), "");
   if (!ok) fail(name, clip_long_runs(explain_parse_error(trim(err))));
   if (!warn.empty()) warnings.push_back(clip_long_runs(trim(warn)));
   return model;
 }
 
-}  // namespace
+// Why a (percent-decoded) uri cannot name a file beside the .gltf; "" when it can.
+std::string uri_path_problem(const std::string& path) {
+  if (path.empty()) return "is empty";
+  if (path.find('\0') != std::string::npos) return "holds a NUL byte";
+  if (path[0] == '/' || path[0] == '\\') return "is an absolute path";
+  // "scheme:" (file:, http:, data: of a kind tinygltf does not decode, or a drive letter).
+  size_t scheme = 0;
+  while (scheme < path.size() && (std::isalnum(static_cast<unsigned char>(path[scheme])) ||
+                                  path[scheme] == '+' || path[scheme] == '-' || path[scheme] == '.'))
+    ++scheme;
+  if (scheme > 0 && scheme < path.size() && path[scheme] == ':' &&
+      std::isalpha(static_cast<unsigned char>(path[0])))
+    return "is a URL";
+  for (size_t at = 0; at <= path.size();) {
+    size_t end = path.find_first_of("/\\", at);
+    if (end == std::string::npos) end = path.size();
+    if (path.compare(at, end - at, "..") == 0) return "leaves the folder of the .gltf (\"..\")";
+    at = end + 1;
+  }
+  return "";
+}
 
-Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::string& name,
-                                   const std::string& base_dir, const LoadOptions& options) {
+// A uri quoted in a message: at most 200 bytes, control characters as '?'.
+std::string quoted(const std::string& uri) {
+  std::string out = uri.size() > 200 ? uri.substr(0, 200) + "..." : uri;
+  for (char& c : out)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  return "\"" + out + "\"";
+}
+
+// Where a load's external files came from, for what a missing one's message says.
+enum class FilesFrom { caller, folder, nowhere };
+
+std::string missing_buffer(const GltfFileUri& f, FilesFrom from) {
+  const std::string where = "missing buffer: buffers[" + std::to_string(f.index) + "].uri " + quoted(f.uri);
+  const std::string problem = uri_path_problem(percent_decoded(f.uri));
+  if (!problem.empty()) return where + " " + problem + ": only files beside the .gltf are read";
+  switch (from) {
+    case FilesFrom::folder: return where + " names no file in the folder of the .gltf";
+    case FilesFrom::nowhere:
+      return where + " names a file, and this file came without its folder: its buffers must be inside it";
+    case FilesFrom::caller: break;
+  }
+  return where + " is not among the files given with it";
+}
+
+// The checked window of files a .gltf in `folder` may read: `relative` resolved (every symlink
+// followed) must stay inside the folder and be a regular file.
+std::optional<fs::path> file_inside(const fs::path& folder, const std::string& relative) {
+  std::error_code ec;
+  const fs::path p = fs::canonical(folder / relative, ec);
+  if (ec) return std::nullopt;
+  auto [f, q] = std::mismatch(folder.begin(), folder.end(), p.begin(), p.end());
+  if (f != folder.end() || q == p.end()) return std::nullopt;
+  if (!fs::is_regular_file(p, ec) || ec) return std::nullopt;
+  return p;
+}
+
+// Reads a whole file of at most `max_bytes` (0: any size). Throws naming `path`.
+std::vector<uint8_t> read_whole_file(const std::string& path, size_t max_bytes) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) fail(path, "no such file");
+  const auto size = fs::file_size(path, ec);
+  if (ec) fail(path, "cannot read: " + ec.message());
+  if (max_bytes && size > max_bytes)
+    fail(path, "file is " + std::to_string(size) + " bytes, over the limit of " + std::to_string(max_bytes));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, "cannot open");
+  std::vector<uint8_t> bytes(size);
+  if (size && !in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
+    fail(path, "cannot read");
+  return bytes;
+}
+
+std::string over_total(uint64_t total, size_t limit) {
+  return std::to_string(total) + " bytes with its external buffers and decoded data: URIs, over the limit of " +
+         std::to_string(limit);
+}
+
+// read_external_files for a file already in memory; `name` goes into messages.
+ExternalFiles files_beside(std::span<const uint8_t> bytes, const std::string& name,
+                           const std::string& base_dir, const LoadOptions& options) {
+  ExternalFiles out;
+  const GltfParts parts = split_gltf_file(bytes, name);
+  const GltfOutline outline = prescan_gltf_json(parts, name, options);
+  if (outline.buffer_files.empty() && outline.image_files.empty()) return out;
+  std::error_code ec;
+  const fs::path folder = fs::canonical(base_dir.empty() ? "." : base_dir, ec);
+  if (ec) return out;
+  uint64_t total = bytes.size() + outline.embedded_bytes;
+  for (const auto& f : outline.buffer_files) {
+    const std::string decoded = percent_decoded(f.uri);
+    if (!uri_path_problem(decoded).empty()) continue;
+    const auto path = file_inside(folder, decoded);
+    if (!path) continue;
+    const uint64_t size = fs::file_size(*path, ec);
+    if (ec) continue;
+    total += size;  // each buffer that names it is a copy in the model
+    if (options.max_bytes && total > options.max_bytes) fail(name, over_total(total, options.max_bytes));
+    if (out.buffers.count(f.uri)) continue;
+    std::ifstream in(*path, std::ios::binary);
+    std::vector<uint8_t> data(size);
+    if (!in || (size && !in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(size))))
+      continue;
+    out.buffers.emplace(f.uri, std::move(data));
+  }
+  for (const auto& f : outline.image_files) {
+    const std::string decoded = percent_decoded(f.uri);
+    if (uri_path_problem(decoded).empty() && file_inside(folder, decoded)) out.images.insert(f.uri);
+  }
+  return out;
+}
+
+// The load itself, every entry point's: the container and the JSON checked, the bytes counted,
+// then tinygltf with no file access but `externals`, then the skeleton read within a budget.
+Skeleton load_from(std::span<const uint8_t> bytes, const std::string& name, const ExternalFiles& externals,
+                   FilesFrom from, const LoadOptions& options) {
   if (options.max_bytes && bytes.size() > options.max_bytes)
     fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the limit of " + std::to_string(options.max_bytes));
   if (bytes.empty()) fail(name, "empty file");
-  const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
-  if (binary) {
-    check_glb_header(bytes, name);
-  } else {
-    size_t first = 0;
-    while (first < bytes.size() && std::isspace(bytes[first])) ++first;
-    if (first == bytes.size() || bytes[first] != '{')
-      fail(name, "not a glTF file (neither GLB magic nor a JSON object)");
+  if (bytes.size() > std::numeric_limits<uint32_t>::max())
+    fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the 4 GB tinygltf can read");
+  const GltfParts parts = split_gltf_file(bytes, name);
+  const GltfOutline outline = prescan_gltf_json(parts, name, options);
+  const GivenFiles given = given_files(externals);
+  uint64_t total = bytes.size() + outline.embedded_bytes;
+  size_t external_bytes = 0;
+  std::set<std::string> counted;
+  for (const auto& f : outline.buffer_files) {
+    auto it = given.buffers.find(percent_decoded(f.uri));
+    if (it == given.buffers.end()) fail(name, missing_buffer(f, from));
+    total += it->second->size();
+    if (counted.insert(it->first).second) external_bytes += it->second->size();
   }
-  const GltfParts parts = split_gltf(bytes, binary);
+  if (options.max_bytes && total > options.max_bytes) fail(name, over_total(total, options.max_bytes));
   Prepared prepared;
   try {
-    prepared = prepare(bytes, parts, binary);
+    prepared = prepare(bytes, parts);
   } catch (const json::exception&) {
     prepared = {};  // JSON shaped in a way the patches did not foresee: tinygltf reads it as it is
   }
   Skeleton sk;
   sk.source = name;
-  sk.size_bytes = bytes.size();
+  sk.size_bytes = bytes.size() + external_bytes;  // what a client downloads
   tinygltf::Model model =
-      parse_model(prepared.bytes.empty() ? bytes : std::span<const uint8_t>(prepared.bytes), binary,
-                  name, base_dir, sk.warnings);
+      parse_model(prepared.bytes.empty() ? bytes : std::span<const uint8_t>(prepared.bytes),
+                  parts.binary, name, given, sk.warnings);
   sk.warnings.insert(sk.warnings.end(), prepared.warnings.begin(), prepared.warnings.end());
-  auto bound = [&](size_t count, size_t most, const char* what) {
-    if (most && count > most)
-      fail(name, std::to_string(count) + " " + what + ", over the limit of " + std::to_string(most));
-  };
-  bound(model.nodes.size(), options.max_nodes, "nodes");
-  bound(model.accessors.size(), options.max_accessors, "accessors");
-  bound(model.meshes.size(), options.max_meshes, "meshes");
   for (const auto& [buffer, size] : prepared.dataless)
     model.buffers[buffer].data.clear();  // the stand-in byte
-  if (binary) use_whole_bin_chunk(model, parts.bin, sk.warnings);
+  if (parts.binary) use_whole_bin_chunk(model, parts.bin, sk.warnings);
   ModelReader reader(model, name, prepared.dataless);
+  WorkBudget budget(name, options.max_elements_read);
   read_nodes(model, name, sk);
-  read_skins(model, name, reader, sk);
+  read_skins(model, name, reader, budget, sk);
   const auto meshes = mesh_nodes(model, name, sk);
-  if (options.read_weights) read_weights(model, name, reader, meshes, sk);
-  read_bounds(model, name, reader, meshes, sk);
+  if (options.read_weights) read_weights(model, name, reader, meshes, budget, sk);
+  read_bounds(model, name, reader, meshes, budget, sk);
   warn_unread_references(model, reader, name, sk.warnings);
   sk.vrm = read_vrm_humanoid(model, static_cast<int>(sk.nodes.size()), name);
   if (sk.bounds.valid) {
@@ -780,37 +1127,34 @@ Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::st
   return sk;
 }
 
+}  // namespace
+
+Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::string& name,
+                                   const ExternalFiles& externals, const LoadOptions& options) {
+  return load_from(bytes, name, externals, FilesFrom::caller, options);
+}
+
+Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::string& name,
+                                   const std::string& base_dir, const LoadOptions& options) {
+  if (base_dir.empty()) return load_from(bytes, name, {}, FilesFrom::nowhere, options);
+  if (options.max_bytes && bytes.size() > options.max_bytes)
+    fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the limit of " + std::to_string(options.max_bytes));
+  if (bytes.empty()) fail(name, "empty file");
+  return load_from(bytes, name, files_beside(bytes, name, base_dir, options), FilesFrom::folder, options);
+}
+
+ExternalFiles read_external_files(const std::string& gltf_path, const LoadOptions& options) {
+  const std::vector<uint8_t> bytes = read_whole_file(gltf_path, options.max_bytes);
+  if (bytes.empty()) fail(gltf_path, "empty file");
+  const std::string folder = fs::path(gltf_path).parent_path().string();
+  return files_beside(bytes, gltf_path, folder, options);
+}
+
 Skeleton load_skeleton(const std::string& path, const LoadOptions& options) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) fail(path, "no such file");
-  const auto size = fs::file_size(path, ec);
-  if (ec) fail(path, "cannot read: " + ec.message());
-  if (options.max_bytes && size > options.max_bytes)
-    fail(path, "file is " + std::to_string(size) + " bytes, over the limit of " + std::to_string(options.max_bytes));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "cannot open");
-  std::vector<uint8_t> bytes(size);
-  if (size && !in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size)))
-    fail(path, "cannot read");
-  std::string base = fs::path(path).parent_path().string();
-  if (base.empty()) base = ".";
-  Skeleton sk = load_skeleton_from_memory(bytes, path, base, options);
-  // External buffers count toward what a client downloads.
-  if (bytes.empty() || bytes[0] != 'g') {
-    try {
-      auto j = nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
-      if (j.is_object() && j.contains("buffers") && j["buffers"].is_array())
-        for (const auto& b : j["buffers"])
-          if (b.is_object() && b.contains("uri") && b["uri"].is_string()) {
-            std::string uri = b["uri"];
-            if (uri.rfind("data:", 0) == 0) continue;
-            auto extra = fs::file_size(fs::path(base) / uri, ec);
-            if (!ec) sk.size_bytes += extra;
-          }
-    } catch (...) {
-    }
-  }
-  return sk;
+  const std::vector<uint8_t> bytes = read_whole_file(path, options.max_bytes);
+  if (bytes.empty()) fail(path, "empty file");
+  const std::string folder = fs::path(path).parent_path().string();
+  return load_from(bytes, path, files_beside(bytes, path, folder, options), FilesFrom::folder, options);
 }
 
 }  // namespace embody

@@ -7,16 +7,24 @@
 namespace embody {
 namespace {
 
+// The bone's "node" as an index (a real truncated, as tinygltf's GetNumberAsInt does); -1 when it
+// is missing, not a number or a real outside int (GetNumberAsInt would convert 1e300: undefined).
 int node_index(const tinygltf::Value& v) {
   if (!v.IsObject() || !v.Has("node")) return -1;
   const auto& n = v.Get("node");
-  return n.IsNumber() ? static_cast<int>(n.GetNumberAsInt()) : -1;
+  if (n.IsInt()) return n.Get<int>();
+  if (!n.IsReal()) return -1;
+  const double d = n.Get<double>();
+  return d > -2147483648.0 && d < 2147483648.0 ? static_cast<int>(d) : -1;
 }
 
 void add_bone(VrmHumanoid& h, const std::string& bone, int node, int node_count, const std::string& file) {
-  if (node < 0 || node >= node_count)
-    throw AvatarLoadError(file + ": VRM humanoid bone '" + bone + "' names nodes[" + std::to_string(node) +
+  if (node < 0 || node >= node_count) {
+    // The bone's name is the file's: at most 64 bytes of it go into the message.
+    const std::string shown = bone.size() <= 64 ? bone : bone.substr(0, 64) + "...";
+    throw AvatarLoadError(file + ": VRM humanoid bone '" + shown + "' names nodes[" + std::to_string(node) +
                           "], which does not exist");
+  }
   h.bones[bone] = node;
 }
 
