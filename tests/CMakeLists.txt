@@ -16,6 +16,9 @@ target_compile_definitions(embody_test_support INTERFACE
   EMBODY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   EMBODY_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
+# Where the hostile-file corpus is made (tests/hostile), for the loader's tests and the fuzz seeds.
+set(EMBODY_HOSTILE_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/hostile/corpus)
+add_subdirectory(hostile)
 add_subdirectory(common)
 add_subdirectory(protocol)
 add_subdirectory(server)

@@ -7,6 +7,7 @@ add_executable(common_tests
   classifier_sides_test.cpp
   classifier_hands_test.cpp
   gltf_loader_test.cpp
+  gltf_hostile_test.cpp
   default_avatars_test.cpp
   bvh_test.cpp
   ik_solver_test.cpp
@@ -17,6 +18,9 @@ add_executable(common_tests
   finger_rig_test.cpp
 )
 target_link_libraries(common_tests PRIVATE embody_common embody_test_support GTest::gtest_main nlohmann_json::nlohmann_json)
+# gltf_hostile_test reads the hostile-file corpus that tests/hostile makes at build time.
+target_compile_definitions(common_tests PRIVATE EMBODY_HOSTILE_CORPUS="${EMBODY_HOSTILE_CORPUS}")
+add_dependencies(common_tests hostile_corpus)
 gtest_discover_tests(common_tests DISCOVERY_TIMEOUT 30)
 
 if(EMBODY_BENCHMARKS)
