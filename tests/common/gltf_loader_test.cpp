@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstring>
 #include <functional>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "test_paths.hpp"
 
@@ -373,6 +376,19 @@ void expect_rig_skin(const Skeleton& sk) {
   EXPECT_NEAR(sk.height, 0.9f, 1e-5f);
 }
 
+std::string base64_of(const std::vector<uint8_t>& bytes) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    uint32_t v = bytes[i] << 16 | (i + 1 < bytes.size() ? bytes[i + 1] << 8 : 0) | (i + 2 < bytes.size() ? bytes[i + 2] : 0);
+    out += k[v >> 18 & 63];
+    out += k[v >> 12 & 63];
+    out += i + 1 < bytes.size() ? k[v >> 6 & 63] : '=';
+    out += i + 2 < bytes.size() ? k[v & 63] : '=';
+  }
+  return out;
+}
+
 bool has_warning(const Skeleton& sk, const std::string& part) {
   for (const auto& w : sk.warnings)
     if (w.find(part) != std::string::npos) return true;
@@ -579,6 +595,232 @@ TEST(GltfLoaderTest, BrokenSkeletonBesideBrokenImagesIsRefused) {
   EXPECT_EQ(
       load_error(make_glb(j, broken_extras_bin())),
       "damaged.glb: accessors[2] runs past the end of bufferViews[2] (needs 160 bytes, has 16)");
+}
+
+// The rig as a .gltf whose one buffer is the file `uri` (320 bytes: broken_extras_bin's layout).
+json external_rig(const std::string& uri) {
+  json j = rig_json();
+  j["buffers"] = {{{"byteLength", 320}, {"uri", uri}}};
+  j["bufferViews"] = broken_extras_json()["bufferViews"];
+  j["accessors"] = rig_accessors(0, 1, 2, 3);
+  return j;
+}
+
+std::vector<uint8_t> bytes_of(const json& j) {
+  const std::string text = j.dump();
+  return std::vector<uint8_t>(text.begin(), text.end());
+}
+
+void write_file(const fs::path& p, const std::vector<uint8_t>& bytes) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+}
+
+// No file is opened that the caller did not hand over or that lies outside the .gltf's folder
+// (issue 26: a buffer uri naming /etc/passwd or a file in the working folder was read, and the
+// message said whether it exists and how large it is).
+class FileAccessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("embody_file_access_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    cwd_ = fs::current_path();
+  }
+  void TearDown() override {
+    fs::current_path(cwd_);
+    fs::remove_all(dir_);
+  }
+  fs::path dir_, cwd_;
+};
+
+TEST_F(FileAccessTest, FromMemoryNoFileIsReadByAnyName) {
+  // A valid buffer in the working folder, named by relative and absolute uri.
+  write_file(dir_ / "secret.bin", broken_extras_bin());
+  write_file(dir_ / "secret.png", {1, 2, 3});
+  fs::current_path(dir_);
+  const std::string absolute = (dir_ / "secret.bin").string();
+  for (const std::string& uri : {std::string("secret.bin"), std::string("./secret.bin"), absolute,
+                                 "file://" + absolute, std::string("secret.bin%00.png"), std::string("%73ecret.bin")}) {
+    SCOPED_TRACE(uri);
+    const auto bytes = bytes_of(external_rig(uri));
+    for (const std::string& err : {load_error(bytes, "upload.gltf"),
+                                   [&] {
+                                     try {
+                                       load_skeleton_from_memory(bytes, "upload.gltf", ExternalFiles{});
+                                     } catch (const AvatarLoadError& e) {
+                                       return std::string(e.what());
+                                     }
+                                     return std::string();
+                                   }()}) {
+      EXPECT_EQ(err.rfind("upload.gltf: missing buffer: buffers[0].uri \"", 0), 0u) << err;
+      EXPECT_EQ(err.find("File size mismatch"), std::string::npos) << err;
+    }
+  }
+  EXPECT_EQ(load_error(bytes_of(external_rig("secret.bin")), "upload.gltf"),
+            "upload.gltf: missing buffer: buffers[0].uri \"secret.bin\" names a file, and this file came without "
+            "its folder: its buffers must be inside it");
+  EXPECT_EQ(load_error(bytes_of(external_rig(absolute)), "upload.gltf"),
+            "upload.gltf: missing buffer: buffers[0].uri \"" + absolute +
+                "\" is an absolute path: only files beside the .gltf are read");
+  // An image in the working folder is not looked at: a warning, as for any missing image.
+  json j = external_rig("data:application/octet-stream;base64,AA==");
+  j["buffers"][0] = {{"byteLength", 320}, {"uri", "data:application/octet-stream;base64," + base64_of(broken_extras_bin())}};
+  j["images"] = {{{"uri", "secret.png"}}};
+  Skeleton sk = load_skeleton_from_memory(bytes_of(j), "upload.gltf", "");
+  EXPECT_TRUE(has_warning(sk, "File not found : secret.png")) << testing::PrintToString(sk.warnings);
+}
+
+TEST_F(FileAccessTest, ExternalFilesAreAllTheLoaderSees) {
+  ExternalFiles given;
+  given.buffers["my%20rig.bin"] = broken_extras_bin();  // as the file writes it; tinygltf asks for "my rig.bin"
+  json j = external_rig("my%20rig.bin");
+  j["images"] = {{{"uri", "skin.png"}}, {{"uri", "other.png"}}};
+  given.images.insert("skin.png");
+  Skeleton sk = load_skeleton_from_memory(bytes_of(j), "given.gltf", given);
+  expect_rig_skin(sk);
+  EXPECT_EQ(sk.size_bytes, bytes_of(j).size() + 320);
+  EXPECT_FALSE(has_warning(sk, "skin.png")) << testing::PrintToString(sk.warnings);
+  EXPECT_TRUE(has_warning(sk, "other.png")) << testing::PrintToString(sk.warnings);
+  // Not given: missing, whatever exists on disk.
+  try {
+    load_skeleton_from_memory(bytes_of(external_rig("other.bin")), "given.gltf", given);
+    FAIL();
+  } catch (const AvatarLoadError& e) {
+    EXPECT_STREQ(e.what(), "given.gltf: missing buffer: buffers[0].uri \"other.bin\" is not among the files given with it");
+  }
+}
+
+TEST_F(FileAccessTest, ReadExternalFilesStaysInsideTheFolder) {
+  const fs::path model = dir_ / "model";
+  const auto bin = broken_extras_bin();
+  write_file(model / "scene.bin", bin);
+  write_file(model / "sub" / "inner.bin", bin);
+  write_file(model / "a b.bin", bin);
+  write_file(model / "tex.png", {1});
+  write_file(dir_ / "outside.bin", bin);
+  write_file(dir_ / "outside.png", {1});
+  fs::create_symlink(dir_ / "outside.bin", model / "link.bin");
+  fs::create_symlink(dir_, model / "up");
+  json j = external_rig("scene.bin");
+  for (const std::string& uri : {std::string("../outside.bin"), (dir_ / "outside.bin").string(), std::string("link.bin"),
+                                 std::string("up/outside.bin"), std::string("sub/inner.bin"), std::string("a%20b.bin"),
+                                 std::string("sub/%2e%2e/scene.bin"), std::string("..%2foutside.bin"),
+                                 std::string("file:scene.bin"), std::string("sub"), std::string("nothing.bin")})
+    j["buffers"].push_back({{"byteLength", 320}, {"uri", uri}});
+  j["images"] = {{{"uri", "tex.png"}}, {{"uri", "../outside.png"}}, {{"uri", "missing.png"}}, {{"uri", "up/outside.png"}}};
+  write_file(model / "scene.gltf", bytes_of(j));
+  const ExternalFiles files = read_external_files((model / "scene.gltf").string(), {});
+  std::set<std::string> names;
+  for (const auto& [uri, bytes] : files.buffers) {
+    names.insert(uri);
+    EXPECT_EQ(bytes, bin) << uri;
+  }
+  EXPECT_EQ(names, (std::set<std::string>{"scene.bin", "sub/inner.bin", "a%20b.bin"}));
+  EXPECT_EQ(files.images, (std::set<std::string>{"tex.png"}));
+  // The load says which buffer it could not have, and why.
+  const std::string err = [&] {
+    try {
+      load_skeleton((model / "scene.gltf").string());
+    } catch (const AvatarLoadError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  EXPECT_NE(err.find("missing buffer: buffers[1].uri \"../outside.bin\" leaves the folder of the .gltf"), std::string::npos) << err;
+}
+
+TEST_F(FileAccessTest, LoadSkeletonReadsTheBufferBesideIt) {
+  const fs::path gltf = dir_ / "model" / "scene.gltf";
+  write_file(dir_ / "model" / "scene.bin", broken_extras_bin());
+  write_file(gltf, bytes_of(external_rig("scene.bin")));
+  Skeleton sk = load_skeleton(gltf.string());
+  expect_rig_skin(sk);
+  EXPECT_EQ(sk.size_bytes, fs::file_size(gltf) + 320);
+  // The same from memory with its folder; without it, missing.
+  expect_rig_skin(load_skeleton_from_memory(read_file(gltf), "scene.gltf", gltf.parent_path().string()));
+  fs::current_path(gltf.parent_path());
+  EXPECT_NE(load_error(read_file(gltf), "scene.gltf").find("came without its folder"), std::string::npos);
+}
+
+TEST_F(FileAccessTest, ExternalBuffersCountTowardMaxBytes) {
+  const fs::path gltf = dir_ / "scene.gltf";
+  write_file(dir_ / "scene.bin", broken_extras_bin());
+  json j = external_rig("scene.bin");
+  write_file(gltf, bytes_of(j));
+  LoadOptions o;
+  o.max_bytes = fs::file_size(gltf) + 320;
+  expect_rig_skin(load_skeleton(gltf.string(), o));
+  o.max_bytes -= 1;
+  const std::string over = std::to_string(o.max_bytes + 1) +
+                           " bytes with its external buffers and decoded data: URIs, over the limit of " +
+                           std::to_string(o.max_bytes);
+  EXPECT_THROW(read_external_files(gltf.string(), o), AvatarLoadError);
+  try {
+    load_skeleton(gltf.string(), o);
+    FAIL();
+  } catch (const AvatarLoadError& e) {
+    EXPECT_EQ(std::string(e.what()), gltf.string() + ": " + over);
+  }
+  // Each buffer that names the file is a copy in the model: two count twice.
+  j["buffers"].push_back(j["buffers"][0]);
+  write_file(gltf, bytes_of(j));
+  o.max_bytes = fs::file_size(gltf) + 400;
+  EXPECT_THROW(load_skeleton(gltf.string(), o), AvatarLoadError);
+  o.max_bytes = fs::file_size(gltf) + 640;
+  expect_rig_skin(load_skeleton(gltf.string(), o));
+}
+
+TEST(GltfLoaderTest, DecodedDataUrisCountTowardMaxBytes) {
+  json j = external_rig("data:application/octet-stream;base64," + base64_of(broken_extras_bin()));
+  const auto bytes = bytes_of(j);
+  LoadOptions o;
+  o.max_bytes = bytes.size() + 400;  // the 320 decoded bytes, and the estimate's rounding
+  expect_rig_skin(load_skeleton_from_memory(bytes, "embedded.gltf", "", o));
+  o.max_bytes = bytes.size() + 100;
+  try {
+    load_skeleton_from_memory(bytes, "embedded.gltf", "", o);
+    FAIL();
+  } catch (const AvatarLoadError& e) {
+    EXPECT_NE(std::string(e.what()).find("bytes with its external buffers and decoded data: URIs, over the limit of"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// Two nodes share the mesh through two skins: both skins' weighted joints are marked, though
+// the weights are read once.
+TEST(GltfLoaderTest, SharedMeshMarksTheJointsOfEverySkin) {
+  json j = appended_bin_json();
+  j["skins"].push_back({{"joints", {3, 2, 1}}, {"inverseBindMatrices", 0}});
+  j["nodes"].push_back({{"name", "Body2"}, {"mesh", 0}, {"skin", 1}});
+  j["scenes"][0]["nodes"].push_back(5);
+  Skeleton sk = load_skeleton_from_memory(make_glb(j, appended_bin()), "shared.glb", "");
+  // Skin 0 weights joints 0 and 1 (Hips, Spine); skin 1's joints 0 and 1 are Head and Spine.
+  EXPECT_EQ(sk.nodes[1].weighted, 1);
+  EXPECT_EQ(sk.nodes[2].weighted, 1);
+  EXPECT_EQ(sk.nodes[3].weighted, 1);
+}
+
+TEST(GltfLoaderTest, AccessorElementsReadAreBudgeted) {
+  LoadOptions o;
+  o.max_elements_read = 3 + 1 + 4 + 2 + 1;  // inverse binds, one visit, the weights' 4, the 2 joints mapped, one visit
+  const auto glb = make_glb(appended_bin_json(), appended_bin());
+  expect_rig_skin(load_skeleton_from_memory(glb, "budget.glb", "", o));
+  o.max_elements_read -= 1;
+  EXPECT_EQ(load_error(glb, "budget.glb", ""), "");
+  try {
+    load_skeleton_from_memory(glb, "budget.glb", "", o);
+    FAIL();
+  } catch (const AvatarLoadError& e) {
+    EXPECT_STREQ(e.what(), "budget.glb: the skins and meshes ask for more than 10 accessor elements to be read, the limit");
+  }
+}
+
+TEST(GltfLoaderTest, ChildrenListedTwiceAreRefused) {
+  json j = appended_bin_json();
+  j["nodes"][1]["children"] = {2, 2};
+  EXPECT_EQ(load_error(make_glb(j, appended_bin())), "damaged.glb: nodes[1].children names nodes[2] twice");
 }
 
 TEST(LoaderTest, NoSuchFile) {
