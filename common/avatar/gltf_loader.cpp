@@ -647,6 +647,28 @@ bool stub_meshopt_fallbacks(json& j, std::map<int, size_t>& dataless) {
   return changed;
 }
 
+// In a GLB only buffers[0] may be the BIN chunk; a later buffer without a uri is a placeholder
+// whose data comes by other means (an extension), which the server never reads. tinygltf would
+// copy the BIN chunk into each such buffer (and refuse one longer than the chunk); give it a
+// stand-in byte and keep its declared size, as for a meshopt fallback.
+bool stub_glb_placeholders(json& j, std::map<int, size_t>& dataless, std::vector<std::string>& warnings) {
+  json* buffers = array_member(j, "buffers");
+  if (!buffers) return false;
+  bool changed = false;
+  for (size_t i = 1; i < buffers->size(); ++i) {
+    json& b = (*buffers)[i];
+    const long long length = index_member(b, "byteLength", -1);
+    if (!b.is_object() || b.contains("uri") || length < 0) continue;  // tinygltf refuses it as it is
+    if (dataless.count(static_cast<int>(i))) continue;                 // a meshopt fallback, stubbed
+    dataless[static_cast<int>(i)] = static_cast<size_t>(length);
+    b = json{{"byteLength", 1}, {"uri", kStandInByte}};
+    warnings.push_back("buffers[" + std::to_string(i) +
+                       "] has no uri and only buffers[0] is the BIN chunk: a placeholder, never read");
+    changed = true;
+  }
+  return changed;
+}
+
 // three.js and Blender take buffer 0 of a GLB as the whole BIN chunk, whatever its byteLength says.
 // tinygltf refuses a byteLength over the chunk's size, so declare the chunk's size; a view past the
 // chunk is still refused when the skeleton reads it, naming the view.
@@ -768,8 +790,10 @@ Prepared prepare(std::span<const uint8_t> bytes, const GltfParts& parts) {
   bool changed = drop_draco_indices(j);
   // 2. meshopt fallback buffers: a stand-in, never the BIN chunk.
   changed |= stub_meshopt_fallbacks(j, out.dataless);
-  // 3. A GLB's buffer 0 is its whole BIN chunk (the rest: use_whole_bin_chunk).
+  // 3. A GLB's buffer 0 is its whole BIN chunk (the rest: use_whole_bin_chunk), later buffers
+  // without a uri are placeholders.
   if (binary) changed |= fit_glb_buffer(j, parts.bin.size(), out.warnings);
+  if (binary) changed |= stub_glb_placeholders(j, out.dataless, out.warnings);
   // 4. Images tinygltf would refuse: stand-ins.
   changed |= stub_broken_images(j, buffer_sizes(j, parts.bin.size(), binary), out.warnings);
   if (!changed) return out;

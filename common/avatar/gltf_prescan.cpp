@@ -164,7 +164,8 @@ class Prescan {
   bool null() { return arrive(); }
   bool boolean(bool) { return arrive(); }
   bool binary(binary_t&) { return arrive(); }
-  bool number_integer(number_integer_t v) {  // nlohmann: only negative numbers come here
+  bool number_integer(number_integer_t v) {  // nlohmann: numbers written with a '-' ("-0" too)
+    if (v >= 0) return number_unsigned(static_cast<number_unsigned_t>(v));
     return arrive() && number(field(), [&] { return std::to_string(v); }, Sign::negative, v, 0);
   }
   bool number_unsigned(number_unsigned_t v) {
@@ -190,7 +191,10 @@ class Prescan {
   bool end_object() { return close(); }
   bool end_array() { return close(); }
   bool parse_error(size_t, const std::string&, const nlohmann::detail::exception& e) {
-    if (error_.empty()) error_ = std::string("invalid JSON: ") + e.what();
+    // nlohmann quotes the token it stopped at, which may be megabytes of an unterminated string.
+    std::string what = e.what();
+    if (what.size() > 300) what = what.substr(0, 300) + "...";
+    if (error_.empty()) error_ = "invalid JSON: " + what;
     return false;
   }
 

@@ -9,6 +9,7 @@ add_executable(common_tests
   gltf_loader_test.cpp
   gltf_hostile_test.cpp
   gltf_prescan_test.cpp
+  gltf_validator_test.cpp
   default_avatars_test.cpp
   bvh_test.cpp
   ik_solver_test.cpp

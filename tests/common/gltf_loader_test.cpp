@@ -817,6 +817,24 @@ TEST(GltfLoaderTest, AccessorElementsReadAreBudgeted) {
   }
 }
 
+// A GLB buffer after the first without a uri is a placeholder (the glTF-Validator's
+// valid_placeholder.glb): tinygltf 2.7 would copy the BIN chunk into it, or refuse it when it is
+// longer. A stand-in of its declared size; views on it are checked, never read.
+TEST(GltfLoaderTest, GlbPlaceholderBufferIsNeverRead) {
+  json j = appended_bin_json();
+  j["buffers"].push_back({{"byteLength", 1024}});
+  j["bufferViews"].push_back({{"buffer", 1}, {"byteOffset", 1000}, {"byteLength", 24}});
+  Skeleton sk = load_skeleton_from_memory(make_glb(j, appended_bin()), "placeholder.glb", "");
+  expect_rig_skin(sk);
+  EXPECT_TRUE(has_warning(sk, "buffers[1] has no uri and only buffers[0] is the BIN chunk: a placeholder, never read"))
+      << testing::PrintToString(sk.warnings);
+  // Its declared size still bounds the views on it.
+  j["accessors"][1]["bufferView"] = 4;
+  j["accessors"][1]["byteOffset"] = 16;
+  EXPECT_EQ(load_error(make_glb(j, appended_bin())),
+            "damaged.glb: accessors[1] runs past the end of bufferViews[4] (needs 64 bytes, has 24)");
+}
+
 TEST(GltfLoaderTest, ChildrenListedTwiceAreRefused) {
   json j = appended_bin_json();
   j["nodes"][1]["children"] = {2, 2};

@@ -398,7 +398,7 @@ def glb_chunks():
     jj["buffers"] = [{"byteLength": 65536} for _ in range(400)]
     add("glb_400_buffers_without_uri.glb", glb(jj, chunk), c, "refused",
         ["bytes with its external buffers and decoded data: URIs, over the limit of 20971520"], "load",
-        "400 buffers without a uri: tinygltf copies the 64 KB BIN chunk into each (26 MB)")
+        "400 buffers without a uri: each a copy of the 64 KB BIN chunk in tinygltf 2.7 (26 MB; the loader now stubs such placeholders, and counts them still)")
     jj = rig(False)
     jj["buffers"].append({"byteLength": 1, "uri": "/etc/passwd"})
     add("glb_buffer_uri_etc_passwd.glb", glb(jj, RIG_BIN), c, "refused",
