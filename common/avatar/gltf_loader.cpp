@@ -341,6 +341,12 @@ void read_skins(const tinygltf::Model& model, const std::string& file, const Mod
     SkeletonSkin skin;
     skin.name = shortened_name(src.name);
     skin.skeleton = src.skeleton;
+    if (skin.skeleton < -1 || skin.skeleton >= n) {
+      // Recognition never reads it: a warning, and no root named.
+      sk.warnings.push_back(where + ".skeleton names nodes[" + std::to_string(skin.skeleton) +
+                            "], which does not exist: ignored");
+      skin.skeleton = -1;
+    }
     for (size_t j = 0; j < src.joints.size(); ++j) {
       int joint = src.joints[j];
       if (joint < 0 || joint >= n)
@@ -647,18 +653,22 @@ bool stub_meshopt_fallbacks(json& j, std::map<int, size_t>& dataless) {
   return changed;
 }
 
-// In a GLB only buffers[0] may be the BIN chunk; a later buffer without a uri is a placeholder
-// whose data comes by other means (an extension), which the server never reads. tinygltf would
+// In a GLB only buffers[0] may be the BIN chunk; a later buffer without a uri (or buffers[0] of 0
+// bytes) is a placeholder whose data comes by other means (an extension), which the server never
+// reads. tinygltf would
 // copy the BIN chunk into each such buffer (and refuse one longer than the chunk); give it a
 // stand-in byte and keep its declared size, as for a meshopt fallback.
 bool stub_glb_placeholders(json& j, std::map<int, size_t>& dataless, std::vector<std::string>& warnings) {
   json* buffers = array_member(j, "buffers");
   if (!buffers) return false;
   bool changed = false;
-  for (size_t i = 1; i < buffers->size(); ++i) {
+  for (size_t i = 0; i < buffers->size(); ++i) {
     json& b = (*buffers)[i];
     const long long length = index_member(b, "byteLength", -1);
     if (!b.is_object() || b.contains("uri") || length < 0) continue;  // tinygltf refuses it as it is
+    // buffers[0] is the BIN chunk, unless it is empty: tinygltf 2.7 then throws std::out_of_range
+    // (data.at(0) of an empty vector) out of LoadBinaryFromMemory.
+    if (i == 0 && length > 0) continue;
     if (dataless.count(static_cast<int>(i))) continue;                 // a meshopt fallback, stubbed
     dataless[static_cast<int>(i)] = static_cast<size_t>(length);
     b = json{{"byteLength", 1}, {"uri", kStandInByte}};
@@ -971,11 +981,17 @@ tinygltf::Model parse_model(std::span<const uint8_t> input, bool binary, const s
   tinygltf::Model model;
   std::string err, warn;
   // split_gltf_file and load_from have checked the sizes: they fit tinygltf's 32-bit lengths.
-  const bool ok = binary ? gltf.LoadBinaryFromMemory(&model, &err, &warn, input.data(),
-                                                     static_cast<unsigned>(input.size()), "")
-                         : gltf.LoadASCIIFromString(&model, &err, &warn,
-                                                    reinterpret_cast<const char*>(input.data()),
-                                                    static_cast<unsigned>(input.size()), "");
+  bool ok = false;
+  try {
+    ok = binary ? gltf.LoadBinaryFromMemory(&model, &err, &warn, input.data(),
+                                            static_cast<unsigned>(input.size()), "")
+                : gltf.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(input.data()),
+                                           static_cast<unsigned>(input.size()), "");
+  } catch (const std::exception& e) {
+    // tinygltf throws only from the JSON parse (caught inside) and, in 2.7, from a bounds-checked
+    // .at() the loader's patches avoid; whatever else escapes is a refusal, never a crash.
+    fail(name, clip_long_runs(std::string("tinygltf failed: ") + e.what()));
+  }
   if (!ok) fail(name, clip_long_runs(explain_parse_error(trim(err))));
   if (!warn.empty()) warnings.push_back(clip_long_runs(trim(warn)));
   return model;

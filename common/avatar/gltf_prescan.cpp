@@ -200,6 +200,7 @@ class Prescan {
 
   // The checks that need the whole text: counts against limits, accessors against the buffers.
   bool finish() {
+    if (!root_object_) return stop("the JSON text is not an object");
     for (int k = 0; k < kKinds; ++k) {
       const size_t limit = limit_of(static_cast<Kind>(k), options_);
       if (limit && counts_[k] > limit)
@@ -350,6 +351,7 @@ class Prescan {
                   path() + ")");
     Frame f;
     f.object = object;
+    if (frames_.empty()) root_object_ = object;
     f.role = child_role(object, f.kind);
     if (!error_.empty()) return false;
     frames_.push_back(std::move(f));
@@ -453,6 +455,7 @@ class Prescan {
   }
 
   void record_unsigned(uint64_t v) {
+    if (frames_.empty()) return;  // the whole text is one number
     const Frame& p = frames_.back();
     if (!p.object) return;
     if (p.role == Role::item && p.kind == kAccessors) {
@@ -470,6 +473,7 @@ class Prescan {
   }
 
   void record_string(const std::string& s) {
+    if (frames_.empty()) return;  // the whole text is one string
     const Frame& p = frames_.back();
     if (!p.object || p.role != Role::item) return;
     if (p.kind == kAccessors && p.key == "type") {
@@ -503,6 +507,7 @@ class Prescan {
   std::vector<AccessorRecord> accessors_;
   std::vector<BufferRecord> buffers_;
   size_t uri_less_ = 0;
+  bool root_object_ = false;
   std::string error_;
 };
 

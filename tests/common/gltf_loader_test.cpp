@@ -835,6 +835,33 @@ TEST(GltfLoaderTest, GlbPlaceholderBufferIsNeverRead) {
             "damaged.glb: accessors[1] runs past the end of bufferViews[4] (needs 64 bytes, has 24)");
 }
 
+// Found by the glTF fuzz target seeded with the glTF-Validator's assets: a skin's "skeleton"
+// naming a node that does not exist was kept as it was (an index past the nodes in the Skeleton).
+TEST(GltfLoaderTest, SkinSkeletonOutOfRangeIsIgnored) {
+  json j = appended_bin_json();
+  j["skins"][0]["skeleton"] = 99;
+  Skeleton sk = load_skeleton_from_memory(make_glb(j, appended_bin()), "skeleton.glb", "");
+  expect_rig_skin(sk);
+  EXPECT_EQ(sk.skins[0].skeleton, -1);
+  EXPECT_TRUE(has_warning(sk, "skins[0].skeleton names nodes[99], which does not exist: ignored"))
+      << testing::PrintToString(sk.warnings);
+  j["skins"][0]["skeleton"] = 1;
+  EXPECT_EQ(load_skeleton_from_memory(make_glb(j, appended_bin()), "skeleton.glb", "").skins[0].skeleton, 1);
+}
+
+// Found by the glTF fuzz target: a GLB whose buffers[0] has no uri and 0 bytes made tinygltf 2.7
+// throw std::out_of_range (data.at(0) of an empty vector) out of LoadBinaryFromMemory, past the
+// AvatarLoadError every caller catches.
+TEST(GltfLoaderTest, EmptyGlbBufferIsNoCrash) {
+  json j = appended_bin_json();
+  j["buffers"] = {{{"byteLength", 0}}};
+  EXPECT_EQ(load_error(make_glb(j, appended_bin())),
+            "damaged.glb: bufferViews[3] runs past the end of buffers[0] (needs 320 bytes, has 0)");
+  json empty = {{"asset", {{"version", "2.0"}}}, {"buffers", {{{"byteLength", 0}}}}};
+  Skeleton sk = load_skeleton_from_memory(make_glb(empty, {0, 0, 0, 0}), "empty.glb", "");
+  EXPECT_TRUE(sk.nodes.empty());
+}
+
 TEST(GltfLoaderTest, ChildrenListedTwiceAreRefused) {
   json j = appended_bin_json();
   j["nodes"][1]["children"] = {2, 2};

@@ -220,6 +220,20 @@ TEST(GltfPrescanTest, GlbChunksMustLieInsideTheFile) {
   EXPECT_EQ(split_error(trailing), "");
 }
 
+// Found by the glTF fuzz target: a GLB whose JSON chunk is one number or string (no '{' check
+// for a GLB) made the pre-scan look at the frame of a container that was not there.
+TEST(GltfPrescanTest, JsonThatIsOneValueIsRefused) {
+  for (const std::string text : {"0", "\"uri\"", "[1]", "null", "-3", "1.5"}) {
+    SCOPED_TRACE(text);
+    EXPECT_EQ(prescan_error(text), "x.gltf: the JSON text is not an object");
+    std::string padded = text;
+    padded.resize((text.size() + 3) / 4 * 4, ' ');
+    auto glb = glb_bytes(static_cast<uint32_t>(20 + padded.size()), static_cast<uint32_t>(padded.size()), padded);
+    const GltfParts parts = split_gltf_file(glb, "x.glb");
+    EXPECT_THROW(prescan_gltf_json(parts, "x.glb", {}), AvatarLoadError);
+  }
+}
+
 TEST(GltfPrescanTest, TextThatIsNotAnObjectIsNoGltf) {
   const std::string text = "  [1]";
   EXPECT_EQ(split_error(std::vector<uint8_t>(text.begin(), text.end())),

@@ -7,17 +7,19 @@
 # SECONDS makes its own clang build with the whole project instrumented and runs each.
 #
 # Seeds are made at build time from real inputs by make_seeds.sh: the default avatars, the
-# corpus avatars and BVH clips when the corpus is there (EMBODY_CORPUS, else ../shared/corpus),
-# a few HTTP requests.
+# corpus avatars, the glTF-Validator's assets and BVH clips when the corpus is there
+# (EMBODY_CORPUS, else ../shared/corpus), the hostile-file corpus (tests/hostile), a few HTTP
+# requests.
 
 set(EMBODY_FUZZ_SEEDS ${CMAKE_CURRENT_BINARY_DIR}/seeds)
 file(GLOB _default_avatars ${PROJECT_SOURCE_DIR}/assets/avatars/*.glb)
 add_custom_command(
   OUTPUT ${EMBODY_FUZZ_SEEDS}/stamp
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.sh ${EMBODY_FUZZ_SEEDS} ${PROJECT_SOURCE_DIR}
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.sh ${_default_avatars}
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.sh ${EMBODY_FUZZ_SEEDS} ${PROJECT_SOURCE_DIR} ${EMBODY_HOSTILE_CORPUS}
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.sh ${_default_avatars} ${EMBODY_HOSTILE_CORPUS}/manifest.json
   COMMENT "fuzz seed corpus")
 add_custom_target(fuzz_seeds ALL DEPENDS ${EMBODY_FUZZ_SEEDS}/stamp)
+add_dependencies(fuzz_seeds hostile_corpus)
 
 # name, libraries, smoke iterations (each smoke run takes seconds, not minutes)
 function(embody_fuzz_target name iterations)

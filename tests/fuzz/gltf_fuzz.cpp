@@ -50,11 +50,12 @@ void check_map(const Skeleton& s, const HumanoidMap& m) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  LoadOptions options;
+  LoadOptions options;  // an upload's (server/app/avatar_uploads.hpp), the defaults for the rest
   options.max_bytes = 20u << 20;  // the server's default max-avatar-bytes
+  options.max_nodes = 5000, options.max_accessors = 20000, options.max_meshes = 2000;
   Skeleton skeleton;
   try {
-    // No base folder: an external buffer URI is refused, the fuzzer never reads the disk.
+    // No base folder: an external buffer URI is refused, the loader opens no file.
     skeleton = load_skeleton_from_memory(std::span<const uint8_t>(data, size), "fuzz.glb", "", options);
   } catch (const AvatarLoadError& e) {
     FUZZ_CHECK(std::strlen(e.what()) > 0);

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Seed corpus for the fuzz targets, from real inputs:
-#   make_seeds.sh OUT_DIR SOURCE_DIR
-# OUT_DIR/gltf: the default avatars, corpus avatars under 400 KB, two small hand-written glTFs.
+#   make_seeds.sh OUT_DIR SOURCE_DIR [HOSTILE_DIR]
+# OUT_DIR/gltf: the default avatars, corpus avatars under 400 KB, two small hand-written glTFs, the
+#               Khronos glTF-Validator's test assets (corpus/gltf-validator) and the hostile-file
+#               corpus's files under 1 MB (HOSTILE_DIR, made by tests/hostile/make_hostile.py).
 # OUT_DIR/bvh:  each corpus clip cut to its hierarchy and 4 frames, and a small hand-written clip.
 # OUT_DIR/http: requests for every route, traversal attempts, an upgrade, pipelining, a body.
 # The corpus is $EMBODY_CORPUS, else SOURCE_DIR/../shared/corpus; without it only the default
@@ -9,6 +11,7 @@
 set -euo pipefail
 out=$1
 src=$2
+hostile=${3:-}
 corpus=${EMBODY_CORPUS:-$src/../shared/corpus}
 rm -rf "$out"
 mkdir -p "$out/gltf" "$out/bvh" "$out/http"
@@ -17,6 +20,15 @@ cp "$src"/assets/avatars/*.glb "$out/gltf/"
 if [ -d "$corpus/avatars" ]; then
   find "$corpus/avatars" -maxdepth 1 -type f \( -name '*.glb' -o -name '*.vrm' \) -size -400k \
     -exec cp {} "$out/gltf/" \;
+fi
+# The validator's assets share names across folders: each is named after its path.
+if [ -d "$corpus/gltf-validator" ]; then
+  (cd "$corpus/gltf-validator" && find . -type f \( -name '*.gltf' -o -name '*.glb' \) -size -400k) |
+    while read -r f; do cp "$corpus/gltf-validator/$f" "$out/gltf/validator_$(echo "${f#./}" | tr / _)"; done
+fi
+if [ -n "$hostile" ] && [ -d "$hostile" ]; then
+  find "$hostile" -maxdepth 1 -type f \( -name '*.gltf' -o -name '*.glb' -o -name '*.vrm' \) -size -1024k |
+    while read -r f; do cp "$f" "$out/gltf/hostile_$(basename "$f")"; done
 fi
 # A node tree with no buffers at all, and one with an embedded (data:) buffer and a skin.
 cat > "$out/gltf/tree.gltf" <<'JSON'
