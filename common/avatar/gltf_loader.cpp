@@ -672,8 +672,8 @@ bool stub_glb_placeholders(json& j, std::map<int, size_t>& dataless, std::vector
     if (dataless.count(static_cast<int>(i))) continue;                 // a meshopt fallback, stubbed
     dataless[static_cast<int>(i)] = static_cast<size_t>(length);
     b = json{{"byteLength", 1}, {"uri", kStandInByte}};
-    warnings.push_back("buffers[" + std::to_string(i) +
-                       "] has no uri and only buffers[0] is the BIN chunk: a placeholder, never read");
+    warnings.push_back("buffers[" + std::to_string(i) + "] has no uri and " +
+                       (i == 0 ? "0 bytes" : "only buffers[0] is the BIN chunk") + ": a placeholder, never read");
     changed = true;
   }
   return changed;

@@ -860,6 +860,8 @@ TEST(GltfLoaderTest, EmptyGlbBufferIsNoCrash) {
   json empty = {{"asset", {{"version", "2.0"}}}, {"buffers", {{{"byteLength", 0}}}}};
   Skeleton sk = load_skeleton_from_memory(make_glb(empty, {0, 0, 0, 0}), "empty.glb", "");
   EXPECT_TRUE(sk.nodes.empty());
+  EXPECT_TRUE(has_warning(sk, "buffers[0] has no uri and 0 bytes: a placeholder, never read"))
+      << testing::PrintToString(sk.warnings);
 }
 
 TEST(GltfLoaderTest, ChildrenListedTwiceAreRefused) {
