@@ -869,25 +869,41 @@ void warn_unread_references(const tinygltf::Model& model, const ModelReader& rea
     for (const auto& [name, index] : refs)
       check_reference(index, model.textures.size(), where + name, "textures", warnings);
   }
+  std::map<int, std::string> failed;  // morph target accessors that are broken -> why
   for (size_t m = 0; m < model.meshes.size(); ++m)
     for (size_t p = 0; p < model.meshes[m].primitives.size(); ++p) {
       const auto& prim = model.meshes[m].primitives[p];
       const std::string where = primitive_name(static_cast<int>(m), p);
       check_reference(prim.material, model.materials.size(), where + ".material", "materials",
                       warnings);
-      // One warning per primitive: a broken accessor count breaks every target alike.
+      // One warning per primitive: a broken accessor count breaks every target alike. Each
+      // accessor is checked once (a good one by the reader, a broken one here): a file may name
+      // one accessor a million times.
       std::string first;
       size_t broken = 0;
       for (size_t t = 0; t < prim.targets.size(); ++t)
         for (const auto& [attribute, accessor] : prim.targets[t]) {
+          auto user = [&] { return where + ".targets[" + std::to_string(t) + "]." + attribute; };
+          if (accessor < 0 || accessor >= static_cast<int>(model.accessors.size())) {
+            if (broken++ == 0)
+              first = user() + " names accessors[" + std::to_string(accessor) + "], which does not exist (" +
+                      std::to_string(model.accessors.size()) + " accessors)";
+            continue;
+          }
+          if (auto known = failed.find(accessor); known != failed.end()) {
+            if (broken++ == 0) first = known->second;
+            continue;
+          }
           try {
-            reader.view(accessor, where + ".targets[" + std::to_string(t) + "]." + attribute);
+            reader.view_named(accessor, user);
           } catch (const AvatarLoadError& e) {
-            if (broken++ == 0) first = e.what();
+            std::string what = e.what();
+            what.erase(0, file.size() + 2);  // "<file>: ", which the reader puts first
+            if (broken++ == 0) first = what;
+            failed.emplace(accessor, std::move(what));
           }
         }
       if (broken == 0) continue;
-      first.erase(0, file.size() + 2);  // "<file>: ", which the reader puts first
       warnings.push_back(
           first +
           (broken > 1 ? " (and " + std::to_string(broken - 1) + " more morph target accessors)"

@@ -37,8 +37,8 @@ struct LoadOptions {
   // The JSON text before it is parsed (a GLB's JSON chunk).
   size_t max_json_depth = 64;          // glTF needs about 8, VRM extensions and extras a few more
   size_t max_json_bytes = 64u << 20;
-  size_t max_json_values = 2000000;    // every value, object and array
-  size_t max_extension_values = 500000;  // values inside extras and extensions (tinygltf copies them)
+  size_t max_json_values = 1000000;    // every value, object and array (a DOM takes 16-100 bytes each)
+  size_t max_extension_values = 200000;  // values inside extras and extensions (tinygltf copies them)
   // Counts of what tinygltf builds, checked by the pre-scan before it runs (0: no limit).
   size_t max_nodes = 20000, max_accessors = 50000, max_meshes = 10000;
   size_t max_primitives = 20000;        // over all meshes

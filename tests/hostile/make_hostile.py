@@ -36,7 +36,7 @@ DEFAULTS = {"max_primitives": 20000, "max_morph_targets": 20000, "max_skins": 20
             "max_skin_joints": 65536, "max_buffer_views": 50000, "max_buffers": 1024,
             "max_images": 4096, "max_textures": 4096, "max_samplers": 4096, "max_materials": 4096,
             "max_animations": 4096, "max_animation_channels": 131072, "max_scenes": 256,
-            "max_cameras": 1024, "max_json_values": 2000000, "max_extension_values": 500000,
+            "max_cameras": 1024, "max_json_values": 1000000, "max_extension_values": 200000,
             "max_elements_read": 32000000, "max_json_depth": 64}
 
 FLOAT, UBYTE, USHORT = 5126, 5121, 5123
@@ -552,11 +552,11 @@ def many():
     n = DEFAULTS["max_json_values"] + 1
     add("json_values_%d.gltf" % n, flat(head + b'"padding":[', b"0", n), c, "refused",
         ["the JSON holds more than %d values" % (n - 1)], "prescan",
-        "2 million numbers in a member no one reads: nlohmann's DOM takes 16+ bytes each, twice")
+        "a million numbers in a member no one reads: nlohmann's DOM takes 16+ bytes each")
     n = DEFAULTS["max_extension_values"] + 1
     add("extension_values_%d.gltf" % n, flat(head + b'"extras":[', b"0", n), c, "refused",
         ["extras and extensions hold more than %d values" % (n - 1)], "prescan",
-        "half a million values in extras: tinygltf copies each into a Value of 100+ bytes")
+        "200,000 values in extras: tinygltf copies each into a Value of 100+ bytes")
     j = rig()
     j["asset"]["generator"] = "x" * 200000
     add("json_text_200k.gltf", dumps(j), c, "refused", ["the JSON text is", "over the limit of 100000"], "prescan",
@@ -711,10 +711,10 @@ def vrm():
 def bad_values():
     c = "bad_values"
     j = rig()
-    j["nodes"][1]["matrix"] = [0] * 1000000
+    j["nodes"][1]["matrix"] = [0] * 500000
     del j["nodes"][1]["translation"]
-    add("matrix_1m_values.gltf", dumps(j), c, "refused", ["nodes[1].matrix has 1000000 values, not 16"], "load",
-        "a matrix of a million numbers")
+    add("matrix_500k_values.gltf", dumps(j), c, "refused", ["nodes[1].matrix has 500000 values, not 16"], "load",
+        "a matrix of half a million numbers")
     j = rig()
     text = with_number(j, ["accessors", 1, "max", 1], "1e300")
     add("bounds_1e300.gltf", text, c, "refused", ["meshes[0].primitives[0].POSITION bounds are not finite"], "load",
@@ -729,6 +729,12 @@ def bad_values():
         j["accessors"][2] = {"bufferView": 4, "componentType": FLOAT, "count": 4, "type": "VEC4"}
         j["buffers"] = [{"byteLength": len(b), "uri": data_uri(bytes(b))}]
         return dumps(j)
+
+    j = rig()
+    j["meshes"][0]["primitives"][0]["targets"] = [{"A%d" % i: 99 for i in range(150000)}]
+    add("morph_target_150k_broken.gltf", dumps(j), c, "loads",
+        ["targets[0].A0 names accessors[99], which does not exist", "(and 149999 more morph target accessors)"], "load",
+        "one morph target of 150,000 attributes naming an accessor that does not exist: a warning, each checked once")
 
     add("joints_float_nan.gltf", joints_rig(float("nan")), c, "refused", ["JOINTS_0 names joint nan of skins[0]"],
         "load", "a JOINTS value NaN: converting it to size_t was undefined")
