@@ -882,7 +882,9 @@ void warn_unread_references(const tinygltf::Model& model, const ModelReader& rea
       std::string first;
       size_t broken = 0;
       for (size_t t = 0; t < prim.targets.size(); ++t)
-        for (const auto& [attribute, accessor] : prim.targets[t]) {
+        for (const auto& entry : prim.targets[t]) {
+          const std::string& attribute = entry.first;  // not a structured binding: clang 14's
+          const int accessor = entry.second;          // lambdas cannot capture one
           auto user = [&] { return where + ".targets[" + std::to_string(t) + "]." + attribute; };
           if (accessor < 0 || accessor >= static_cast<int>(model.accessors.size())) {
             if (broken++ == 0)
