@@ -87,6 +87,10 @@ std::string exact_sum(size_t a, size_t b, size_t c = 0) {
 // The accessor elements one file may have read after parsing, and what is still left.
 class WorkBudget {
  public:
+  // What one visit of a primitive through a node costs, in elements: a few map lookups and eight
+  // corners cost about what four elements of two accessors do.
+  static constexpr size_t kVisit = 4;
+
   WorkBudget(const std::string& file, size_t limit) : file_(file), limit_(limit) {}
 
   // Takes `n` elements; throws when the file has asked for more than the limit.
@@ -479,7 +483,7 @@ void read_weights(const tinygltf::Model& model, const std::string& file, const M
     const auto& skin = model.skins[node.skin];
     const auto& mesh = model.meshes[node.mesh];
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
-      budget.spend(1);
+      budget.spend(WorkBudget::kVisit);
       const auto& prim = mesh.primitives[p];
       for (int set = 0; set < 4; ++set) {
         const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
@@ -564,7 +568,7 @@ void read_bounds(const tinygltf::Model& model, const std::string& file, const Mo
     }
     const auto& mesh = model.meshes[node.mesh];
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
-      budget.spend(1);
+      budget.spend(WorkBudget::kVisit);
       const auto& prim = mesh.primitives[p];
       auto pos = prim.attributes.find("POSITION");
       if (pos == prim.attributes.end()) continue;

@@ -51,9 +51,10 @@ struct LoadOptions {
   size_t max_animation_channels = 131072;  // channels and samplers over all animations
   size_t max_scenes = 256, max_cameras = 1024;
   // Accessor elements the loader reads after parsing (skin weights, mesh bounds without min/max,
-  // inverse bind matrices), each read once however many nodes use it, plus one per mesh
-  // primitive per node that uses the mesh (0: no limit).
-  size_t max_elements_read = 32000000;
+  // inverse bind matrices), each read once however many nodes use it, plus 4 for each mesh
+  // primitive each node that uses the mesh visits, twice (0: no limit). 8 million take about 0.2 s
+  // (the corpus' largest reads under 400,000); 20 times that under ASan.
+  size_t max_elements_read = 8000000;
 };
 
 // Files a .gltf names beside itself, read by the caller; the loader then opens no file at all.

@@ -804,7 +804,7 @@ TEST(GltfLoaderTest, SharedMeshMarksTheJointsOfEverySkin) {
 
 TEST(GltfLoaderTest, AccessorElementsReadAreBudgeted) {
   LoadOptions o;
-  o.max_elements_read = 3 + 1 + 4 + 2 + 1;  // inverse binds, one visit, the weights' 4, the 2 joints mapped, one visit
+  o.max_elements_read = 3 + 4 + 4 + 2 + 4;  // inverse binds, a visit, the weights' 4, the 2 joints mapped, a visit
   const auto glb = make_glb(appended_bin_json(), appended_bin());
   expect_rig_skin(load_skeleton_from_memory(glb, "budget.glb", "", o));
   o.max_elements_read -= 1;
@@ -813,7 +813,7 @@ TEST(GltfLoaderTest, AccessorElementsReadAreBudgeted) {
     load_skeleton_from_memory(glb, "budget.glb", "", o);
     FAIL();
   } catch (const AvatarLoadError& e) {
-    EXPECT_STREQ(e.what(), "budget.glb: the skins and meshes ask for more than 10 accessor elements to be read, the limit");
+    EXPECT_STREQ(e.what(), "budget.glb: the skins and meshes ask for more than 16 accessor elements to be read, the limit");
   }
 }
 

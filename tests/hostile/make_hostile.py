@@ -37,7 +37,7 @@ DEFAULTS = {"max_primitives": 20000, "max_morph_targets": 20000, "max_skins": 20
             "max_images": 4096, "max_textures": 4096, "max_samplers": 4096, "max_materials": 4096,
             "max_animations": 4096, "max_animation_channels": 131072, "max_scenes": 256,
             "max_cameras": 1024, "max_json_values": 1000000, "max_extension_values": 200000,
-            "max_elements_read": 32000000, "max_json_depth": 64}
+            "max_elements_read": 8000000, "max_json_depth": 64}
 
 FLOAT, UBYTE, USHORT = 5126, 5121, 5123
 PATH_FORBIDS = ["File size mismatch", "requestedBytes", "File read error"]
@@ -602,7 +602,7 @@ def shared_mesh():
         "the same with a skin per node: each (skin, accessor pair) mapped once, from the pair's joints")
 
     # 2000 primitives, each its own JOINTS/WEIGHTS accessors of 65,536 elements over the same two
-    # 256 KB views: 131 million elements, 4x the budget, in 1 MB.
+    # 256 KB views: 131 million elements, 16 times the budget, in 1 MB.
     count = 65536
     bin_ = b"".join(bytes([v % 4, 0, 0, 0]) for v in range(count)) + bytes([255, 0, 0, 0]) * count
     accessors, primitives = [], []
