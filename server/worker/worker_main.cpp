@@ -20,10 +20,10 @@
 #include <vector>
 
 #include <embody/avatar/gltf_loader.hpp>
+#include <embody/avatar/gltf_prescan.hpp>
 #include <embody/ik/finger_rig.hpp>
 #include <embody/ik/rig.hpp>
 #include <embody/recognize/classifier.hpp>
-#include <nlohmann/json.hpp>
 
 #include "worker/sandbox.hpp"
 #include "worker/worker_format.hpp"
@@ -71,23 +71,18 @@ LoadOptions load_options(const FileLimits& limits) {
   return options;
 }
 
-// The external files a .gltf names (buffers and images, not data: URIs), read with the same
-// bounds as a load: the JSON is the stranger's, so this runs here and not in the server.
+// The external files a .gltf names (buffers and images, not data: URIs), as the loader's
+// pre-scan finds them: the JSON is the stranger's, so this runs here and not in the server. A file
+// the pre-scan refuses names none; the load that follows says why.
 WorkerAnswer list_uris(const WorkerRequest& request) {
   WorkerAnswer answer;
   answer.outcome = WorkerAnswer::Outcome::uris;
-  const std::string_view text(reinterpret_cast<const char*>(request.bytes.data()), request.bytes.size());
-  const auto doc = nlohmann::json::parse(text, nullptr, false);
-  if (!doc.is_object()) return answer;  // the load says what is wrong with it
-  for (const char* list : {"buffers", "images"}) {
-    auto it = doc.find(list);
-    if (it == doc.end() || !it->is_array()) continue;
-    for (const auto& item : *it) {
-      if (!item.is_object() || !item.contains("uri") || !item["uri"].is_string()) continue;
-      const std::string uri = item["uri"];
-      if (uri.rfind("data:", 0) == 0 || uri.size() > 1024) continue;
-      (std::strcmp(list, "buffers") == 0 ? answer.buffers : answer.images).push_back(uri);
-    }
+  try {
+    const LoadOptions options = load_options(request.limits);
+    const GltfOutline outline = prescan_gltf_json(split_gltf_file(request.bytes, request.name), request.name, options);
+    for (const auto& f : outline.buffer_files) answer.buffers.push_back(f.uri);
+    for (const auto& f : outline.image_files) answer.images.push_back(f.uri);
+  } catch (const AvatarLoadError&) {
   }
   return answer;
 }
@@ -96,7 +91,11 @@ WorkerAnswer load(const WorkerRequest& request) {
   WorkerAnswer answer;
   Skeleton skeleton;
   try {
-    skeleton = load_skeleton_from_memory(request.bytes, request.name, "", load_options(request.limits));
+    // Only what the server read and sent: the loader opens no file (and the sandbox would refuse).
+    ExternalFiles externals;
+    for (const auto& [uri, bytes] : request.buffers) externals.buffers[uri] = bytes;
+    externals.images.insert(request.images.begin(), request.images.end());
+    skeleton = load_skeleton_from_memory(request.bytes, request.name, externals, load_options(request.limits));
   } catch (const AvatarLoadError& e) {
     answer.outcome = WorkerAnswer::Outcome::bad_model;
     answer.reason = e.what();
