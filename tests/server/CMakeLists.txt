@@ -51,7 +51,7 @@ gtest_discover_tests(avatar_worker_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT
 add_executable(hostile_upload_tests hostile_upload_test.cpp)
 target_link_libraries(hostile_upload_tests PRIVATE embody_ws_test_client embody_protocol embody_test_support
   GTest::gtest_main nlohmann_json::nlohmann_json)
-add_dependencies(hostile_upload_tests embody-server)
+add_dependencies(hostile_upload_tests embody-server hostile_corpus)
 gtest_discover_tests(hostile_upload_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
 
 add_executable(upload_tests upload_test.cpp)

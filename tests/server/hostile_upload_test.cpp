@@ -4,7 +4,9 @@
 // files among the bundled avatars are refused at start and the good ones served.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <map>
 #include <fstream>
 #include <sstream>
 #include <nlohmann/json.hpp>
@@ -209,6 +211,99 @@ TEST(HostileUploadTest, AnUploadersNameCannotBreakAJsonLogLine) {
   }
   EXPECT_GT(objects, 5);
   EXPECT_TRUE(named) << server.log();
+}
+
+// The server's resident memory, kB (VmRSS or VmHWM of /proc/<pid>/status).
+long resident_kb(pid_t pid, const char* field = "VmRSS:") {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string key; in >> key;) {
+    if (key == field) {
+      long kb = 0;
+      in >> kb;
+      return kb;
+    }
+    in.ignore(1 << 20, '\n');
+  }
+  return 0;
+}
+
+// Sanitizer builds keep shadow memory and a quarantine of freed blocks: the same work takes
+// several times the memory.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr long kMemoryFactor = 4;
+#else
+constexpr long kMemoryFactor = 1;
+#endif
+
+// Every file of the hostile corpus (tests/hostile/make_hostile.py, made at build time) uploaded
+// while a user in a room receives snapshots: each is answered within the worker's deadline, the
+// refused ones with a 4xx and a code, the harmless ones loaded (or refused as no humanoid); the
+// room misses nothing; the server's resident memory stays under 150 MB (the old server went
+// from 10 MB to 270 MB on one 0.9 MB file of 300,000 nodes).
+TEST(HostileUploadTest, TheHostileCorpusIsRefusedWhileARoomIsServed) {
+  const fs::path corpus = binary_dir() / "tests" / "hostile" / "corpus";
+  std::ifstream manifest_file(corpus / "manifest.json");
+  ASSERT_TRUE(manifest_file) << "no hostile corpus at " << corpus << " (the hostile_corpus target makes it)";
+  const json manifest = json::parse(manifest_file);
+  ServerProcess server({"--uploads-per-minute", "100000", "--max-uploads", "10000"});
+  const long rss_start = resident_kb(server.pid());
+  Watcher watcher(server.port());
+  long rss_most = rss_start;
+  double slowest = 0;
+  std::string slowest_file;
+  int refused = 0, loaded = 0;
+  for (const auto& entry : manifest["files"]) {
+    const std::string file = entry["file"];
+    const auto start = std::chrono::steady_clock::now();
+    const HttpResult r = upload(server.port(), read_bytes(corpus / file), "application/octet-stream");
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (seconds > slowest) slowest = seconds, slowest_file = file;
+    rss_most = std::max(rss_most, resident_kb(server.pid()));
+    EXPECT_LT(seconds, 22.0) << file << ": past the worker's deadline (21 s)";
+    if (entry["expect"] == "refused") {
+      ++refused;
+      EXPECT_GE(r.status, 400) << file << ": " << r.body.substr(0, 300);
+      EXPECT_LT(r.status, 500) << file << ": " << r.body.substr(0, 300);
+      EXPECT_EQ(code_of(r).find("(no code"), std::string::npos) << file << ": " << r.body.substr(0, 300);
+    } else {
+      ++loaded;
+      EXPECT_TRUE(r.status < 300 || code_of(r) == "not_humanoid") << file << ": " << r.body.substr(0, 300);
+    }
+  }
+  watcher.finish();
+  const long rss_peak = resident_kb(server.pid(), "VmHWM:");
+  std::printf("hostile corpus: %d refused, %d harmless; slowest answer %.0f ms (%s); server resident %ld kB at start, "
+              "%ld kB at most between uploads, peak %ld kB; watcher %d snapshots in %.1f s\n",
+              refused, loaded, slowest * 1000, slowest_file.c_str(), rss_start, rss_most, rss_peak, watcher.snapshots(),
+              watcher.seconds());
+  EXPECT_LT(rss_peak, 150 * 1024 * kMemoryFactor);
+  EXPECT_FALSE(watcher.closed());
+  EXPECT_GT(watcher.snapshots(), watcher.seconds() * 72 * 0.8) << watcher.snapshots() << " in " << watcher.seconds() << " s";
+}
+
+// The Khronos glTF-Validator's own test assets (Apache-2.0, in the shared corpus): every one
+// uploaded is answered, accepted or refused with a code, and the server serves on.
+TEST(HostileUploadTest, TheValidatorsAssetsAreEachAnswered) {
+  auto corpus = corpus_dir();
+  if (!corpus) GTEST_SKIP() << corpus_missing_message();
+  std::vector<fs::path> files;
+  for (const auto& e : fs::recursive_directory_iterator(*corpus / "gltf-validator"))
+    if (e.is_regular_file() && (e.path().extension() == ".gltf" || e.path().extension() == ".glb")) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_GT(files.size(), 300u);
+  ServerProcess server({"--uploads-per-minute", "100000", "--max-uploads", "10000"});
+  std::map<std::string, int> answers;
+  for (const auto& f : files) {
+    const HttpResult r = upload(server.port(), read_bytes(f), "application/octet-stream");
+    const std::string what = r.status < 300 ? std::to_string(r.status) : std::to_string(r.status) + " " + code_of(r);
+    ++answers[what];
+    EXPECT_TRUE(r.status == 201 || r.status == 200 || r.status == 413 || r.status == 422) << f << ": " << r.body.substr(0, 300);
+    EXPECT_EQ(code_of(r).find("(no code") != std::string::npos, r.status < 300) << f << ": " << r.body.substr(0, 300);
+  }
+  std::string summary;
+  for (const auto& [what, n] : answers) summary += " " + what + " x" + std::to_string(n);
+  std::printf("%zu validator assets:%s\n", files.size(), summary.c_str());
+  EXPECT_EQ(http_get(server.port(), "/healthz").status, 200);
 }
 
 }  // namespace
