@@ -116,7 +116,7 @@ void Room::request_join(std::shared_ptr<RoomMember> member, std::shared_ptr<User
 void Room::do_join(std::shared_ptr<RoomMember> member, std::shared_ptr<User> user, uint64_t ticket) {
   if (!member->alive()) return release_claim();  // closed while the request was on its way
   if (!fenced_to_.empty()) {
-    member->post_redirect(this, fenced_to_);
+    member->post_redirect(serial_, fenced_to_);
     return release_claim();
   }
   if (members_.size() >= settings_.max_users) {
@@ -182,7 +182,7 @@ void Room::announce_avatar(uint32_t user_id, std::string avatar_id) {
 void Room::fence(std::string owner_url) {
   net::post(strand_, [self = shared_from_this(), owner_url = std::move(owner_url)]() mutable {
     self->fenced_to_ = std::move(owner_url);
-    for (const auto& m : std::vector<Member>(self->members_)) m.session->post_redirect(self.get(), self->fenced_to_);
+    for (const auto& m : std::vector<Member>(self->members_)) m.session->post_redirect(self->serial_, self->fenced_to_);
   });
 }
 
@@ -190,7 +190,7 @@ void Room::broadcast_text(const std::shared_ptr<const std::string>& text, uint32
   // A copy: cheap insurance that no future member call can invalidate the iteration.
   const std::vector<Member> members = members_;
   for (const auto& m : members)
-    if (m.user->id != except_id) m.session->post_text(this, text);
+    if (m.user->id != except_id) m.session->post_text(serial_, text);
 }
 
 void Room::drop_members_after_stop() {

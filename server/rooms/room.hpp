@@ -13,6 +13,8 @@
 // - The snapshot pool is the room's; buffers outlive it while sessions hold them (snapshot_pool.hpp).
 #pragma once
 
+#include <atomic>
+
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
@@ -37,9 +39,17 @@ struct RoomSettings {
 };
 
 class Room : public std::enable_shared_from_this<Room> {
+  static uint64_t next_serial() {
+    static std::atomic<uint64_t> last{0};
+    return last.fetch_add(1, std::memory_order_relaxed) + 1;
+  }
+
  public:
   Room(boost::asio::io_context& ioc, RoomManager& manager, Metrics& metrics, RoomSettings settings, std::string name);
   const std::string& name() const { return name_; }
+  // This room and no other, for as long as the process runs: what snapshots and texts carry to
+  // say where they come from (an address can be a later room's once this one is freed).
+  uint64_t serial() const { return serial_; }
 
   void start();
   // Asks to add `user` (a fresh record, see user.hpp). The member is answered with post_joined
@@ -86,7 +96,10 @@ class Room : public std::enable_shared_from_this<Room> {
   std::string name_;
   std::vector<Member> members_;
   std::vector<User*> user_ptrs_;        // members_' users, as the snapshot builder takes them
-  SnapshotPool pool_{this};
+  // Which room wrote a snapshot or a text: a serial, never the address (a room freed and another
+  // made at the same address would pass for it).
+  const uint64_t serial_ = next_serial();
+  SnapshotPool pool_{serial_};
   protocol::SnapshotWriter writer_;           // the plain snapshot
   protocol::SnapshotWriter extended_writer_;  // the extended one, for members that accepted "hands"
   protocol::SnapshotEntry entry_;

@@ -30,7 +30,7 @@ class RoomMember {
   virtual bool alive() const = 0;
   // A control message for the client from room `from` (shared: a broadcast encodes once). A
   // session drops the texts and snapshots of a room it has left.
-  virtual void post_text(const Room* from, std::shared_ptr<const std::string> text) = 0;
+  virtual void post_text(uint64_t from_room, std::shared_ptr<const std::string> text) = 0;
   // The newest snapshot (latest wins; SnapshotRef::origin() says which room). Once per member
   // per tick: must not allocate or block.
   virtual void offer_snapshot(SnapshotRef snapshot) = 0;
@@ -38,7 +38,7 @@ class RoomMember {
   virtual void post_joined(std::shared_ptr<Room> room, uint64_t ticket, std::string welcome) = 0;
   virtual void post_join_refused(uint64_t ticket, protocol::Error error) = 0;
   // The room now lives on another node (its cluster lease was taken): go there.
-  virtual void post_redirect(const Room* from, std::string url) = 0;
+  virtual void post_redirect(uint64_t from_room, std::string url) = 0;
 };
 
 }  // namespace embody::server

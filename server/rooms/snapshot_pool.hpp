@@ -49,7 +49,7 @@ class SnapshotBuffer {
     runs_.clear();
   }
   // Who encoded it (its pool's owner, the room): a session drops a snapshot of a room it left.
-  const void* origin() const { return origin_; }
+  uint64_t origin() const { return origin_; }
 
   // The tick's voice records, after the entries: [size(), voice_end()), speaker by speaker (runs);
   // voice_header() is the snapshot's header with the voice flag, for the sessions that are sent
@@ -70,7 +70,7 @@ class SnapshotBuffer {
   friend class SnapshotPool;
   friend class SnapshotRef;
   friend class SnapshotSlot;
-  SnapshotBuffer(size_t capacity, const void* origin) : bytes_(capacity), origin_(origin) {}
+  SnapshotBuffer(size_t capacity, uint64_t origin) : bytes_(capacity), origin_(origin) {}
 
   void retain() { refs_.fetch_add(1, std::memory_order_relaxed); }
   void release() {
@@ -85,7 +85,7 @@ class SnapshotBuffer {
   size_t voice_end_ = 0;
   std::vector<VoiceRun> runs_;  // grows to the room's speakers once, then is reused
   std::array<uint8_t, protocol::kSnapshotHeaderSize> voice_header_{};
-  const void* origin_;
+  uint64_t origin_;  // the serial of the room that wrote it (Room::serial)
   std::atomic<int> refs_{1};  // the pool's
 };
 
@@ -109,7 +109,7 @@ class SnapshotRef {
   explicit operator bool() const { return buffer_ != nullptr; }
   const uint8_t* data() const { return buffer_->data(); }
   size_t size() const { return buffer_->size(); }
-  const void* origin() const { return buffer_->origin(); }
+  uint64_t origin() const { return buffer_->origin(); }
   const SnapshotBuffer& buffer() const { return *buffer_; }
 
  private:
@@ -141,7 +141,7 @@ class SnapshotSlot {
 class SnapshotPool {
  public:
   // `origin`: stamped on every buffer (the room that owns the pool).
-  explicit SnapshotPool(const void* origin = nullptr) : origin_(origin) {}
+  explicit SnapshotPool(uint64_t origin = 0) : origin_(origin) {}
   SnapshotPool(const SnapshotPool&) = delete;
   SnapshotPool& operator=(const SnapshotPool&) = delete;
   // Gives up the pool's references: buffers no recipient holds are freed now, the others when
@@ -175,7 +175,7 @@ class SnapshotPool {
   static SnapshotBuffer& writable(SnapshotRef& ref) { return *ref.buffer_; }
 
  private:
-  const void* origin_;
+  uint64_t origin_;  // the serial of the room that wrote it (Room::serial)
   std::vector<SnapshotBuffer*> buffers_;
 };
 

@@ -492,16 +492,16 @@ void ClientSession::redirect(const std::string& url) {
   close_with(kCloseNormal, "redirect");
 }
 
-void ClientSession::post_text(const Room* from, std::shared_ptr<const std::string> text) {
+void ClientSession::post_text(uint64_t from, std::shared_ptr<const std::string> text) {
   net::post(strand_, [self = shared_from_this(), from, text = std::move(text)]() mutable {
     // A room's texts reach only its members: not a session that left it (or has not joined yet).
-    if (self->phase_.phase() == Phase::in_room && self->room_.get() == from) self->send(std::move(text));
+    if (self->phase_.phase() == Phase::in_room && self->room_ && self->room_->serial() == from) self->send(std::move(text));
   });
 }
 
 SnapshotRef ClientSession::take_snapshot() {
   SnapshotRef s = snapshot_.take();
-  if (s && (phase_.phase() != Phase::in_room || s.origin() != room_.get())) s.reset();  // a room it left
+  if (s && (phase_.phase() != Phase::in_room || !room_ || s.origin() != room_->serial())) s.reset();  // a room it left
   return s;
 }
 
@@ -549,10 +549,10 @@ void ClientSession::post_join_refused(uint64_t ticket, protocol::Error error) {
   });
 }
 
-void ClientSession::post_redirect(const Room* from, std::string url) {
+void ClientSession::post_redirect(uint64_t from, std::string url) {
   net::post(strand_, [self = shared_from_this(), from, url = std::move(url)] {
     const Phase p = self->phase_.phase();
-    if ((p != Phase::joining && p != Phase::in_room) || self->room_.get() != from) return;
+    if ((p != Phase::joining && p != Phase::in_room) || !self->room_ || self->room_->serial() != from) return;
     self->leave_room();
     self->redirect(url);
   });

@@ -81,11 +81,11 @@ class ClientSession final : public RoomMember, public std::enable_shared_from_th
 
   // --- RoomMember (any thread; each only posts to the strand).
   bool alive() const override { return alive_.load(std::memory_order_acquire); }
-  void post_text(const Room* from, std::shared_ptr<const std::string> text) override;
+  void post_text(uint64_t from_room, std::shared_ptr<const std::string> text) override;
   void offer_snapshot(SnapshotRef snapshot) override;
   void post_joined(std::shared_ptr<Room> room, uint64_t ticket, std::string welcome) override;
   void post_join_refused(uint64_t ticket, protocol::Error error) override;
-  void post_redirect(const Room* from, std::string url) override;
+  void post_redirect(uint64_t from_room, std::string url) override;
 
  private:
   // after_fetch: the avatar was asked of the cluster's store already (do not ask again).

@@ -32,7 +32,7 @@ class RecordingMember : public RoomMember {
  public:
   explicit RecordingMember(bool alive = true) : alive_(alive) {}
   bool alive() const override { return alive_.load(); }
-  void post_text(const Room*, std::shared_ptr<const std::string> text) override { push("text " + *text); }
+  void post_text(uint64_t, std::shared_ptr<const std::string> text) override { push("text " + *text); }
   void offer_snapshot(SnapshotRef snapshot) override {
     std::lock_guard lock(mutex_);
     ++snapshots_;
@@ -48,7 +48,7 @@ class RecordingMember : public RoomMember {
   void post_join_refused(uint64_t ticket, protocol::Error error) override {
     push("refused " + std::to_string(ticket) + " " + std::string(protocol::wire_code(error.code)));
   }
-  void post_redirect(const Room*, std::string url) override { push("redirect " + url); }
+  void post_redirect(uint64_t, std::string url) override { push("redirect " + url); }
 
   // Waits until an event starting with `prefix` was recorded.
   bool wait_for(const std::string& prefix, std::chrono::milliseconds timeout = 2s) {
@@ -228,7 +228,7 @@ TEST_F(RoomLifecycle, MembersLeavingDuringBroadcastsDoNotBreakTheRoom) {
     std::shared_ptr<Room> room;
     uint32_t id = 0;
     std::atomic<bool> left{false};
-    void post_text(const Room* from, std::shared_ptr<const std::string> text) override {
+    void post_text(uint64_t from, std::shared_ptr<const std::string> text) override {
       RecordingMember::post_text(from, std::move(text));
       if (room && !left.exchange(true)) room->leave(id);
     }
