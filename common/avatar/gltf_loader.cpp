@@ -1098,17 +1098,16 @@ std::string over_total(uint64_t total, size_t limit) {
          std::to_string(limit);
 }
 
-// read_external_files for a file already in memory; `name` goes into messages.
-ExternalFiles files_beside(std::span<const uint8_t> bytes, const std::string& name,
+// read_external_files once the file is split and pre-scanned: `file_bytes` its size, `name` for
+// messages.
+ExternalFiles files_beside(size_t file_bytes, const GltfOutline& outline, const std::string& name,
                            const std::string& base_dir, const LoadOptions& options) {
   ExternalFiles out;
-  const GltfParts parts = split_gltf_file(bytes, name);
-  const GltfOutline outline = prescan_gltf_json(parts, name, options);
   if (outline.buffer_files.empty() && outline.image_files.empty()) return out;
   std::error_code ec;
   const fs::path folder = fs::canonical(base_dir.empty() ? "." : base_dir, ec);
   if (ec) return out;
-  uint64_t total = bytes.size() + outline.embedded_bytes;
+  uint64_t total = file_bytes + outline.embedded_bytes;
   for (const auto& f : outline.buffer_files) {
     const std::string decoded = percent_decoded(f.uri);
     if (!uri_path_problem(decoded).empty()) continue;
@@ -1134,8 +1133,10 @@ ExternalFiles files_beside(std::span<const uint8_t> bytes, const std::string& na
 
 // The load itself, every entry point's: the container and the JSON checked, the bytes counted,
 // then tinygltf with no file access but `externals`, then the skeleton read within a budget.
+// `externals` are the caller's; with `folder` (FilesFrom::folder) they are read from there by
+// read_external_files' rules once the pre-scan has named them.
 Skeleton load_from(std::span<const uint8_t> bytes, const std::string& name, const ExternalFiles& externals,
-                   FilesFrom from, const LoadOptions& options) {
+                   FilesFrom from, const std::string& folder, const LoadOptions& options) {
   if (options.max_bytes && bytes.size() > options.max_bytes)
     fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the limit of " + std::to_string(options.max_bytes));
   if (bytes.empty()) fail(name, "empty file");
@@ -1143,7 +1144,9 @@ Skeleton load_from(std::span<const uint8_t> bytes, const std::string& name, cons
     fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the 4 GB tinygltf can read");
   const GltfParts parts = split_gltf_file(bytes, name);
   const GltfOutline outline = prescan_gltf_json(parts, name, options);
-  const GivenFiles given = given_files(externals);
+  const ExternalFiles beside =
+      from == FilesFrom::folder ? files_beside(bytes.size(), outline, name, folder, options) : ExternalFiles{};
+  const GivenFiles given = given_files(from == FilesFrom::folder ? beside : externals);
   uint64_t total = bytes.size() + outline.embedded_bytes;
   size_t external_bytes = 0;
   std::set<std::string> counted;
@@ -1193,30 +1196,24 @@ Skeleton load_from(std::span<const uint8_t> bytes, const std::string& name, cons
 
 Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::string& name,
                                    const ExternalFiles& externals, const LoadOptions& options) {
-  return load_from(bytes, name, externals, FilesFrom::caller, options);
+  return load_from(bytes, name, externals, FilesFrom::caller, "", options);
 }
 
 Skeleton load_skeleton_from_memory(std::span<const uint8_t> bytes, const std::string& name,
                                    const std::string& base_dir, const LoadOptions& options) {
-  if (base_dir.empty()) return load_from(bytes, name, {}, FilesFrom::nowhere, options);
-  if (options.max_bytes && bytes.size() > options.max_bytes)
-    fail(name, "file is " + std::to_string(bytes.size()) + " bytes, over the limit of " + std::to_string(options.max_bytes));
-  if (bytes.empty()) fail(name, "empty file");
-  return load_from(bytes, name, files_beside(bytes, name, base_dir, options), FilesFrom::folder, options);
+  return load_from(bytes, name, {}, base_dir.empty() ? FilesFrom::nowhere : FilesFrom::folder, base_dir, options);
 }
 
 ExternalFiles read_external_files(const std::string& gltf_path, const LoadOptions& options) {
   const std::vector<uint8_t> bytes = read_whole_file(gltf_path, options.max_bytes);
   if (bytes.empty()) fail(gltf_path, "empty file");
-  const std::string folder = fs::path(gltf_path).parent_path().string();
-  return files_beside(bytes, gltf_path, folder, options);
+  const GltfOutline outline = prescan_gltf_json(split_gltf_file(bytes, gltf_path), gltf_path, options);
+  return files_beside(bytes.size(), outline, gltf_path, fs::path(gltf_path).parent_path().string(), options);
 }
 
 Skeleton load_skeleton(const std::string& path, const LoadOptions& options) {
   const std::vector<uint8_t> bytes = read_whole_file(path, options.max_bytes);
-  if (bytes.empty()) fail(path, "empty file");
-  const std::string folder = fs::path(path).parent_path().string();
-  return load_from(bytes, path, files_beside(bytes, path, folder, options), FilesFrom::folder, options);
+  return load_from(bytes, path, {}, FilesFrom::folder, fs::path(path).parent_path().string(), options);
 }
 
 }  // namespace embody
