@@ -220,9 +220,12 @@ WorkerRun AvatarWorkerClient::run_program(const std::vector<std::string>& extra_
   std::string answer;
   size_t written = 0;
   if (input.empty()) in_write.reset();
+  // A sanitizer build's worker keeps shadow memory and a quarantine of freed blocks: the same
+  // file takes about three times the memory there.
+  const size_t resident_limit = kSanitized ? settings_.memory_bytes * 4 : settings_.memory_bytes;
   for (;;) {
     run.peak_resident_bytes = std::max(run.peak_resident_bytes, resident_bytes(pid));
-    if (run.peak_resident_bytes > settings_.memory_bytes) killed = Killed::memory;
+    if (run.peak_resident_bytes > resident_limit) killed = Killed::memory;
     else if (Clock::now() >= deadline) killed = Killed::wall;
     if (killed != Killed::no) break;
     pollfd fds[2] = {{out_read.get(), POLLIN, 0}, {in_write.get(), POLLOUT, 0}};

@@ -126,6 +126,23 @@ std::vector<long> allowed_calls() {
 #ifdef SYS_newfstatat
   calls.push_back(SYS_newfstatat);
 #endif
+  // The sanitizers read /proc/self (maps, exe) for a report, and UBSan tests whether memory is
+  // readable by writing it into a pipe of its own before it checks a vtable; refused, they report
+  // errors that are not there. A sanitizer build's worker may open files and pipes (the loader's
+  // own callbacks still give it none); the release build's may not.
+  if (kSanitized) {
+#ifdef SYS_open
+    calls.push_back(SYS_open);
+#endif
+#ifdef SYS_pipe
+    calls.push_back(SYS_pipe);
+#endif
+    calls.push_back(SYS_pipe2);
+#ifdef SYS_readlink
+    calls.push_back(SYS_readlink);
+#endif
+    for (long nr : {SYS_openat, SYS_readlinkat, SYS_getdents64}) calls.push_back(nr);
+  }
 #ifdef SYS_rseq
   calls.push_back(SYS_rseq);
 #endif
@@ -184,7 +201,8 @@ SandboxReport enter_sandbox(const SandboxSettings& settings) {
     add_note(report, std::string("no_new_privs: ") + std::strerror(errno));
     return report;  // neither Landlock nor seccomp take without it
   }
-  report.landlock = restrict_file_system(report);
+  if (kSanitized) add_note(report, "sanitizer build: file opens allowed for the sanitizers' reports (no Landlock)");
+  else report.landlock = restrict_file_system(report);
   report.seccomp = install_seccomp(report);
   return report;
 }

@@ -115,12 +115,14 @@ TEST_F(AvatarWorkerTest, TheSandboxRefusesEveryFileOpen) {
   const auto& s = probe.answer->sandbox;
   std::printf("sandbox: memory %d cpu %d no_files %d landlock %d seccomp %d (%s)\n", s.memory_limit, s.cpu_limit, s.no_files,
               s.landlock, s.seccomp, s.note.c_str());
-  EXPECT_EQ(probe.answer->reason.find("let this process open"), std::string::npos) << probe.answer->reason;
   EXPECT_TRUE(s.cpu_limit);
   EXPECT_TRUE(s.no_files);
 #if defined(__x86_64__) || defined(__aarch64__)
   EXPECT_TRUE(s.seccomp) << s.note;
 #endif
+  // A sanitizer build's worker may open files for the sanitizers' own reports (sandbox.cpp).
+  if (s.note.find("sanitizer build") != std::string::npos) GTEST_SKIP() << s.note;
+  EXPECT_EQ(probe.answer->reason.find("let this process open"), std::string::npos) << probe.answer->reason;
 }
 
 TEST_F(AvatarWorkerTest, NoDescriptorAndNoSecretOfTheServerReachesTheWorker) {
