@@ -365,12 +365,8 @@ std::vector<uint8_t> encode_request(const WorkerRequest& request) {
   return out;
 }
 
-std::optional<WorkerRequest> decode_request(std::span<const uint8_t> bytes, std::string& error) {
+std::optional<WorkerRequest> decode_request_header(std::string_view text, std::string& error) {
   try {
-    const auto* begin = reinterpret_cast<const char*>(bytes.data());
-    const auto* newline = static_cast<const char*>(std::memchr(begin, '\n', std::min<size_t>(bytes.size(), 1u << 20)));
-    if (!newline) invalid("no header line");
-    const std::string_view text(begin, static_cast<size_t>(newline - begin));
     if (protocol::json_depth(text, 8) > 4) invalid("the header nests too deep");
     const json header = json::parse(text, nullptr, false);
     if (!header.is_object()) invalid("the header is not a JSON object");
@@ -384,25 +380,54 @@ std::optional<WorkerRequest> decode_request(std::span<const uint8_t> bytes, std:
     request.limits.max_nodes = size_member(limits, "max_nodes", "limits");
     request.limits.max_accessors = size_member(limits, "max_accessors", "limits");
     request.limits.max_meshes = size_member(limits, "max_meshes", "limits");
-    size_t at = static_cast<size_t>(newline - begin) + 1;
-    auto take = [&](size_t n, const std::string& what) {
-      if (n > bytes.size() - at) invalid(what + " is cut short");
-      std::vector<uint8_t> out(bytes.begin() + static_cast<std::ptrdiff_t>(at), bytes.begin() + static_cast<std::ptrdiff_t>(at + n));
-      at += n;
-      return out;
+    // Every part within the file's limit: a header cannot make the reader allocate more.
+    size_t total = 0;
+    auto sized = [&](size_t n, const std::string& what) {
+      total += n;
+      if (n > request.limits.max_bytes || total > request.limits.max_bytes + (size_t{1} << 20))
+        invalid(what + " is over the request's max_bytes");
+      return n;
     };
-    request.bytes = take(size_member(header, "bytes", "header"), "the file");
+    request.bytes.resize(sized(size_member(header, "bytes", "header"), "the file"));
     for (const auto& b : header.at("buffers")) {
       const std::string uri = b.at("uri").get<std::string>();
-      request.buffers.emplace_back(uri, take(size_member(b, "bytes", "buffer"), "buffer '" + uri + "'"));
+      request.buffers.emplace_back(uri, std::vector<uint8_t>(sized(size_member(b, "bytes", "buffer"), "buffer '" + uri + "'")));
     }
     for (const auto& i : header.at("images")) request.images.push_back(i.get<std::string>());
-    if (at != bytes.size()) invalid("bytes after the last buffer");
     return request;
   } catch (const std::exception& e) {
     error = e.what();
     return std::nullopt;
   }
+}
+
+std::optional<WorkerRequest> decode_request(std::span<const uint8_t> bytes, std::string& error) {
+  const auto* begin = reinterpret_cast<const char*>(bytes.data());
+  const auto* newline = static_cast<const char*>(std::memchr(begin, '\n', std::min<size_t>(bytes.size(), 1u << 20)));
+  if (!newline) {
+    error = "no header line";
+    return std::nullopt;
+  }
+  auto request = decode_request_header(std::string_view(begin, static_cast<size_t>(newline - begin)), error);
+  if (!request) return std::nullopt;
+  size_t at = static_cast<size_t>(newline - begin) + 1;
+  auto fill = [&](std::vector<uint8_t>& part) {
+    if (part.size() > bytes.size() - at) return false;
+    std::copy_n(bytes.begin() + static_cast<std::ptrdiff_t>(at), part.size(), part.begin());
+    at += part.size();
+    return true;
+  };
+  bool whole = fill(request->bytes);
+  for (auto& [uri, part] : request->buffers) whole = whole && fill(part);
+  if (!whole) {
+    error = "the request is cut short";
+    return std::nullopt;
+  }
+  if (at != bytes.size()) {
+    error = "bytes after the last buffer";
+    return std::nullopt;
+  }
+  return request;
 }
 
 std::string encode_answer(const WorkerAnswer& answer) {

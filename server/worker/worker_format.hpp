@@ -49,6 +49,12 @@ std::vector<uint8_t> encode_request(const WorkerRequest& request);
 // nullopt with `error` set when the bytes are not a request this version writes.
 std::optional<WorkerRequest> decode_request(std::span<const uint8_t> bytes, std::string& error);
 
+// A request's header line (without its newline): the request with its parts sized but not yet
+// filled (bytes and each buffer's bytes resized to what follows), so that a reader can read each
+// part straight into its place. Fresh memory is dear (every page a fault): the worker touches
+// each byte of the file once.
+std::optional<WorkerRequest> decode_request_header(std::string_view line, std::string& error);
+
 // What the worker managed to shut itself into (worker/sandbox.hpp), reported with each answer.
 struct SandboxReport {
   bool memory_limit = false;   // RLIMIT_AS (not under ASan/TSan, whose shadow memory needs terabytes)

@@ -9,6 +9,7 @@
 // to its end, answers on stdout and exits. Exit status: 0 answered (a refusal is an answer too),
 // 2 the request was malformed, 3 the memory limit was reached.
 #include <cerrno>
+#include <optional>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -36,19 +37,35 @@ using namespace embody::worker;
 constexpr int kExitBadRequest = 2;
 constexpr int kExitMemory = 3;
 
-// All of stdin, up to `limit` bytes (more: nullopt, the server never sends that much).
-bool read_all(std::vector<uint8_t>& out, size_t limit) {
-  uint8_t chunk[1 << 16];
-  for (;;) {
-    const ssize_t n = read(0, chunk, sizeof chunk);
-    if (n == 0) return true;
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    if (out.size() + static_cast<size_t>(n) > limit) return false;
-    out.insert(out.end(), chunk, chunk + n);
+// Exactly `size` bytes of stdin into `out` (false: it ended first).
+bool read_exactly(uint8_t* out, size_t size) {
+  while (size > 0) {
+    const ssize_t n = read(0, out, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    out += n;
+    size -= static_cast<size_t>(n);
   }
+  return true;
+}
+
+// The request on stdin: its header line, then each part read straight into the buffer it will
+// stay in (fresh memory costs a page fault per page: each byte of the file is touched once here).
+std::optional<WorkerRequest> read_request(std::string& error) {
+  std::string line;
+  for (char c; line.size() < (1u << 20);) {
+    if (!read_exactly(reinterpret_cast<uint8_t*>(&c), 1)) return error = "no header line", std::nullopt;
+    if (c == '\n') break;
+    line += c;
+  }
+  auto request = decode_request_header(line, error);
+  if (!request) return std::nullopt;
+  bool whole = read_exactly(request->bytes.data(), request->bytes.size());
+  for (auto& [uri, part] : request->buffers) whole = whole && read_exactly(part.data(), part.size());
+  uint8_t extra;
+  if (!whole) return error = "the request is cut short", std::nullopt;
+  if (read_exactly(&extra, 1)) return error = "bytes after the last buffer", std::nullopt;
+  return request;
 }
 
 bool write_all(const std::string& text) {
@@ -159,16 +176,12 @@ int main(int argc, char** argv) {
       write_all(encode_answer(answer));
       _exit(0);
     }
-    std::vector<uint8_t> input;
-    // The file, its external buffers (each within max_bytes) and the header.
-    if (!read_all(input, (size_t{256} << 20) + (1u << 20))) _exit(kExitBadRequest);
     std::string error;
-    auto request = decode_request(input, error);
+    auto request = read_request(error);
     if (!request) {
       std::fprintf(stderr, "embody-avatar-worker: bad request: %s\n", error.c_str());
       _exit(kExitBadRequest);
     }
-    input = {};
     WorkerAnswer answer = request->op == WorkerRequest::Op::uris ? list_uris(*request) : load(*request);
     answer.sandbox = sandbox;
     write_all(encode_answer(answer));
