@@ -25,20 +25,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitized = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-#else
-constexpr bool kSanitized = false;
-#endif
-
-constexpr int kExitBadRequest = 2;  // worker/worker_main.cpp
-constexpr int kExitMemory = 3;
+using worker::kExitBadRequest;
+using worker::kExitMemory;
+using worker::kSanitized;
 
 // The worker's environment: the sanitizers' settings and TMPDIR, nothing else. The server's own
 // environment may hold secrets (EMBODY_AUTH_SECRET), and a worker a file has taken over could

@@ -23,17 +23,7 @@ namespace {
 // ASan and TSan reserve terabytes of address space for their shadow memory at start, so an
 // address-space limit would stop them; there the server's client watches the worker's resident
 // memory instead (avatars/avatar_worker_client.cpp).
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitized = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-#else
-constexpr bool kSanitized = false;
-#endif
+using worker::kSanitized;
 
 void add_note(SandboxReport& report, const std::string& note) {
   if (!report.note.empty()) report.note += "; ";

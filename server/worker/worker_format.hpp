@@ -30,6 +30,26 @@
 
 namespace embody::worker {
 
+// How the worker exits when it has no answer to write (0: it answered, a refusal included).
+inline constexpr int kExitBadRequest = 2;  // the request was malformed
+inline constexpr int kExitMemory = 3;      // an allocation failed at the memory limit
+
+// A sanitizer build (ASan, TSan): its shadow memory needs terabytes of address space and its
+// reports need /proc, so both sides of the worker relax what they must (worker/sandbox.cpp,
+// avatars/avatar_worker_client.cpp).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+inline constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+#else
+inline constexpr bool kSanitized = false;
+#endif
+
+
 // The loader's bounds for one file (embody::LoadOptions' fields the server sets).
 struct FileLimits {
   size_t max_bytes = 20u << 20;

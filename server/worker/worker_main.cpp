@@ -34,8 +34,6 @@ namespace {
 using namespace embody;
 using namespace embody::worker;
 
-constexpr int kExitBadRequest = 2;
-constexpr int kExitMemory = 3;
 
 // Exactly `size` bytes of stdin into `out` (false: it ended first).
 bool read_exactly(uint8_t* out, size_t size) {

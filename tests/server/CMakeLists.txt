@@ -43,7 +43,8 @@ gtest_discover_tests(server_unit_tests DISCOVERY_TIMEOUT 30)
 
 # The avatar worker as real processes: the real one, and scripts that crash, hang, spin or lie.
 add_executable(avatar_worker_tests avatar_worker_test.cpp)
-target_link_libraries(avatar_worker_tests PRIVATE embody_server_core embody_test_support GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(avatar_worker_tests PRIVATE embody_ws_test_client embody_server_core embody_test_support GTest::gtest_main
+  nlohmann_json::nlohmann_json)
 add_dependencies(avatar_worker_tests embody-avatar-worker)
 gtest_discover_tests(avatar_worker_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 

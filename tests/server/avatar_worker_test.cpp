@@ -19,6 +19,7 @@
 
 #include "avatars/avatar_worker_client.hpp"
 #include "test_paths.hpp"
+#include "upload_helpers.hpp"
 #include "worker/worker_format.hpp"
 
 namespace embody::server {
@@ -33,23 +34,7 @@ std::vector<uint8_t> file_bytes(const fs::path& p) {
   return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
 }
 
-std::string base64(const std::string& in) {
-  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    const uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
-    for (int k = 3; k >= 0; --k) out += kAlphabet[(v >> (6 * k)) & 63];
-  }
-  const size_t left = in.size() - i;
-  if (left > 0) {
-    const uint32_t v = (uint8_t(in[i]) << 16) | (left > 1 ? uint8_t(in[i + 1]) << 8 : 0);
-    out += kAlphabet[(v >> 18) & 63], out += kAlphabet[(v >> 12) & 63];
-    out += left > 1 ? kAlphabet[(v >> 6) & 63] : '=';
-    out += '=';
-  }
-  return out;
-}
+using test::base64;  // upload_helpers.hpp
 
 WorkerRequest load_request(const fs::path& file) {
   WorkerRequest r;
